@@ -1,0 +1,166 @@
+"""The ``clpr`` command: a thin shell over the library (argument parsing, printing, exit codes)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from clpr.errors import ClprError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Continual LiDAR place recognition (KDF and baselines), CPU first.")
+console = Console()
+
+
+@app.command("list")
+def list_components(kind: Optional[str] = typer.Argument(None, help="backbones, methods, "
+                                                          "datasets or protocols")) -> None:
+    """Show what is registered.  Example: clpr list datasets"""
+    from clpr import registry
+
+    kinds = registry.KINDS if kind is None else (kind,)
+    for k in kinds:
+        if k not in registry.KINDS:
+            raise ClprError(f"unknown kind '{k}'; valid: {', '.join(registry.KINDS)}")
+    for k in kinds:
+        found = registry.names(k)
+        console.print(f"[bold]{k}[/bold]: {', '.join(found) if found else '(none yet)'}")
+
+
+@app.command()
+def synth(
+    preset: str = typer.Option("small", help="tiny (tests), small (main job) or full (benchmarks)"),
+    out: Optional[Path] = typer.Option(None, help="output root [default: data/synth-PRESET]"),
+    seed: int = typer.Option(0, help="world and scan seed; same seed, same bytes"),
+    env: Optional[list[str]] = typer.Option(None, help="only these environments (repeatable)"),
+    workers: int = typer.Option(2, help="generator processes"),
+    force: bool = typer.Option(False, help="replace an existing, different output"),
+) -> None:
+    """Generate the embedded synthetic benchmark in PointNetVLAD format.
+
+    Example: clpr synth --preset tiny --out data/synth-tiny
+    An existing output made with the same preset, seed and generator version is reused.
+    """
+    from clpr.synth.generate import existing_matches, generate, manifest_for
+    from clpr.synth.presets import get_preset
+
+    out = out or Path("data") / f"synth-{preset}"
+    envs = list(env) if env else None
+    from clpr.synth.environments import ENVIRONMENTS, get_environment
+
+    for name in envs or []:
+        get_environment(name)
+    wanted = manifest_for(get_preset(preset), seed, envs or list(ENVIRONMENTS))
+    if out.exists() and not force:
+        if existing_matches(out, wanted):
+            console.print(f"{out}: already generated (preset {preset}, seed {seed}); reusing it")
+            return
+        raise ClprError(f"{out} already exists and was not made by this preset/seed; "
+                        "pass --force to replace it or choose another --out")
+    manifest = generate(out, preset, seed, envs, workers, force=force)
+    table = Table(title=f"clpr synth --preset {preset} -> {out}")
+    table.add_column("environment"), table.add_column("scans", justify="right")
+    for name, count in manifest["scans"].items():
+        table.add_row(name, str(count))
+    console.print(table)
+
+
+@app.command()
+def prepare(
+    dataset: str = typer.Argument(..., help="dataset name (clpr list datasets)"),
+    root: Path = typer.Argument(..., help="dataset root"),
+    out: Optional[Path] = typer.Option(None, help="artifact folder [default: ROOT-prepared]"),
+    env: Optional[list[str]] = typer.Option(None, help="only these environments"),
+    force: bool = typer.Option(False, help="replace an existing artifact folder"),
+) -> None:
+    """Build training tuples and evaluation sets.  Example: clpr prepare synth data/synth-tiny"""
+    from clpr import registry
+    from clpr.data.prepare import write_prepared
+    from clpr.io.atomic import refuse_existing
+
+    preparer = registry.get("datasets", dataset)
+    out = out or root.with_name(root.name + "-prepared")
+    refuse_existing(out, force)
+    results = preparer(root, list(env) if env else None)
+    write_prepared(out, root, dataset, results, force)
+    table = Table(title=f"clpr prepare {dataset} {root} -> {out}")
+    for col in ("environment", "train scans", "eval style", "eval queries"):
+        table.add_column(col)
+    for name, (train, (es, _, _)) in results.items():
+        table.add_row(name, str(len(train[0]) if train else 0), es.style, str(es.num_queries()))
+    console.print(table)
+
+
+@app.command("import-pickles")
+def import_pickles(
+    root: Path = typer.Argument(..., help="dataset root the pickles' scan paths live under"),
+    env: str = typer.Option(..., help="environment name to give the artifacts"),
+    family: str = typer.Option(..., help="oxford (also In-house), mulran or kitti thresholds"),
+    out: Path = typer.Option(..., help="artifact folder"),
+    train: Optional[Path] = typer.Option(None, help="InCloud/PointNetVLAD training pickle"),
+    database: Optional[Path] = typer.Option(None, help="*_evaluation_database.pickle"),
+    query: Optional[Path] = typer.Option(None, help="*_evaluation_query.pickle (multi-session)"),
+    force: bool = typer.Option(False, help="replace an existing artifact folder"),
+) -> None:
+    """Convert InCloud / PointNetVLAD pickles into clpr artifacts (paths re-rooted onto ROOT)."""
+    from clpr.data import layout as L
+    from clpr.data.artifacts import inputs_hash
+    from clpr.data.legacy_pickles import (read_eval_pickles, read_sequence_pickle,
+                                          read_training_pickle)
+    from clpr.data.prepare import write_prepared
+    from clpr.io.atomic import refuse_existing
+
+    families = {"oxford": L.OXFORD_THRESHOLDS, "mulran": L.MULRAN_THRESHOLDS,
+                "kitti": L.KITTI_THRESHOLDS}
+    if family not in families:
+        raise ClprError(f"unknown family '{family}'; valid: {', '.join(families)}")
+    if database is None:
+        raise ClprError("--database is required (the evaluation pickle)")
+    refuse_existing(out, force)
+    th = families[family]
+    ts = read_training_pickle(train, root, env, th) if train else None
+    es = (read_eval_pickles(database, query, root, env, th) if query
+          else read_sequence_pickle(database, root, env, th))
+    train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
+    eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
+    write_prepared(out, root, f"pickles:{family}", {env: (train_entry, eval_entry)}, force)
+    console.print(f"{out}: {len(ts) if ts else 0} training tuples, {es.num_queries()} queries")
+
+
+@app.command()
+def baseline(
+    prepared: Path = typer.Argument(..., help="artifact folder from clpr prepare"),
+    descriptor: str = typer.Option("ring_height", help="ring_height or random"),
+    root: Optional[Path] = typer.Option(None, help="dataset root [default: recorded one]"),
+) -> None:
+    """Recall of a training-free descriptor on every environment (the difficulty floor)."""
+    from clpr.eval.baselines import evaluate_baseline
+
+    rows = evaluate_baseline(prepared, descriptor, root)
+    table = Table(title=f"{descriptor} descriptor on {prepared}")
+    for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        table.add_row(r.env, r.style, f"{r.recall_at_1:.1f}", f"{r.recall_at_1pct:.1f}",
+                      str(r.num_queries), f"{r.database_size:.0f}")
+    console.print(table)
+
+
+def main() -> None:
+    try:
+        app()
+    except ClprError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Data: on-disk formats of the real benchmarks, prepared artifacts, shared preprocessing."""

@@ -1,0 +1,165 @@
+"""Readers for the InCloud / PointNetVLAD / MinkLoc3D pickles, converted to clpr's records.
+
+Those pickles reference ``datasets.oxford.TrainingTuple`` (a class of the InCloud tree) and hold
+absolute paths of the machine that made them. We remap the class with ``Unpickler.find_class`` and
+re-root each path onto the user's dataset root. Only plain containers, numpy arrays and that one
+class are allowed: anything else in the pickle is refused rather than executed.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path, PurePosixPath, PureWindowsPath
+
+import numpy as np
+
+from clpr.data.layout import Thresholds
+from clpr.data.records import EvalRun, EvalSet, Neighbours, TrainingSet
+from clpr.data.tuples import build_eval_set
+from clpr.data.pointnetvlad import RunScans
+from clpr.errors import ClprError
+
+
+class LegacyTrainingTuple:
+    """Stand-in for ``datasets.oxford.TrainingTuple``: accepts whatever state the pickle has."""
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+
+_ALLOWED = {
+    ("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
+    ("numpy._core.multiarray", "scalar"), ("collections", "OrderedDict"),
+    ("builtins", "set"), ("builtins", "frozenset"),
+}
+
+
+class _LegacyUnpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str):
+        if name == "TrainingTuple":  # datasets.oxford, misc.utils, ... across the forks
+            return LegacyTrainingTuple
+        if (module, name) in _ALLOWED:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"refusing to load {module}.{name}")
+
+
+def _unpickle(path: Path):
+    if not path.is_file():
+        raise ClprError(f"{path}: pickle not found")
+    try:
+        with path.open("rb") as handle:
+            return _LegacyUnpickler(handle).load()
+    except (pickle.UnpicklingError, EOFError, AttributeError, ValueError, ImportError) as exc:
+        raise ClprError(f"{path}: not a readable PointNetVLAD/InCloud pickle ({exc})") from None
+
+
+def reroot(path: str, root: Path, source: Path) -> str:
+    """Map a stored (often absolute, foreign) path to one relative to ``root`` that exists.
+
+    Tries the path as given, then ever shorter suffixes of it, so ``/home/x/data/oxford/r1/a.bin``
+    resolves to ``oxford/r1/a.bin`` under the user's root.
+    """
+    parts = (PureWindowsPath(path) if "\\" in path else PurePosixPath(path)).parts
+    parts = [p for p in parts if p not in ("/", "\\") and not p.endswith(":\\")]
+    for start in range(len(parts)):
+        rel = "/".join(parts[start:])
+        if (root / rel).is_file():
+            return rel
+    raise ClprError(f"{source}: scan path '{path}' not found under {root} (tried every suffix)")
+
+
+def _field(entry, name: str, source: Path, key):
+    value = entry.get(name) if isinstance(entry, dict) else getattr(entry, name, None)
+    if value is None:
+        raise ClprError(f"{source}: entry {key} has no '{name}' field")
+    return value
+
+
+def read_training_pickle(path: Path, root: Path, env: str, thresholds: Thresholds) -> TrainingSet:
+    """An InCloud ``TrainingTuple`` pickle or an original PointNetVLAD query dict."""
+    path = Path(path)
+    data = _unpickle(path)
+    if not isinstance(data, dict) or not data:
+        raise ClprError(f"{path}: expected a non-empty dict of training tuples")
+    keys = sorted(data)
+    if keys != list(range(len(keys))):
+        raise ClprError(f"{path}: training tuple keys are not 0..{len(keys) - 1}")
+    rel, stamps, positions, positives, non_negatives = [], [], [], [], []
+    for k in keys:
+        e = data[k]
+        file = _field(e, "rel_scan_filepath" if not isinstance(e, dict) else "query", path, k)
+        rel.append(reroot(str(file), root, path))
+        stamps.append(int(_timestamp(e, file)))
+        positions.append(_position(e, path, k))
+        positives.append(np.asarray(_field(e, "positives", path, k), dtype=np.int64))
+        non_negatives.append(_non_negatives(e, len(keys), k, path))
+    pos = np.asarray(positions, dtype=np.float64)
+    return TrainingSet(env, thresholds, rel, np.asarray(stamps, np.int64), pos,
+                       Neighbours.from_lists(positives), Neighbours.from_lists(non_negatives),
+                       np.zeros(len(rel), np.int64), ["all"])
+
+
+def _timestamp(entry, file) -> int:
+    value = entry.get("timestamp") if isinstance(entry, dict) else getattr(entry, "timestamp", None)
+    if value is not None:
+        return int(value)
+    stem = PurePosixPath(str(file).replace("\\", "/")).stem
+    return int(stem) if stem.isdigit() else 0
+
+
+def _position(entry, path: Path, key) -> list[float]:
+    if not isinstance(entry, dict):
+        return [float(x) for x in _field(entry, "position", path, key)]
+    return [float(_field(entry, "northing", path, key)), float(_field(entry, "easting", path, key))]
+
+
+def _non_negatives(entry, n: int, key: int, path: Path) -> np.ndarray:
+    if not isinstance(entry, dict):
+        return np.asarray(_field(entry, "non_negatives", path, key), dtype=np.int64)
+    # The original PointNetVLAD dicts store negatives; non-negatives are the complement (+ self).
+    negatives = np.asarray(_field(entry, "negatives", path, key), dtype=np.int64)
+    mask = np.ones(n, dtype=bool)
+    mask[negatives] = False
+    mask[key] = True
+    return np.flatnonzero(mask)
+
+
+def read_eval_pickles(database: Path, query: Path, root: Path, env: str,
+                      thresholds: Thresholds) -> EvalSet:
+    """PointNetVLAD multi-session ``*_evaluation_{database,query}.pickle`` pairs."""
+    db_runs, q_runs = _unpickle(Path(database)), _unpickle(Path(query))
+    if not isinstance(db_runs, list) or not isinstance(q_runs, list) or len(db_runs) != len(q_runs):
+        raise ClprError(f"{query}: expected a list of runs matching {database}")
+    runs, matches = [], {}
+    for k, (db, qs) in enumerate(zip(db_runs, q_runs)):
+        if [db[i]["query"] for i in sorted(db)] != [qs[i]["query"] for i in sorted(qs)]:
+            raise ClprError(f"{query}: run {k} lists other scans than the database pickle; "
+                            "separate query/database scans are not supported")
+        runs.append(_eval_run(f"run{k}", db, root, Path(database)))
+    for q, qs in enumerate(q_runs):
+        for d in range(len(db_runs)):
+            if d != q:
+                lists = [qs[i].get(d, []) for i in sorted(qs)]
+                matches[(q, d)] = Neighbours.from_lists(lists)
+    return EvalSet(env, "multi_session", thresholds, runs, matches)
+
+
+def read_sequence_pickle(path: Path, root: Path, env: str, thresholds: Thresholds) -> EvalSet:
+    """A MulRan/KITTI chronological ``*_evaluation_database.pickle`` (single-session)."""
+    seq = _unpickle(Path(path))
+    if not isinstance(seq, dict) or not seq:
+        raise ClprError(f"{path}: expected a non-empty dict of scans")
+    run = _eval_run(Path(path).stem, seq, root, Path(path))
+    scans = RunScans(run.name, run.rel_paths, run.timestamps, run.positions)
+    return build_eval_set(env, "single_session", [scans], thresholds)
+
+
+def _eval_run(name: str, entries: dict, root: Path, source: Path) -> EvalRun:
+    keys = sorted(entries)
+    rel = [reroot(str(entries[i]["query"]), root, source) for i in keys]
+    pos = np.array([[float(entries[i]["northing"]), float(entries[i]["easting"])] for i in keys])
+    # MulRan pickles store seconds; clpr keeps microseconds as Oxford's file names do.
+    stamps = [int(round(float(entries[i]["timestamp"]) * 1e6)) if "timestamp" in entries[i]
+              else _timestamp({}, entries[i]["query"]) for i in keys]
+    return EvalRun(name, rel, np.asarray(stamps, np.int64), pos.reshape(-1, 2))

@@ -1,0 +1,1 @@
+"""Evaluation: pure metric functions (retrieval, continual) and the runner that feeds them."""

@@ -1,0 +1,37 @@
+"""Training-free baselines over a prepared folder (reads artifacts and scans)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from clpr.data.artifacts import load_eval_set
+from clpr.data.prepare import INDEX_FILE
+from clpr.errors import ClprError
+from clpr.eval.handcrafted import random_descriptors, ring_height
+from clpr.eval.runner import EnvironmentResult, evaluate_environment
+
+DESCRIPTORS = {
+    "ring_height": ring_height,
+    "random": lambda clouds: random_descriptors(len(clouds), seed=hash(clouds.tobytes()) % 2**32),
+}
+
+
+def read_index(prepared: Path) -> dict:
+    path = Path(prepared) / INDEX_FILE
+    if not path.is_file():
+        raise ClprError(f"{path}: not found; is {prepared} a clpr prepare output?")
+    return json.loads(path.read_text())
+
+
+def evaluate_baseline(prepared: Path, descriptor: str,
+                      root: Path | None = None) -> list[EnvironmentResult]:
+    if descriptor not in DESCRIPTORS:
+        raise ClprError(f"unknown descriptor '{descriptor}'; valid: {', '.join(DESCRIPTORS)}")
+    index = read_index(prepared)
+    root = Path(root or index["root"])
+    results = []
+    for env, entry in index["environments"].items():
+        es = load_eval_set(Path(prepared) / entry["eval"], root)
+        results.append(evaluate_environment(es, root, DESCRIPTORS[descriptor]))
+    return results

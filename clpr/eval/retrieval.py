@@ -1,0 +1,119 @@
+"""Place-recognition retrieval metrics as pure functions of descriptors and ground truth.
+
+* Multi-session (PointNetVLAD / MinkLoc3D / InCloud ``eval_multisession``): for every ordered pair
+  (database run d, query run q), q != d, exact kNN, Recall@1..@K and Recall@1%, then the
+  unweighted mean over pairs.
+* Single-session revisits (MulRan / KITTI, InCloud ``eval_singlesession``, LoGG3D-Net
+  ``eval_sequence``): chronological queries, database = scans at least ``time_window`` older,
+  counted only when a true revisit exists; top-1 correct within the radius.
+All values are percentages (InCloud mixes fractions and percents; clpr never does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import faiss
+import numpy as np
+
+from clpr.data.records import Neighbours
+
+
+def knn(database: np.ndarray, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact Euclidean kNN (faiss ``IndexFlatL2``): (distances, indices), each (Q, k)."""
+    database = np.ascontiguousarray(database, dtype=np.float32)
+    queries = np.ascontiguousarray(queries, dtype=np.float32)
+    index = faiss.IndexFlatL2(database.shape[1])
+    index.add(database)
+    sq, idx = index.search(queries, min(k, len(database)))
+    return np.sqrt(np.maximum(sq, 0.0)), idx
+
+
+@dataclass(frozen=True)
+class PairRecall:
+    recall_at_k: np.ndarray  # (K,) percent, cumulative
+    recall_at_1pct: float  # percent
+    num_queries: int  # queries with at least one true match
+
+
+def pair_recall(database: np.ndarray, queries: np.ndarray, truth: Neighbours,
+                num_neighbours: int = 25) -> PairRecall | None:
+    """Recall of one (database run, query run) pair; None when no query has a true match."""
+    evaluated = np.flatnonzero(truth.counts() > 0)
+    if len(evaluated) == 0:
+        return None
+    k = min(num_neighbours, len(database))
+    one_percent = max(int(round(len(database) / 100.0)), 1)
+    _, idx = knn(database, queries[evaluated], max(k, one_percent))
+    first_hit = np.full(len(evaluated), -1)
+    hit_1pct = np.zeros(len(evaluated), bool)
+    for row, q in enumerate(evaluated):
+        correct = np.isin(idx[row], truth[q])
+        ranks = np.flatnonzero(correct[:k])
+        first_hit[row] = ranks[0] if len(ranks) else -1
+        hit_1pct[row] = correct[:one_percent].any()
+    counts = np.bincount(first_hit[first_hit >= 0], minlength=num_neighbours)[:num_neighbours]
+    recall = np.cumsum(counts) / len(evaluated) * 100.0
+    return PairRecall(recall, float(hit_1pct.mean() * 100.0), len(evaluated))
+
+
+@dataclass(frozen=True)
+class MultiSessionRecall:
+    recall_at_k: np.ndarray  # (K,) percent, mean over pairs
+    recall_at_1pct: float
+    num_pairs: int
+    num_queries: int
+
+    @property
+    def recall_at_1(self) -> float:
+        return float(self.recall_at_k[0])
+
+
+def multi_session_recall(embeddings: list[np.ndarray], matches: dict[tuple[int, int], Neighbours],
+                         num_neighbours: int = 25) -> MultiSessionRecall:
+    """``embeddings[r]`` (N_r, D) per run; ``matches[(q, d)]`` true database indices per query."""
+    pairs = []
+    for (q, d), truth in sorted(matches.items()):
+        if q != d:
+            result = pair_recall(embeddings[d], embeddings[q], truth, num_neighbours)
+            if result is not None:
+                pairs.append(result)
+    if not pairs:
+        raise ValueError("no (database, query) pair has a query with a true match")
+    return MultiSessionRecall(np.mean([p.recall_at_k for p in pairs], axis=0),
+                              float(np.mean([p.recall_at_1pct for p in pairs])), len(pairs),
+                              sum(p.num_queries for p in pairs))
+
+
+@dataclass(frozen=True)
+class RevisitRecall:
+    recall_at_1: float  # percent of revisit queries whose top-1 is within the radius
+    num_revisits: int
+    num_correct: int
+
+
+def revisit_recall(embeddings: np.ndarray, positions: np.ndarray, timestamps_s: np.ndarray,
+                   radius_m: float, time_window_s: float, chunk: int = 1024) -> RevisitRecall:
+    """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s)."""
+    order = np.argsort(timestamps_s, kind="stable")
+    emb = np.asarray(embeddings, np.float64)[order]
+    pos, t = np.asarray(positions, np.float64)[order], np.asarray(timestamps_s, np.float64)[order]
+    # Scans [0, n_candidates[q]) are at least time_window older than query q.
+    n_candidates = np.searchsorted(t, t - time_window_s, side="right")
+    revisits = correct = 0
+    sq_norm = (emb ** 2).sum(axis=1)
+    for start in range(0, len(emb), chunk):
+        q = np.arange(start, min(start + chunk, len(emb)))
+        q = q[n_candidates[q] > 0]
+        if len(q) == 0:
+            continue
+        width = int(n_candidates[q].max())
+        valid = np.arange(width)[None, :] < n_candidates[q][:, None]
+        geo = np.linalg.norm(pos[q][:, None, :] - pos[None, :width, :], axis=2)
+        is_revisit = (np.where(valid, geo, np.inf) < radius_m).any(axis=1)
+        feat = sq_norm[q][:, None] + sq_norm[None, :width] - 2.0 * emb[q] @ emb[:width].T
+        top1 = np.argmin(np.where(valid, feat, np.inf), axis=1)
+        revisits += int(is_revisit.sum())
+        correct += int((is_revisit & (geo[np.arange(len(q)), top1] < radius_m)).sum())
+    recall = 100.0 * correct / revisits if revisits else float("nan")
+    return RevisitRecall(recall, revisits, correct)

@@ -1,0 +1,67 @@
+"""Runs a descriptor function over an environment's evaluation set (this module reads scans)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from clpr.data import pointnetvlad as pnv
+from clpr.data.records import EvalSet
+from clpr.eval.retrieval import multi_session_recall, revisit_recall
+
+Describe = Callable[[np.ndarray], np.ndarray]  # (B, 4096, 3) float32 -> (B, D)
+
+
+@dataclass(frozen=True)
+class EnvironmentResult:
+    env: str
+    style: str
+    recall_at_1: float  # percent
+    recall_at_1pct: float  # percent (NaN for single-session)
+    num_queries: int
+    database_size: float  # mean database size per evaluation (places)
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def load_clouds(root: Path, rel_paths: list[str]) -> np.ndarray:
+    return np.stack([pnv.read_cloud(root / rel) for rel in rel_paths])
+
+
+def describe_runs(eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64) -> list:
+    out = []
+    for run in eval_set.runs:
+        parts = [describe(load_clouds(root, run.rel_paths[i:i + batch]))
+                 for i in range(0, len(run), batch)]
+        out.append(np.concatenate(parts).astype(np.float32))
+    return out
+
+
+def evaluate_environment(eval_set: EvalSet, root: Path, describe: Describe,
+                         batch: int = 64) -> EnvironmentResult:
+    embeddings = describe_runs(eval_set, root, describe, batch)
+    return score_environment(eval_set, embeddings)
+
+
+def score_environment(eval_set: EvalSet, embeddings: list[np.ndarray]) -> EnvironmentResult:
+    """Metrics of precomputed per-run descriptors (pure)."""
+    th = eval_set.thresholds
+    if eval_set.style == "multi_session":
+        r = multi_session_recall(embeddings, eval_set.matches)
+        db = float(np.mean([len(run) for run in eval_set.runs]))
+        return EnvironmentResult(eval_set.env, eval_set.style, r.recall_at_1, r.recall_at_1pct,
+                                 r.num_queries, db)
+    results = [revisit_recall(e, run.positions, run.timestamps / 1e6, th.test_m,
+                              th.time_window_s or 0.0) for e, run in zip(embeddings, eval_set.runs)]
+    results = [r for r in results if r.num_revisits > 0]
+    if not results:
+        raise ValueError(f"environment '{eval_set.env}': no query has a true revisit")
+    # MulRan convention: environment value = mean over its sequences (InCloud: 02 and 03).
+    recall = float(np.mean([r.recall_at_1 for r in results]))
+    db = float(np.mean([len(run) for run in eval_set.runs]) / 2)
+    return EnvironmentResult(eval_set.env, eval_set.style, recall, float("nan"),
+                             sum(r.num_revisits for r in results), db)

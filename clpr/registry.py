@@ -1,0 +1,56 @@
+"""Names users type, mapped to factories: backbones, methods, datasets, protocols.
+
+A plain dict per kind plus a decorator. Modules register themselves on import; ``load_all``
+imports every module of the registering packages (pkgutil), so adding a component never means
+editing a list in a second file. An import error there is raised, not swallowed.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from typing import Callable
+
+from clpr.errors import ClprError
+
+KINDS = ("backbones", "methods", "datasets", "protocols")
+_REGISTRY: dict[str, dict[str, object]] = {kind: {} for kind in KINDS}
+# Packages whose modules register components; those not written yet are simply absent.
+_PACKAGES = {"backbones": "clpr.models.backbones", "methods": "clpr.methods",
+             "datasets": "clpr.datasets", "protocols": "clpr.protocols"}
+
+
+def register(kind: str, name: str) -> Callable:
+    def decorator(obj):
+        table = _REGISTRY[kind]
+        if name in table and table[name] is not obj:
+            raise RuntimeError(f"{kind[:-1]} '{name}' registered twice")
+        table[name] = obj
+        return obj
+    return decorator
+
+
+def load_all() -> None:
+    for package in _PACKAGES.values():
+        try:
+            pkg = importlib.import_module(package)
+        except ModuleNotFoundError as exc:
+            if exc.name and package.startswith(exc.name):  # package not written yet
+                continue
+            raise
+        for info in pkgutil.iter_modules(pkg.__path__):
+            importlib.import_module(f"{package}.{info.name}")
+
+
+def names(kind: str) -> list[str]:
+    load_all()
+    return sorted(_REGISTRY[kind])
+
+
+def get(kind: str, name: str):
+    load_all()
+    table = _REGISTRY[kind]
+    if name not in table:
+        valid = ", ".join(sorted(table)) or "(none registered)"
+        raise ClprError(f"unknown {kind[:-1]} '{name}'; valid: {valid}")
+    return table[name]
