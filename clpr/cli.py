@@ -77,15 +77,19 @@ def prepare(
     out: Optional[Path] = typer.Option(None, help="artifact folder [default: ROOT-prepared]"),
     env: Optional[list[str]] = typer.Option(None, help="only these environments"),
     force: bool = typer.Option(False, help="replace an existing artifact folder"),
+    reuse: bool = typer.Option(False, help="keep an existing folder whose artifacts are fresh"),
 ) -> None:
     """Build training tuples and evaluation sets.  Example: clpr prepare synth data/synth-tiny"""
     from clpr import registry
-    from clpr.data.prepare import write_prepared
+    from clpr.data.prepare import is_fresh, write_prepared
     from clpr.io.atomic import refuse_existing
 
     preparer = registry.get("datasets", dataset)
     out = out or root.with_name(root.name + "-prepared")
-    refuse_existing(out, force)
+    if reuse and out.exists() and is_fresh(out, root):
+        console.print(f"{out}: artifacts are up to date with {root}; reusing them")
+        return
+    refuse_existing(out, force or reuse)
     results = preparer(root, list(env) if env else None)
     write_prepared(out, root, dataset, results, force)
     table = Table(title=f"clpr prepare {dataset} {root} -> {out}")

@@ -4,13 +4,15 @@ temporary name and appears only when complete."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict
 from pathlib import Path
 
 from clpr.data import pointnetvlad as pnv
-from clpr.data.artifacts import inputs_hash, save_eval_set, save_training_set
+from clpr.data.artifacts import (inputs_hash, load_eval_set, load_training_set, save_eval_set,
+                                 save_training_set)
 from clpr.data.layout import EnvironmentLayout
-from clpr.data.records import EvalSet, TrainingSet
+from clpr.errors import ClprError
 from clpr.data.tuples import build_eval_set, build_training_set
 from clpr.io.atomic import staging_dir, write_json
 
@@ -57,6 +59,17 @@ def write_prepared(out: Path, root: Path, dataset: str, results: dict, force: bo
     return out
 
 
-def summary(train: TrainingSet | None, es: EvalSet) -> dict:
-    return {"train_scans": len(train) if train else 0,
-            "eval_runs": len(es.runs), "eval_queries": es.num_queries()}
+def is_fresh(out: Path, root: Path) -> bool:
+    """True when every artifact in ``out`` loads and matches the current inputs under ``root``."""
+    index_path = Path(out) / INDEX_FILE
+    try:
+        index = json.loads(index_path.read_text())
+        if Path(index["root"]) != Path(root).resolve():
+            return False
+        for entry in index["environments"].values():
+            if "train" in entry:
+                load_training_set(Path(out) / entry["train"], root)
+            load_eval_set(Path(out) / entry["eval"], root)
+    except (OSError, KeyError, json.JSONDecodeError, ClprError):
+        return False
+    return True

@@ -105,17 +105,35 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
 
 def downsample_to(points: np.ndarray, n: int, rng: np.random.Generator, voxel_start: float,
                   growth: float) -> np.ndarray:
-    """Voxel-downsample with a growing voxel until <= n points, then pad with random duplicates."""
-    voxel, reduced = voxel_start, voxel_downsample(points, voxel_start)
-    while len(reduced) > n:
-        # Surfaces dominate, so the count falls roughly as voxel^-2: jump most of the way, then
-        # creep up by `growth` so we stop just under n rather than far below it.
-        voxel *= max(growth, 0.97 * (len(reduced) / n) ** 0.5)
-        reduced = voxel_downsample(points, voxel)
+    """Voxel-downsample with the smallest voxel (>= ``voxel_start``) giving <= n points, then pad
+    with random duplicates to exactly n (InCloud's MulRan recipe)."""
+    reduced = voxel_downsample(points, voxel_start)
+    if len(reduced) > n:
+        reduced = _search_voxel(points, n, voxel_start, len(reduced), growth)
     if len(reduced) < n:
         extra = reduced[rng.integers(0, len(reduced), size=n - len(reduced))]
         reduced = np.concatenate([reduced, extra])
     return reduced
+
+
+def _search_voxel(points: np.ndarray, n: int, too_small: float, count: int,
+                  growth: float) -> np.ndarray:
+    # InCloud steps the voxel by +0.01 m until <= n points (dozens of passes). We bracket it
+    # with geometric jumps (a surface's count falls ~ voxel^-2), then bisect until the result is
+    # within 3 % of n or the bracket is within ``growth``: the same answer in ~6 passes.
+    big = too_small * max(growth, (count / n) ** 0.5)
+    best = voxel_downsample(points, big)
+    while len(best) > n:
+        too_small, big = big, big * max(growth, (len(best) / n) ** 0.5)
+        best = voxel_downsample(points, big)
+    while len(best) < 0.97 * n and big / too_small > growth:
+        mid = (too_small * big) ** 0.5
+        candidate = voxel_downsample(points, mid)
+        if len(candidate) > n:
+            too_small = mid
+        else:
+            big, best = mid, candidate
+    return best
 
 
 def normalise(points: np.ndarray, mode: str) -> np.ndarray:

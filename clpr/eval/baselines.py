@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zlib
 from pathlib import Path
 
 from clpr.data.artifacts import load_eval_set
@@ -13,7 +14,8 @@ from clpr.eval.runner import EnvironmentResult, evaluate_environment
 
 DESCRIPTORS = {
     "ring_height": ring_height,
-    "random": lambda clouds: random_descriptors(len(clouds), seed=hash(clouds.tobytes()) % 2**32),
+    # Seeded by the batch's bytes (crc32, stable across processes) so reruns agree.
+    "random": lambda clouds: random_descriptors(len(clouds), seed=zlib.crc32(clouds.tobytes())),
 }
 
 

@@ -26,6 +26,7 @@ from clpr.io.atomic import staging_dir, write_json
 from clpr.synth.environments import ENVIRONMENTS, EnvironmentSpec, get_environment
 from clpr.synth.plan import TEST, TRAIN, ScanJob, plan_environment
 from clpr.synth.presets import Preset, get_preset
+from clpr.synth.preview import render_environment
 from clpr.synth.primitives import World
 from clpr.synth.sensors import simulate, to_local
 from clpr.synth.variation import Lane, draw_lane, run_world
@@ -146,6 +147,8 @@ def generate(out: Path, preset_name: str, seed: int = 0, envs: list[str] | None 
         for name, (ctx, js, segments) in built.items():
             write_json(tmp / name / LAYOUT_FILE, _layout(ctx.spec, js, segments, ctx.base).to_json())
         manifest["scans"] = {name: len(js) for name, (_, js, _) in built.items()}
+        for name in built:
+            render_environment(tmp, name, tmp / "previews" / f"{name}.png")
         write_json(tmp / MANIFEST, manifest)
     return manifest
 

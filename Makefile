@@ -1,0 +1,37 @@
+# Quick start: `make demo` (the main job on the embedded benchmark) and `make test`.
+# Each target creates or refreshes the virtual environment it needs.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DATA ?= data
+PRESET ?= small
+
+.PHONY: install demo test bench lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/clpr synth --preset $(PRESET) --out $(DATA)/synth-$(PRESET)
+	$(BIN)/clpr prepare synth $(DATA)/synth-$(PRESET) --out $(DATA)/synth-$(PRESET)-prepared --reuse
+	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor random
+	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor ring_height
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/synth_speed.py
+	$(BIN)/python benchmarks/synth_difficulty.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check clpr tests benchmarks
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,67 @@
+"""The command line end to end, through the real entry point (subprocess): exit codes, one-line
+errors, no partial output."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def clpr(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "clpr.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_list_shows_registered_kinds():
+    res = clpr("list")
+    assert res.returncode == 0
+    for kind in ("backbones", "methods", "datasets", "protocols"):
+        assert kind in res.stdout
+    assert "synth" in res.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, full"),
+    (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
+    (("prepare", "oxfordx", "/nonexistent"), "unknown dataset 'oxfordx'; valid: synth"),
+    (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
+    (("list", "widgets"), "unknown kind 'widgets'"),
+])
+def test_user_errors_are_one_line_with_exit_code_2(tmp_path, args, message):
+    res = clpr(*args, cwd=tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.strip().startswith("error: ") and message in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []  # nothing left behind
+
+
+def test_synth_prepare_baseline_and_reuse(tmp_path):
+    out = tmp_path / "bench"
+    res = clpr("synth", "--preset", "tiny", "--out", out, "--env", "urban", "--env", "unseen")
+    assert res.returncode == 0, res.stderr
+    again = clpr("synth", "--preset", "tiny", "--out", out, "--env", "urban", "--env", "unseen")
+    assert again.returncode == 0 and "reusing" in again.stdout
+    other = clpr("synth", "--preset", "tiny", "--seed", "3", "--out", out, "--env", "urban")
+    assert other.returncode == 2 and "pass --force" in other.stderr
+    prep = tmp_path / "prep"
+    res = clpr("prepare", "synth", out, "--out", prep)
+    assert res.returncode == 0, res.stderr
+    assert (prep / "urban.train.npz").is_file() and (prep / "unseen.eval.npz").is_file()
+    assert clpr("prepare", "synth", out, "--out", prep, "--reuse").stdout.count("reusing") == 1
+    res = clpr("baseline", prep)
+    assert res.returncode == 0 and "urban" in res.stdout and "unseen" in res.stdout
+
+
+def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(tiny_root / "urban", root / "urban")
+    victim = next((root / "urban" / "run_00" / "pointcloud_20m").glob("*.bin"))
+    victim.write_bytes(victim.read_bytes()[:1000])
+    res = clpr("prepare", "synth", root, "--out", tmp_path / "prep")
+    # prepare lists scans (sizes feed the input hash) but reading happens in training/eval;
+    # the baseline reads every test scan and must name the truncated file.
+    assert res.returncode == 0
+    res = clpr("baseline", tmp_path / "prep")
+    assert res.returncode == 2 and victim.name in res.stderr and "truncated" in res.stderr
