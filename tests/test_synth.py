@@ -109,3 +109,24 @@ def test_existing_output_is_never_overwritten(tmp_path):
         generate(out, "tiny", envs=["unseen"], progress=False)
     assert (out / "notes.txt").read_text() == "precious"
     assert [p.name for p in tmp_path.iterdir()] == ["mine"]  # no partial folder left
+
+
+def test_full_preset_is_large_enough_to_separate_methods():
+    """>= 300 database places and >= 300 queries per environment (binomial SE < 3 points)."""
+    from clpr.synth.plan import in_segments  # noqa: F401  (plan only: no scan is simulated)
+
+    preset = get_preset("full")
+    for name, spec in ENVIRONMENTS.items():
+        _, jobs, _ = build_environment(spec, preset, 0)
+        test = [j for j in jobs if j.split == TEST]
+        per_run = {}
+        for j in test:
+            per_run.setdefault(j.run, []).append(j)
+        if spec.eval_style == "multi_session":
+            assert min(len(v) for v in per_run.values()) >= 300, name
+        else:
+            length = preset.route_m[name]
+            for run_jobs in per_run.values():
+                first_lap = sum(j.s < length for j in run_jobs)
+                assert first_lap >= 300 and len(run_jobs) - first_lap >= 300, name
+        assert any(j.split == TRAIN for j in jobs) == spec.trainable

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 import clpr
@@ -93,6 +94,9 @@ _WORKER: dict = {}
 
 
 def _init_worker(contexts: dict, seed: int) -> None:
+    # The caster's matrices are small: BLAS threads only contend with the other workers
+    # (measured: 26 -> 56 scans/s with 2 workers on 2 cores).
+    threadpool_limits(1)
     _WORKER.update(contexts=contexts, seed=seed)
 
 
@@ -157,8 +161,10 @@ def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> d
     rows: dict[tuple[str, str, str], list] = {}
     bar = tqdm(total=len(jobs), desc=f"synth {label}", unit="scan", disable=not progress,
                dynamic_ncols=True, mininterval=0.5)
+    limiter = None
     if workers == 1:
-        _init_worker(contexts, seed)
+        limiter = threadpool_limits(1)
+        _WORKER.update(contexts=contexts, seed=seed)
         results = map(_work, jobs)
         pool = None
     else:
@@ -179,6 +185,8 @@ def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> d
         bar.close()
         if pool is not None:
             pool.terminate()
+        if limiter is not None:
+            limiter.restore_original_limits()
     return rows
 
 

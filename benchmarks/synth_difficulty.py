@@ -1,0 +1,44 @@
+"""Is the synthetic benchmark a real problem? Recall@1 of chance and of a handcrafted descriptor.
+
+Usage: python benchmarks/synth_difficulty.py [--preset small]
+Generates (or reuses) data/synth-PRESET, prepares it, and prints a Markdown table per
+environment: random descriptors (chance), and the ring-height descriptor (training-free).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from clpr.eval.baselines import evaluate_baseline
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--preset", default="small")
+    parser.add_argument("--data", default="data")
+    args = parser.parse_args()
+    root = Path(args.data) / f"synth-{args.preset}"
+    prepared = Path(args.data) / f"synth-{args.preset}-prepared"
+    clpr = [sys.executable, "-m", "clpr.cli"]
+    subprocess.run([*clpr, "synth", "--preset", args.preset, "--out", root], check=True)
+    subprocess.run([*clpr, "prepare", "synth", root, "--out", prepared, "--reuse"], check=True)
+    rows = {}
+    for descriptor in ("random", "ring_height"):
+        start = time.perf_counter()
+        rows[descriptor] = {r.env: r for r in evaluate_baseline(prepared, descriptor)}
+        print(f"{descriptor}: {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    print(f"| environment | style | database places | queries | random R@1 | ring-height R@1 "
+          f"| ring-height R@1% |\n|---|---|---|---|---|---|---|")
+    for env, r in rows["ring_height"].items():
+        chance = rows["random"][env]
+        one_pct = "–" if r.style != "multi_session" else f"{r.recall_at_1pct:.1f}"
+        print(f"| {env} | {r.style} | {r.database_size:.0f} | {r.num_queries} | "
+              f"{chance.recall_at_1:.1f} | {r.recall_at_1:.1f} | {one_pct} |")
+
+
+if __name__ == "__main__":
+    main()
