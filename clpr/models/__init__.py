@@ -1,0 +1,1 @@
+"""Models: backbones (one file each, registered by name), heads, and the sparse-conv layers."""

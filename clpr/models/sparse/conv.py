@@ -1,0 +1,104 @@
+"""Sparse convolutions: gather -> matmul -> scatter per kernel offset, with a custom backward.
+
+The backward recomputes the gathers instead of saving them, so memory is that of the features,
+not kernel-volume times larger (plain autograd over ``index_select`` would keep every gather).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from clpr.models.sparse.coords import KernelMap, SparseTensor
+
+
+class _GatherMatmulScatter(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, feats: torch.Tensor, weight: torch.Tensor, kmap: KernelMap) -> torch.Tensor:
+        out = feats.new_zeros(kmap.num_out, weight.shape[2])
+        for k, (in_idx, out_idx) in enumerate(kmap.pairs):
+            if in_idx is None:  # identity offset (submanifold centre): one dense matmul
+                out.add_(feats @ weight[k])
+            elif len(in_idx):
+                out.index_add_(0, out_idx, feats.index_select(0, in_idx) @ weight[k])
+        ctx.save_for_backward(feats, weight)
+        ctx.kmap = kmap
+        return out
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor):
+        feats, weight = ctx.saved_tensors
+        grad_feats = torch.zeros_like(feats) if ctx.needs_input_grad[0] else None
+        grad_weight = torch.zeros_like(weight)
+        grad_out = grad_out.contiguous()
+        for k, (in_idx, out_idx) in enumerate(ctx.kmap.pairs):
+            if in_idx is None:
+                grad_weight[k] = feats.T @ grad_out
+                if grad_feats is not None:
+                    grad_feats.add_(grad_out @ weight[k].T)
+            elif len(in_idx):
+                g = grad_out.index_select(0, out_idx)
+                grad_weight[k] = feats.index_select(0, in_idx).T @ g
+                if grad_feats is not None:
+                    grad_feats.index_add_(0, in_idx, g @ weight[k].T)
+        return grad_feats, grad_weight, None
+
+
+def sparse_conv(feats: torch.Tensor, weight: torch.Tensor, kmap: KernelMap) -> torch.Tensor:
+    return _GatherMatmulScatter.apply(feats, weight, kmap)
+
+
+class SparseConv3d(nn.Module):
+    """Submanifold conv (stride 1, odd kernel: output on the input's coordinates) or the strided
+    k=2, s=2 down-sampling conv of MinkLoc3D / SPVCNN. Weight: (kernel volume, C_in, C_out),
+    offset index ((dx * k) + dy) * k + dz, i.e. ``conv3d.weight.permute(2, 3, 4, 1, 0)``."""
+
+    def __init__(self, in_channels: int, out_channels: int, kernel_size: int = 3,
+                 stride: int = 1, bias: bool = False) -> None:
+        super().__init__()
+        if stride == 1 and kernel_size % 2 == 0:
+            raise ValueError("submanifold convolution needs an odd kernel size")
+        if stride != 1 and (stride, kernel_size) != (2, 2):
+            raise ValueError("strided sparse convolution supports kernel_size=2, stride=2")
+        self.kernel_size, self.stride = kernel_size, stride
+        self.weight = nn.Parameter(torch.empty(kernel_size ** 3, in_channels, out_channels))
+        self.bias = nn.Parameter(torch.zeros(out_channels)) if bias else None
+        bound = 1.0 / math.sqrt(in_channels * kernel_size ** 3)  # as nn.Conv3d's default scale
+        nn.init.uniform_(self.weight, -bound * math.sqrt(3), bound * math.sqrt(3))
+
+    def forward(self, x: SparseTensor) -> SparseTensor:
+        if self.stride == 1:
+            kmap, stride = x.ctx.kernel_map(x.stride, self.kernel_size), x.stride
+        else:
+            kmap, stride = x.ctx.strided_map(x.stride), 2 * x.stride
+        out = sparse_conv(x.feats, self.weight, kmap)
+        if self.bias is not None:
+            out = out + self.bias
+        return SparseTensor(out, stride, x.ctx)
+
+    def extra_repr(self) -> str:
+        return (f"{self.weight.shape[1]}, {self.weight.shape[2]}, kernel_size={self.kernel_size}, "
+                f"stride={self.stride}")
+
+
+class SparseConvTranspose3d(nn.Module):
+    """k=2, s=2 transposed conv onto the existing finer coordinates (MinkowskiEngine semantics).
+    Weight (8, C_in, C_out) = ``conv_transpose3d.weight.permute(2, 3, 4, 0, 1)``."""
+
+    def __init__(self, in_channels: int, out_channels: int, bias: bool = False) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(8, in_channels, out_channels))
+        self.bias = nn.Parameter(torch.zeros(out_channels)) if bias else None
+        bound = 1.0 / math.sqrt(in_channels * 8)
+        nn.init.uniform_(self.weight, -bound * math.sqrt(3), bound * math.sqrt(3))
+
+    def forward(self, x: SparseTensor) -> SparseTensor:
+        if x.stride % 2:
+            raise ValueError(f"cannot up-sample a tensor at stride {x.stride}")
+        fine = x.stride // 2
+        out = sparse_conv(x.feats, self.weight, x.ctx.transposed_map(fine))
+        if self.bias is not None:
+            out = out + self.bias
+        return SparseTensor(out, fine, x.ctx)
