@@ -20,6 +20,8 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--preset", default="small")
     parser.add_argument("--data", default="data")
+    parser.add_argument("--untrained", nargs="*", default=["minkloc3d", "pointnetvlad"],
+                        help="backbones whose randomly initialised network is also scored")
     args = parser.parse_args()
     root = Path(args.data) / f"synth-{args.preset}"
     prepared = Path(args.data) / f"synth-{args.preset}-prepared"
@@ -27,17 +29,18 @@ def main() -> None:
     subprocess.run([*clpr, "synth", "--preset", args.preset, "--out", root], check=True)
     subprocess.run([*clpr, "prepare", "synth", root, "--out", prepared, "--reuse"], check=True)
     rows = {}
-    for descriptor in ("random", "ring_height"):
+    descriptors = ["random", "ring_height"] + [f"untrained:{b}" for b in args.untrained]
+    for descriptor in descriptors:
         start = time.perf_counter()
         rows[descriptor] = {r.env: r for r in evaluate_baseline(prepared, descriptor)}
         print(f"{descriptor}: {time.perf_counter() - start:.1f} s", file=sys.stderr)
-    print(f"| environment | style | database places | queries | random R@1 | ring-height R@1 "
-          f"| ring-height R@1% |\n|---|---|---|---|---|---|---|")
+    extra = "".join(f" untrained {b} R@1 |" for b in args.untrained)
+    print(f"| environment | style | database places | queries | random R@1 | ring-height R@1 |"
+          f"{extra}\n|" + "---|" * (6 + len(args.untrained)))
     for env, r in rows["ring_height"].items():
-        chance = rows["random"][env]
-        one_pct = "–" if r.style != "multi_session" else f"{r.recall_at_1pct:.1f}"
+        cells = "".join(f" {rows[f'untrained:{b}'][env].recall_at_1:.1f} |" for b in args.untrained)
         print(f"| {env} | {r.style} | {r.database_size:.0f} | {r.num_queries} | "
-              f"{chance.recall_at_1:.1f} | {r.recall_at_1:.1f} | {one_pct} |")
+              f"{rows['random'][env].recall_at_1:.1f} | {r.recall_at_1:.1f} |{cells}")
 
 
 if __name__ == "__main__":

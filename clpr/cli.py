@@ -139,7 +139,8 @@ def import_pickles(
 @app.command()
 def baseline(
     prepared: Path = typer.Argument(..., help="artifact folder from clpr prepare"),
-    descriptor: str = typer.Option("ring_height", help="ring_height or random"),
+    descriptor: str = typer.Option("ring_height", help="ring_height, random or "
+                                   "untrained:<backbone> (a randomly initialised network)"),
     root: Optional[Path] = typer.Option(None, help="dataset root [default: recorded one]"),
 ) -> None:
     """Recall of a training-free descriptor on every environment (the difficulty floor)."""

@@ -19,6 +19,35 @@ DESCRIPTORS = {
 }
 
 
+def untrained_network(backbone: str, seed: int = 0, batch: int = 16):
+    """Descriptors of a randomly initialised backbone (eval mode): the floor a trained model
+    must clear, next to chance and the handcrafted descriptor."""
+    import torch
+
+    from clpr.models.build import build_backbone
+
+    torch.manual_seed(seed)
+    model = build_backbone(backbone).eval()
+
+    def describe(clouds):
+        with torch.no_grad():
+            return model(torch.from_numpy(clouds)).embedding.numpy()
+    return describe
+
+
+def get_descriptor(name: str):
+    if name.startswith("untrained:"):
+        from clpr import registry
+
+        backbone = name.split(":", 1)[1]
+        registry.get("backbones", backbone)  # a clear error for an unknown name
+        return untrained_network(backbone)
+    if name not in DESCRIPTORS:
+        raise ClprError(f"unknown descriptor '{name}'; valid: {', '.join(DESCRIPTORS)}, "
+                        "untrained:<backbone>")
+    return DESCRIPTORS[name]
+
+
 def read_index(prepared: Path) -> dict:
     path = Path(prepared) / INDEX_FILE
     if not path.is_file():
@@ -28,12 +57,11 @@ def read_index(prepared: Path) -> dict:
 
 def evaluate_baseline(prepared: Path, descriptor: str,
                       root: Path | None = None) -> list[EnvironmentResult]:
-    if descriptor not in DESCRIPTORS:
-        raise ClprError(f"unknown descriptor '{descriptor}'; valid: {', '.join(DESCRIPTORS)}")
+    describe = get_descriptor(descriptor)
     index = read_index(prepared)
     root = Path(root or index["root"])
     results = []
     for env, entry in index["environments"].items():
         es = load_eval_set(Path(prepared) / entry["eval"], root)
-        results.append(evaluate_environment(es, root, DESCRIPTORS[descriptor]))
+        results.append(evaluate_environment(es, root, describe, batch=16))
     return results

@@ -18,12 +18,36 @@ from clpr.registry import register
 def _mlp(sizes: list[int], bn: bool, last_relu: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
-        layers.append(nn.Linear(a, b))
+        layers.append(nn.Linear(a, b, bias=not bn))  # BN's shift makes a bias redundant
         if bn:
             layers.append(nn.BatchNorm1d(b))
         if last_relu or i < len(sizes) - 2:
             layers.append(nn.ReLU(inplace=True))
     return nn.Sequential(*layers)
+
+
+class _MaxOverPoints(torch.autograd.Function):
+    """``x.amax(dim=1)`` with a leaner backward: autograd's amax backward makes four full-size
+    (B, N, 1024) passes plus copies (0.8 s of a 4.3 s PointNetVLAD step, measured); this one makes
+    two. Same gradient: split evenly among tied maxima."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        peak = x.amax(dim=1)
+        ctx.save_for_backward(x, peak)
+        return peak
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        x, peak = ctx.saved_tensors
+        winner = x == peak[:, None, :]
+        share = grad / winner.view(torch.uint8).sum(dim=1, dtype=torch.int32)  # fastest count
+        return torch.where(winner, share[:, None, :], grad.new_zeros(()))
+
+
+def max_over_points(x: torch.Tensor) -> torch.Tensor:
+    """(B, N, C) -> (B, C)."""
+    return _MaxOverPoints.apply(x)
 
 
 class TransformNet(nn.Module):
@@ -39,7 +63,7 @@ class TransformNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # x (B, N, k) -> (B, k, k)
         b, n, k = x.shape
-        pooled = self.point_mlp(x.reshape(b * n, k)).reshape(b, n, -1).amax(dim=1)
+        pooled = max_over_points(self.point_mlp(x.reshape(b * n, k)).reshape(b, n, -1))
         return self.fc(pooled).reshape(b, k, k) + torch.eye(k, device=x.device, dtype=x.dtype)
 
 

@@ -16,6 +16,23 @@ def hash_coords(coords: torch.Tensor) -> torch.Tensor:
     return ((b * _SIDE + (x + _OFFSET)) * _SIDE + (y + _OFFSET)) * _SIDE + (z + _OFFSET)
 
 
+def unhash_coords(keys: torch.Tensor) -> torch.Tensor:
+    """Inverse of ``hash_coords``."""
+    z = keys % _SIDE - _OFFSET
+    rest = keys // _SIDE
+    y = rest % _SIDE - _OFFSET
+    rest = rest // _SIDE
+    x = rest % _SIDE - _OFFSET
+    return torch.stack([rest // _SIDE, x, y, z], dim=1)
+
+
+def unique_coords(coords: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sorted unique rows and the inverse map, via 1-D keys: ``torch.unique(dim=0)`` sorts rows
+    by comparison and was the hottest op of MinkLoc3D (15 % of a step, measured)."""
+    keys, inverse = torch.unique(hash_coords(coords), return_inverse=True)
+    return unhash_coords(keys), inverse
+
+
 @dataclass(frozen=True)
 class KernelMap:
     """For each kernel offset k: (in_idx, out_idx) pairs; ``None`` means the identity map."""
@@ -64,29 +81,17 @@ class CoordinateContext:
 
     def _build_kernel_map(self, stride: int, k: int) -> KernelMap:
         level = self.levels[stride]
-        n, r = len(level.coords), k // 2
+        n = len(level.coords)
         if k == 1:
             return KernelMap(((None, None),), n)
-        arange_n = torch.arange(n)
-        pairs: list = [None] * k ** 3
-        window = torch.arange(k)
-        for ix, dx in enumerate(range(-r, r + 1)):
-            for iy, dy in enumerate(range(-r, r + 1)):
-                # One search per (dx, dy): the k candidate z-neighbours are contiguous in key order.
-                shift = torch.tensor([0, dx * stride, dy * stride, -r * stride])
-                base = hash_coords(level.coords + shift)
-                pos = torch.searchsorted(level.keys, base)
-                cand_pos = (pos[:, None] + window).clamp_(max=n - 1)
-                cand = level.keys[cand_pos]
-                for iz in range(k):
-                    match = cand == (base + iz * stride)[:, None]
-                    found = match.any(dim=1)
-                    which = match.to(torch.int8).argmax(dim=1)
-                    out_idx = arange_n[found]
-                    in_idx = level.order[cand_pos[found, which[found]]]
-                    offset = (ix * k + iy) * k + iz
-                    pairs[offset] = (None, None) if (dx, dy, iz - r) == (0, 0, 0) else (in_idx, out_idx)
-        return KernelMap(tuple(pairs), n)
+        neighbours = _neighbour_table(level, stride, k)  # (N, k^3), -1 where absent
+        offset, row = torch.nonzero(neighbours.T >= 0, as_tuple=True)  # grouped by offset
+        source = neighbours[row, offset]
+        counts = torch.bincount(offset, minlength=k ** 3).tolist()
+        sources, rows = source.split(counts), row.split(counts)
+        centre = (k ** 3) // 2
+        pairs = tuple((None, None) if o == centre else (sources[o], rows[o]) for o in range(k ** 3))
+        return KernelMap(pairs, n)
 
     def down_map(self, stride: int):
         """Map stride s -> 2s: (parent index of each child, offset index in {0,1}^3)."""
@@ -95,7 +100,7 @@ class CoordinateContext:
             step = 2 * stride
             parent = coords.clone()
             parent[:, 1:] = torch.div(coords[:, 1:], step, rounding_mode="floor") * step
-            unique, inverse = torch.unique(parent, dim=0, return_inverse=True)
+            unique, inverse = unique_coords(parent)
             if 2 * stride not in self.levels:
                 self.add_level(2 * stride, unique)
                 parent_idx = inverse
@@ -119,6 +124,62 @@ class CoordinateContext:
         pairs = tuple((parent[idx], idx) for idx in
                       (torch.nonzero(offset == o).squeeze(1) for o in range(8)))
         return KernelMap(pairs, len(self.levels[stride].coords))
+
+
+_GRID_LIMIT = 1 << 24  # cells of a per-cloud lookup grid (64 MB of int32)
+
+
+def _offsets(k: int) -> torch.Tensor:
+    r = torch.arange(-(k // 2), k // 2 + 1)
+    return torch.cartesian_prod(r, r, r)  # (k^3, 3), z fastest: matches the weight layout
+
+
+def _neighbour_table(level: "_Level", stride: int, k: int) -> torch.Tensor:
+    """Index of the voxel at each kernel offset of each voxel (-1 where absent), (N, k^3).
+
+    Per cloud, voxels are written into a dense grid over their bounding box and all neighbours
+    are one gather: O(N k^3) work and no search (measured faster than sorted-key searches). A
+    cloud quantised at 0.01 in [-1, 1] spans at most 201^3 cells; a cloud whose box is larger
+    than ``_GRID_LIMIT`` cells falls back to one sorted search per offset.
+    """
+    offsets = _offsets(k)
+    table = torch.empty((len(level.coords), len(offsets)), dtype=torch.int64)
+    counts = torch.bincount(level.coords[:, 0]).tolist()
+    start = 0
+    for count in counts:
+        rows = level.order[start:start + count]  # key order groups each cloud's voxels
+        start += count
+        if count:
+            table[rows] = _cloud_neighbours(level, rows, offsets, stride)
+    return table
+
+
+def _cloud_neighbours(level: "_Level", rows: torch.Tensor, offsets: torch.Tensor,
+                      stride: int) -> torch.Tensor:
+    cells = level.coords[rows, 1:] // stride
+    reach = int(offsets.max())
+    lo = cells.min(dim=0).values - reach
+    dims = cells.max(dim=0).values + reach - lo + 1
+    if int(dims.prod()) > _GRID_LIMIT:
+        return _searched_neighbours(level.coords[rows], offsets * stride, level)
+    steps = torch.stack([dims[1] * dims[2], dims[2], torch.ones_like(dims[2])])
+    linear = ((cells - lo) * steps).sum(dim=1)
+    grid = torch.full((int(dims.prod()),), -1, dtype=torch.int64)
+    grid[linear] = rows
+    return grid[linear[:, None] + (offsets * steps).sum(dim=1)[None, :]]
+
+
+def _searched_neighbours(coords, shifts, level) -> torch.Tensor:
+    """Fallback for huge bounding boxes: one sorted search per offset."""
+    out = []
+    for shift in shifts:
+        shifted = coords.clone()
+        shifted[:, 1:] += shift
+        keys = hash_coords(shifted)
+        pos = torch.searchsorted(level.keys, keys).clamp_(max=len(level.keys) - 1)
+        hit = level.keys[pos] == keys
+        out.append(torch.where(hit, level.order[pos], torch.full_like(pos, -1)))
+    return torch.stack(out, dim=1)
 
 
 @dataclass
@@ -152,7 +213,7 @@ def quantize(clouds: torch.Tensor, voxel_size: float) -> Quantized:
     scaled = clouds.reshape(b * n, 3) / voxel_size
     batch = torch.arange(b, device=clouds.device).repeat_interleave(n)[:, None]
     grid = torch.cat([batch, torch.floor(scaled).to(torch.int64)], dim=1)
-    coords, inverse = torch.unique(grid, dim=0, return_inverse=True)
+    coords, inverse = unique_coords(grid)
     ctx = CoordinateContext()
     ctx.add_level(1, coords)
     ones = clouds.new_ones(len(coords), 1)
