@@ -14,6 +14,9 @@ from clpr.models.build import build_backbone, count_parameters
 
 BACKBONES = registry.names("backbones")
 SMALL = {"pointnetvlad": {"num_points": 1024}}  # PointNetVLAD's pooling is sized to N
+# (lr, mining) that trains each backbone on 36 tiny clouds in 3 epochs. PointNetVLAD's 19.8 M
+# parameters diverge at lr 1e-3 here (its authors used 5e-6 .. 1e-4); the paper's 1e-4 works.
+RECIPE = {"pointnetvlad": (1e-4, "hard")}
 
 
 def _model(name, **extra):
@@ -77,8 +80,9 @@ def test_short_training_lowers_triplet_loss(name, tiny_prepared, tiny_root):
     clouds = load_training_clouds(ts, tiny_root)[:, ::4].copy()  # 1024 points: fast on CPU
     sampler = PairBatchSampler(ts, 12, np.random.default_rng(0))
     model = _model(name)
-    loss_fn = TripletLoss(mining="all")
-    optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
+    lr, mining = RECIPE.get(name, (1e-3, "all"))
+    loss_fn = TripletLoss(mining=mining)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     probe = [make_batch(ts, clouds, ids) for ids in sampler.epoch()]
     before = _hard_triplet_loss(model, probe)
     for _ in range(3):
