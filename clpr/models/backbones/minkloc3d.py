@@ -51,7 +51,7 @@ class ECA(nn.Module):
         batch_size = int(x.batch.max()) + 1
         pooled = global_avg_pool(x, batch_size)  # (B, C)
         gates = torch.sigmoid(self.conv(pooled[:, None, :]))[:, 0, :]
-        return x.with_feats(x.feats * gates[x.batch])
+        return x.with_feats(x.feats * gates.index_select(0, x.batch))
 
 
 def _conv_bn_relu(conv: nn.Module, channels: int) -> nn.Sequential:

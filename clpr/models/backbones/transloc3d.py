@@ -44,7 +44,7 @@ class AdaptiveReceptiveField(nn.Module):
         batch_size = int(x.batch.max()) + 1
         summary = global_avg_pool(outs[0].with_feats(sum(o.feats for o in outs)), batch_size)
         logits = self.select(self.squeeze(summary)).reshape(batch_size, len(outs), -1)
-        weights = torch.softmax(logits, dim=1)[x.batch]  # (N, branches, C)
+        weights = torch.softmax(logits, dim=1).index_select(0, x.batch)  # (N, branches, C)
         mixed = sum(weights[:, i] * o.feats for i, o in enumerate(outs))
         return x.with_feats(mixed)
 
@@ -54,8 +54,8 @@ def segment_softmax(logits: torch.Tensor, segment: torch.Tensor, num: int) -> to
     index = segment[:, None].expand_as(logits)
     peak = logits.new_full((num, logits.shape[1]), float("-inf"))
     peak = peak.scatter_reduce(0, index, logits, reduce="amax", include_self=True)
-    e = torch.exp(logits - peak[segment])
-    return e / segment_sum(e, segment, num)[segment]
+    e = torch.exp(logits - peak.index_select(0, segment))
+    return e / segment_sum(e, segment, num).index_select(0, segment)
 
 
 class ExternalAttention(nn.Module):
