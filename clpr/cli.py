@@ -151,8 +151,9 @@ def baseline(
     for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
         table.add_column(col, justify="right")
     for r in rows:
-        table.add_row(r.env, r.style, f"{r.recall_at_1:.1f}", f"{r.recall_at_1pct:.1f}",
-                      str(r.num_queries), f"{r.database_size:.0f}")
+        one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
+        table.add_row(r.env, r.style, f"{r.recall_at_1:.1f}", one_pct, str(r.num_queries),
+                      f"{r.database_size:.0f}")
     console.print(table)
 
 

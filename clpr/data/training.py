@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from clpr.data import pointnetvlad as pnv
+from clpr.data.augment import AugmentConfig, augment_batch
 from clpr.data.records import TrainingSet
 from clpr.errors import ClprError
 
@@ -44,9 +45,18 @@ def masks(ts: TrainingSet, ids: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]
     return torch.from_numpy(pos), torch.from_numpy(~nonneg)
 
 
-def make_batch(ts: TrainingSet, clouds: np.ndarray, ids: np.ndarray) -> Batch:
+def make_batch(ts: TrainingSet, clouds: np.ndarray, ids: np.ndarray,
+               augment: AugmentConfig | None = None,
+               generator: torch.Generator | None = None) -> Batch:
+    """The batch of ``ids``; with ``augment`` (training) its clouds are augmented here, in the
+    data pipeline, so no method or backbone can forget to."""
     pos, neg = masks(ts, ids)
-    return Batch(torch.from_numpy(clouds[ids]), pos, neg, torch.as_tensor(ids))
+    batch_clouds = torch.from_numpy(clouds[ids])
+    if augment is not None and augment.enabled:
+        if generator is None:
+            raise ValueError("augmentation needs a torch.Generator (for reproducible runs)")
+        batch_clouds = augment_batch(batch_clouds, augment, generator)
+    return Batch(batch_clouds, pos, neg, torch.as_tensor(ids))
 
 
 class PairBatchSampler:

@@ -1,0 +1,1 @@
+"""Built-in continual protocols (YAML files under clpr/resources/protocols)."""
