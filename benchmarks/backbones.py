@@ -29,8 +29,10 @@ def load_clouds(n: int = 16) -> torch.Tensor:
 
     root = Path("data/synth-small")
     if not (root / "benchmark.json").is_file():
-        subprocess.run([sys.executable, "-m", "clpr.cli", "synth", "--preset", "small", "--out",
-                        str(root)], check=True)
+        subprocess.run(
+            [sys.executable, "-m", "clpr.cli", "synth", "--preset", "small", "--out", str(root)],
+            check=True,
+        )
     paths = []
     for env in ("urban", "campus", "riverside", "suburb"):
         layout = read_layout(root / env)
@@ -45,7 +47,7 @@ def matmul_peak_gflops(size: int = 2048, iters: int = 10) -> float:
     start = time.perf_counter()
     for _ in range(iters):
         a @ b
-    return 2 * size ** 3 * iters / (time.perf_counter() - start) / 1e9
+    return 2 * size**3 * iters / (time.perf_counter() - start) / 1e9
 
 
 def run_one(name: str, iters: int, profile: bool) -> dict:
@@ -86,12 +88,21 @@ def run_one(name: str, iters: int, profile: bool) -> dict:
         with torch_profile() as prof:
             train_step()
         top = prof.key_averages()
-        ops = sorted((e for e in top if not e.key.startswith(("autograd::", "_GatherMatmul",
-                                                             "aten::matmul", "aten::linear"))),
-                     key=lambda e: e.self_cpu_time_total, reverse=True)[:4]
+        ops = sorted(
+            (
+                e
+                for e in top
+                if not e.key.startswith(
+                    ("autograd::", "_GatherMatmul", "aten::matmul", "aten::linear")
+                )
+            ),
+            key=lambda e: e.self_cpu_time_total,
+            reverse=True,
+        )[:4]
         total = sum(e.self_cpu_time_total for e in top)
-        result["hottest_ops"] = [(e.key, round(100 * e.self_cpu_time_total / total, 1))
-                                 for e in ops]
+        result["hottest_ops"] = [
+            (e.key, round(100 * e.self_cpu_time_total / total, 1)) for e in ops
+        ]
     result["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return result
 
@@ -111,24 +122,39 @@ def main() -> None:
     load_clouds()  # generate the data once, outside the timed subprocesses
     rows = []
     for name in args.backbones:
-        cmd = [sys.executable, __file__, "--only", name, "--threads", str(args.threads),
-               "--iters", str(args.iters)] + (["--profile"] if args.profile else [])
+        cmd = [
+            sys.executable,
+            __file__,
+            "--only",
+            name,
+            "--threads",
+            str(args.threads),
+            "--iters",
+            str(args.iters),
+        ] + (["--profile"] if args.profile else [])
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         rows.append(json.loads(out.strip().splitlines()[-1]))
         print(json.dumps(rows[-1]), file=sys.stderr)
     print(f"\nbatch 16 x 4096 points, {args.threads} threads, torch {torch.__version__}\n")
-    print("| backbone | params (M) | fwd+bwd s/batch | fwd+bwd clouds/s | inference clouds/s "
-          "| peak RSS (MB) |\n|---|---|---|---|---|---|")
+    print(
+        "| backbone | params (M) | fwd+bwd s/batch | fwd+bwd clouds/s | inference clouds/s "
+        "| peak RSS (MB) |\n|---|---|---|---|---|---|"
+    )
     for r in rows:
-        print(f"| {r['backbone']} | {r['params'] / 1e6:.2f} | {r['train_s_per_batch']:.2f} | "
-              f"{16 / r['train_s_per_batch']:.1f} | {16 / r['infer_s_per_batch']:.1f} | "
-              f"{r['peak_rss_mb']:.0f} |")
+        print(
+            f"| {r['backbone']} | {r['params'] / 1e6:.2f} | {r['train_s_per_batch']:.2f} | "
+            f"{16 / r['train_s_per_batch']:.1f} | {16 / r['infer_s_per_batch']:.1f} | "
+            f"{r['peak_rss_mb']:.0f} |"
+        )
     for r in rows:
         if "train_gflop_per_batch" in r:
             achieved = r["train_gflop_per_batch"] / r["train_s_per_batch"]
-            print(f"\nPointNetVLAD: {r['train_gflop_per_batch']:.1f} GFLOP per fwd+bwd batch, "
-                  f"{achieved:.1f} GFLOP/s achieved vs fp32 matmul peak "
-                  f"{r['matmul_peak_gflops']:.1f} GFLOP/s = {100 * achieved / r['matmul_peak_gflops']:.0f} %")
+            print(
+                f"\nPointNetVLAD: {r['train_gflop_per_batch']:.1f} GFLOP per fwd+bwd batch, "
+                f"{achieved:.1f} GFLOP/s achieved vs fp32 matmul peak "
+                f"{r['matmul_peak_gflops']:.1f} GFLOP/s = "
+                f"{100 * achieved / r['matmul_peak_gflops']:.0f} %"
+            )
         if "hottest_ops" in r:
             print(f"\n{r['backbone']} hottest ops (self CPU %): {r['hottest_ops']}")
 

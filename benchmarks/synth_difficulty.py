@@ -20,8 +20,12 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--preset", default="small")
     parser.add_argument("--data", default="data")
-    parser.add_argument("--untrained", nargs="*", default=["minkloc3d", "pointnetvlad"],
-                        help="backbones whose randomly initialised network is also scored")
+    parser.add_argument(
+        "--untrained",
+        nargs="*",
+        default=["minkloc3d", "pointnetvlad"],
+        help="backbones whose randomly initialised network is also scored",
+    )
     args = parser.parse_args()
     root = Path(args.data) / f"synth-{args.preset}"
     prepared = Path(args.data) / f"synth-{args.preset}-prepared"
@@ -35,12 +39,16 @@ def main() -> None:
         rows[descriptor] = {r.env: r for r in evaluate_baseline(prepared, descriptor)}
         print(f"{descriptor}: {time.perf_counter() - start:.1f} s", file=sys.stderr)
     extra = "".join(f" untrained {b} R@1 |" for b in args.untrained)
-    print(f"| environment | style | database places | queries | random R@1 | ring-height R@1 |"
-          f"{extra}\n|" + "---|" * (6 + len(args.untrained)))
+    print(
+        f"| environment | style | database places | queries | random R@1 | ring-height R@1 |"
+        f"{extra}\n|" + "---|" * (6 + len(args.untrained))
+    )
     for env, r in rows["ring_height"].items():
         cells = "".join(f" {rows[f'untrained:{b}'][env].recall_at_1:.1f} |" for b in args.untrained)
-        print(f"| {env} | {r.style} | {r.database_size:.0f} | {r.num_queries} | "
-              f"{rows['random'][env].recall_at_1:.1f} | {r.recall_at_1:.1f} |{cells}")
+        print(
+            f"| {env} | {r.style} | {r.database_size:.0f} | {r.num_queries} | "
+            f"{rows['random'][env].recall_at_1:.1f} | {r.recall_at_1:.1f} |{cells}"
+        )
 
 
 if __name__ == "__main__":

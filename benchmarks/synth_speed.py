@@ -28,7 +28,7 @@ def main() -> None:
     args = parser.parse_args()
     preset = get_preset(args.preset)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores")
-    print(f"| environment | sensor | scans/s (1 process) |\n|---|---|---|")
+    print("| environment | sensor | scans/s (1 process) |\n|---|---|---|")
     threadpool_limits(1)  # as the generator's workers run
     for name, spec in ENVIRONMENTS.items():
         ctx, jobs, _ = build_environment(spec, preset, 0)
@@ -39,14 +39,17 @@ def main() -> None:
             simulate_job(ctx, job, 0)
         rate = len(picks) / (time.perf_counter() - start)
         print(f"| {name} | {spec.sensor.name} | {rate:.1f} |")
-    print(f"\nend to end, `generate(preset={args.preset}, workers=2)`, including .bin writes and "
-          f"previews:\n\n| environment | scans | wall s | scans/s |\n|---|---|---|---|")
+    print(
+        f"\nend to end, `generate(preset={args.preset}, workers=2)`, including .bin writes and "
+        f"previews:\n\n| environment | scans | wall s | scans/s |\n|---|---|---|---|"
+    )
     total_scans = total_wall = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for name in ENVIRONMENTS:
             start = time.perf_counter()
-            manifest = generate(Path(tmp) / name, args.preset, envs=[name], workers=2,
-                                progress=False)
+            manifest = generate(
+                Path(tmp) / name, args.preset, envs=[name], workers=2, progress=False
+            )
             wall = time.perf_counter() - start
             scans = manifest["scans"][name]
             total_scans, total_wall = total_scans + scans, total_wall + wall

@@ -1,2 +1,3 @@
 """clpr: continual LiDAR place recognition."""
+
 __version__ = "0.1.0"

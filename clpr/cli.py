@@ -12,14 +12,19 @@ from rich.table import Table
 
 from clpr.errors import ClprError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Continual LiDAR place recognition (KDF and baselines), CPU first.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Continual LiDAR place recognition (KDF and baselines), CPU first.",
+)
 console = Console()
 
 
 @app.command("list")
-def list_components(kind: Optional[str] = typer.Argument(None, help="backbones, methods, "
-                                                          "datasets or protocols")) -> None:
+def list_components(
+    kind: Optional[str] = typer.Argument(None, help="backbones, methods, datasets or protocols"),
+) -> None:
     """Show what is registered.  Example: clpr list datasets"""
     from clpr import registry
 
@@ -60,8 +65,10 @@ def synth(
         if existing_matches(out, wanted):
             console.print(f"{out}: already generated (preset {preset}, seed {seed}); reusing it")
             return
-        raise ClprError(f"{out} already exists and was not made by this preset/seed; "
-                        "pass --force to replace it or choose another --out")
+        raise ClprError(
+            f"{out} already exists and was not made by this preset/seed; "
+            "pass --force to replace it or choose another --out"
+        )
     manifest = generate(out, preset, seed, envs, workers, force=force)
     table = Table(title=f"clpr synth --preset {preset} -> {out}")
     table.add_column("environment"), table.add_column("scans", justify="right")
@@ -114,13 +121,19 @@ def import_pickles(
     """Convert InCloud / PointNetVLAD pickles into clpr artifacts (paths re-rooted onto ROOT)."""
     from clpr.data import layout as L
     from clpr.data.artifacts import inputs_hash
-    from clpr.data.legacy_pickles import (read_eval_pickles, read_sequence_pickle,
-                                          read_training_pickle)
+    from clpr.data.legacy_pickles import (
+        read_eval_pickles,
+        read_sequence_pickle,
+        read_training_pickle,
+    )
     from clpr.data.prepare import write_prepared
     from clpr.io.atomic import refuse_existing
 
-    families = {"oxford": L.OXFORD_THRESHOLDS, "mulran": L.MULRAN_THRESHOLDS,
-                "kitti": L.KITTI_THRESHOLDS}
+    families = {
+        "oxford": L.OXFORD_THRESHOLDS,
+        "mulran": L.MULRAN_THRESHOLDS,
+        "kitti": L.KITTI_THRESHOLDS,
+    }
     if family not in families:
         raise ClprError(f"unknown family '{family}'; valid: {', '.join(families)}")
     if database is None:
@@ -128,8 +141,11 @@ def import_pickles(
     refuse_existing(out, force)
     th = families[family]
     ts = read_training_pickle(train, root, env, th) if train else None
-    es = (read_eval_pickles(database, query, root, env, th) if query
-          else read_sequence_pickle(database, root, env, th))
+    es = (
+        read_eval_pickles(database, query, root, env, th)
+        if query
+        else read_sequence_pickle(database, root, env, th)
+    )
     train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
     eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
     write_prepared(out, root, f"pickles:{family}", {env: (train_entry, eval_entry)}, force)
@@ -139,8 +155,10 @@ def import_pickles(
 @app.command()
 def baseline(
     prepared: Path = typer.Argument(..., help="artifact folder from clpr prepare"),
-    descriptor: str = typer.Option("ring_height", help="ring_height, random or "
-                                   "untrained:<backbone> (a randomly initialised network)"),
+    descriptor: str = typer.Option(
+        "ring_height",
+        help="ring_height, random or untrained:<backbone> (a randomly initialised network)",
+    ),
     root: Optional[Path] = typer.Option(None, help="dataset root [default: recorded one]"),
 ) -> None:
     """Recall of a training-free descriptor on every environment (the difficulty floor)."""
@@ -152,8 +170,14 @@ def baseline(
         table.add_column(col, justify="right")
     for r in rows:
         one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
-        table.add_row(r.env, r.style, f"{r.recall_at_1:.1f}", one_pct, str(r.num_queries),
-                      f"{r.database_size:.0f}")
+        table.add_row(
+            r.env,
+            r.style,
+            f"{r.recall_at_1:.1f}",
+            one_pct,
+            str(r.num_queries),
+            f"{r.database_size:.0f}",
+        )
     console.print(table)
 
 

@@ -73,8 +73,11 @@ class ReplayMemory:
         return {e: sum(p.env == e for p in self.pairs) for e in self.envs}
 
     def state_dict(self) -> dict:
-        return {"capacity": self.capacity, "envs": list(self.envs),
-                "pairs": [(p.env, p.anchor, p.positive) for p in self.pairs]}
+        return {
+            "capacity": self.capacity,
+            "envs": list(self.envs),
+            "pairs": [(p.env, p.anchor, p.positive) for p in self.pairs],
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.capacity, self.envs = state["capacity"], list(state["envs"])

@@ -55,8 +55,10 @@ class Protocol(BaseModel):
         for i, step in enumerate(self.steps, start=1):
             for env in step.train + step.evaluate:
                 if env not in self.environments:
-                    raise ValueError(f"step {i} names environment '{env}', not in environments "
-                                     f"({', '.join(self.environments)})")
+                    raise ValueError(
+                        f"step {i} names environment '{env}', not in environments "
+                        f"({', '.join(self.environments)})"
+                    )
             if not step.train:
                 raise ValueError(f"step {i} trains nothing")
             again = [e for e in step.train if e in trained]
@@ -65,8 +67,10 @@ class Protocol(BaseModel):
             trained += step.train
             missing = [e for e in trained if e not in step.evaluate]
             if missing:
-                raise ValueError(f"step {i} does not evaluate '{missing[0]}', trained so far "
-                                 "(forgetting needs every seen environment at every step)")
+                raise ValueError(
+                    f"step {i} does not evaluate '{missing[0]}', trained so far "
+                    "(forgetting needs every seen environment at every step)"
+                )
         for env in trained:
             entry = self.environments[env]
             if entry.train_positive_m is None or entry.train_negative_m is None:
@@ -92,8 +96,10 @@ def load_protocol(name_or_path: str | Path) -> Protocol:
     if not path.is_file():
         builtin = builtin_protocols()
         if str(name_or_path) not in builtin:
-            raise ClprError(f"unknown protocol '{name_or_path}'; valid: {', '.join(builtin)} "
-                            "(or a path to a protocol YAML file)")
+            raise ClprError(
+                f"unknown protocol '{name_or_path}'; valid: {', '.join(builtin)} "
+                "(or a path to a protocol YAML file)"
+            )
         path = builtin[str(name_or_path)]
     try:
         data = yaml.safe_load(path.read_text())
@@ -111,20 +117,28 @@ def check_prepared(protocol: Protocol, prepared: Path) -> None:
     """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds."""
     index_path = Path(prepared) / "prepared.json"
     if not index_path.is_file():
-        raise ClprError(f"{index_path}: not found; expected <prepared>/prepared.json from "
-                        f"`clpr prepare` (protocol '{protocol.name}')")
+        raise ClprError(
+            f"{index_path}: not found; expected <prepared>/prepared.json from "
+            f"`clpr prepare` (protocol '{protocol.name}')"
+        )
     available = json.loads(index_path.read_text())["environments"]
     trained = set(protocol.trained_environments())
     for env in protocol.evaluated_environments() + sorted(trained):
         entry = protocol.environments[env]
         for name in entry.sets(env):
             if name not in available:
-                raise ClprError(f"{prepared}: protocol '{protocol.name}' needs environment "
-                                f"'{name}', prepared has: {', '.join(sorted(available))}")
+                raise ClprError(
+                    f"{prepared}: protocol '{protocol.name}' needs environment "
+                    f"'{name}', prepared has: {', '.join(sorted(available))}"
+                )
             th = available[name]["thresholds"]
             if abs(th["test_m"] - entry.test_m) > 1e-9:
-                raise ClprError(f"{prepared}: environment '{name}' was prepared with test radius "
-                                f"{th['test_m']} m, protocol '{protocol.name}' says {entry.test_m}")
+                raise ClprError(
+                    f"{prepared}: environment '{name}' was prepared with test radius "
+                    f"{th['test_m']} m, protocol '{protocol.name}' says {entry.test_m}"
+                )
         if env in trained and "train" not in available.get(env, {}):
-            raise ClprError(f"{prepared}: protocol '{protocol.name}' trains on '{env}' but "
-                            f"{env}.train.npz was not prepared")
+            raise ClprError(
+                f"{prepared}: protocol '{protocol.name}' trains on '{env}' but "
+                f"{env}.train.npz was not prepared"
+            )

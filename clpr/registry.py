@@ -16,8 +16,12 @@ from clpr.errors import ClprError
 KINDS = ("backbones", "methods", "datasets", "protocols")
 _REGISTRY: dict[str, dict[str, object]] = {kind: {} for kind in KINDS}
 # Packages whose modules register components; those not written yet are simply absent.
-_PACKAGES = {"backbones": "clpr.models.backbones", "methods": "clpr.methods",
-             "datasets": "clpr.datasets", "protocols": "clpr.protocols"}
+_PACKAGES = {
+    "backbones": "clpr.models.backbones",
+    "methods": "clpr.methods",
+    "datasets": "clpr.datasets",
+    "protocols": "clpr.protocols",
+}
 
 
 def register(kind: str, name: str) -> Callable:
@@ -27,6 +31,7 @@ def register(kind: str, name: str) -> Callable:
             raise RuntimeError(f"{kind[:-1]} '{name}' registered twice")
         table[name] = obj
         return obj
+
     return decorator
 
 

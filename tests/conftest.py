@@ -33,8 +33,16 @@ def random_cloud(rng: np.random.Generator, n: int = pnv.NUM_POINTS) -> np.ndarra
     return rng.uniform(-1, 1, size=(n, 3))
 
 
-def write_run(root: Path, env: str, run: str, positions, folder="pointcloud_20m",
-              csv="pointcloud_locations_20m.csv", seed: int = 0, t0: int = 1_000_000) -> list[int]:
+def write_run(
+    root: Path,
+    env: str,
+    run: str,
+    positions,
+    folder="pointcloud_20m",
+    csv="pointcloud_locations_20m.csv",
+    seed: int = 0,
+    t0: int = 1_000_000,
+) -> list[int]:
     """A PointNetVLAD run with hand-placed positions (northing, easting); returns timestamps."""
     rng = np.random.default_rng(seed)
     (root / env / run / folder).mkdir(parents=True, exist_ok=True)

@@ -2,14 +2,13 @@ import json
 
 import numpy as np
 import pytest
+from conftest import write_run
 
 from clpr.data import artifacts
 from clpr.data.layout import OXFORD_THRESHOLDS
 from clpr.data.pointnetvlad import list_run
 from clpr.data.tuples import build_eval_set, build_training_set
 from clpr.errors import ClprError
-
-from conftest import write_run
 
 CSV = "pointcloud_locations_20m.csv"
 
@@ -28,15 +27,21 @@ def test_training_and_eval_sets_round_trip(dataset, tmp_path):
     root, runs, csvs = dataset
     ts = build_training_set("env", runs, OXFORD_THRESHOLDS)
     es = build_eval_set("env", "multi_session", runs, OXFORD_THRESHOLDS)
-    artifacts.save_training_set(tmp_path / "t.npz", ts, csvs,
-                                artifacts.inputs_hash(root, csvs, ts.rel_paths))
-    artifacts.save_eval_set(tmp_path / "e.npz", es, csvs,
-                            artifacts.inputs_hash(root, csvs, [p for r in es.runs for p in r.rel_paths]))
+    artifacts.save_training_set(
+        tmp_path / "t.npz", ts, csvs, artifacts.inputs_hash(root, csvs, ts.rel_paths)
+    )
+    artifacts.save_eval_set(
+        tmp_path / "e.npz",
+        es,
+        csvs,
+        artifacts.inputs_hash(root, csvs, [p for r in es.runs for p in r.rel_paths]),
+    )
     ts2 = artifacts.load_training_set(tmp_path / "t.npz", root)
     es2 = artifacts.load_eval_set(tmp_path / "e.npz", root)
     assert ts2.rel_paths == ts.rel_paths and ts2.thresholds == OXFORD_THRESHOLDS
-    assert [ts2.positives[i].tolist() for i in range(len(ts2))] == \
-        [ts.positives[i].tolist() for i in range(len(ts))]
+    assert [ts2.positives[i].tolist() for i in range(len(ts2))] == [
+        ts.positives[i].tolist() for i in range(len(ts))
+    ]
     assert es2.matches.keys() == es.matches.keys()
     assert es2.matches[(1, 0)][0].tolist() == es.matches[(1, 0)][0].tolist() == [0, 1]
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporaries

@@ -29,8 +29,9 @@ def test_per_cloud_augmentation_changes_points_but_keeps_shape_and_range():
 
 def test_batch_augmentation_rotates_within_five_degrees():
     clouds = _clouds(2)
-    cfg = AugmentConfig(jitter_sigma=0, remove_max_share=0, translate_sigma=0, erase_prob=0,
-                        flip_prob=0)
+    cfg = AugmentConfig(
+        jitter_sigma=0, remove_max_share=0, translate_sigma=0, erase_prob=0, flip_prob=0
+    )
     out = augment_batch(clouds, cfg, torch.Generator().manual_seed(3))
     inside = (clouds.abs() < 0.75).all(dim=2)  # away from the clamp at the border
     a0 = torch.atan2(clouds[..., 1], clouds[..., 0])[inside]
@@ -50,7 +51,9 @@ def test_augmentation_is_reproducible_from_the_generator():
 def test_data_pipeline_applies_augmentation_unlike_incloud():
     """InCloud's per-cloud transform never ran (passed as image_path); clpr's does."""
     positions = [[0, 0], [3, 0], [100, 0], [103, 0]]
-    run = RunScans("r", [f"e/{i}.bin" for i in range(4)], np.arange(4), np.asarray(positions, float))
+    run = RunScans(
+        "r", [f"e/{i}.bin" for i in range(4)], np.arange(4), np.asarray(positions, float)
+    )
     ts = build_training_set("e", [run], OXFORD_THRESHOLDS)
     clouds = _clouds(4).numpy()
     ids = np.array([0, 1, 2, 3])

@@ -30,8 +30,11 @@ def test_all_paper_backbones_are_registered():
 
 @pytest.mark.parametrize("name", BACKBONES)
 def test_forward_backward_contract(name):
-    model = _model(name, output_dim=64) if name != "minkloc3d" and "mink" not in name \
+    model = (
+        _model(name, output_dim=64)
+        if name != "minkloc3d" and "mink" not in name
         else _model(name, feature_size=64)
+    )
     clouds = torch.rand(3, 1024, 3) * 2 - 1
     out = model(clouds)
     assert out.embedding.shape == (3, 64)  # D follows the parameters, it is not fixed at 256

@@ -8,8 +8,13 @@ import pytest
 
 
 def clpr(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "clpr.cli", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "clpr.cli", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_list_shows_registered_kinds():
@@ -20,13 +25,16 @@ def test_list_shows_registered_kinds():
     assert "synth" in res.stdout
 
 
-@pytest.mark.parametrize("args, message", [
-    (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, full"),
-    (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
-    (("prepare", "oxfordx", "/nonexistent"), "unknown dataset 'oxfordx'; valid: synth"),
-    (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
-    (("list", "widgets"), "unknown kind 'widgets'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, full"),
+        (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
+        (("prepare", "oxfordx", "/nonexistent"), "unknown dataset 'oxfordx'; valid: synth"),
+        (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
+        (("list", "widgets"), "unknown kind 'widgets'"),
+    ],
+)
 def test_user_errors_are_one_line_with_exit_code_2(tmp_path, args, message):
     res = clpr(*args, cwd=tmp_path)
     assert res.returncode == 2

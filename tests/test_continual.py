@@ -3,14 +3,23 @@
 import numpy as np
 import pytest
 
-from clpr.eval.continual import (forgetting, forgetting_per_env, introduced_at,
-                                 mean_final_recall, mean_incremental_recall)
+from clpr.eval.continual import (
+    forgetting,
+    forgetting_per_env,
+    introduced_at,
+    mean_final_recall,
+    mean_incremental_recall,
+)
 
 nan = np.nan
-INCLOUD = np.array([[93.8, nan, nan, nan],
-                    [84.10, 81.07, nan, nan],
-                    [83.92, 77.28, 82.67, nan],
-                    [82.94, 68.04, 76.66, 95.75]])
+INCLOUD = np.array(
+    [
+        [93.8, nan, nan, nan],
+        [84.10, 81.07, nan, nan],
+        [83.92, 77.28, 82.67, nan],
+        [82.94, 68.04, 76.66, 95.75],
+    ]
+)
 
 
 def test_incloud_example_matrix():

@@ -6,13 +6,16 @@ import types
 
 import numpy as np
 import pytest
+from conftest import write_run
 
 from clpr.data.layout import MULRAN_THRESHOLDS, OXFORD_THRESHOLDS
-from clpr.data.legacy_pickles import (read_eval_pickles, read_sequence_pickle,
-                                      read_training_pickle, reroot)
+from clpr.data.legacy_pickles import (
+    read_eval_pickles,
+    read_sequence_pickle,
+    read_training_pickle,
+    reroot,
+)
 from clpr.errors import ClprError
-
-from conftest import write_run
 
 
 @pytest.fixture
@@ -37,12 +40,21 @@ def incloud_module(monkeypatch):
 
 def test_incloud_training_pickle_with_absolute_paths(tmp_path, incloud_module, monkeypatch):
     root = tmp_path / "benchmark_datasets"
-    stamps = write_run(root, "oxford", "2014-05-19", [[0, 0], [4, 0], [90, 0]],
-                       folder="pointcloud_20m_10overlap")
+    stamps = write_run(
+        root, "oxford", "2014-05-19", [[0, 0], [4, 0], [90, 0]], folder="pointcloud_20m_10overlap"
+    )
     foreign = "/home/someone/data/benchmark_datasets/oxford/2014-05-19/pointcloud_20m_10overlap"
-    tuples = {i: incloud_module(i, t, f"{foreign}/{t}.bin", np.array([1 - i] if i < 2 else []),
-                                np.array([0, 1] if i < 2 else [2]), np.array([i * 4.0, 0.0]))
-              for i, t in enumerate(stamps)}
+    tuples = {
+        i: incloud_module(
+            i,
+            t,
+            f"{foreign}/{t}.bin",
+            np.array([1 - i] if i < 2 else []),
+            np.array([0, 1] if i < 2 else [2]),
+            np.array([i * 4.0, 0.0]),
+        )
+        for i, t in enumerate(stamps)
+    }
     path = tmp_path / "Oxford_train_queries.pickle"
     path.write_bytes(pickle.dumps(tuples))
     monkeypatch.delitem(sys.modules, "datasets.oxford")  # clpr must not need InCloud's code
@@ -56,8 +68,14 @@ def test_incloud_training_pickle_with_absolute_paths(tmp_path, incloud_module, m
 def test_original_pointnetvlad_dict_pickle_negatives_become_non_negatives(tmp_path):
     root = tmp_path / "r"
     stamps = write_run(root, "oxford", "run", [[0, 0], [3, 0], [200, 0]])
-    entries = {i: {"query": f"oxford/run/pointcloud_20m/{t}.bin", "positives": [1 - i] if i < 2
-                   else [], "negatives": [2] if i < 2 else [0, 1]} for i, t in enumerate(stamps)}
+    entries = {
+        i: {
+            "query": f"oxford/run/pointcloud_20m/{t}.bin",
+            "positives": [1 - i] if i < 2 else [],
+            "negatives": [2] if i < 2 else [0, 1],
+        }
+        for i, t in enumerate(stamps)
+    }
     entries = {i: {**e, "northing": 0.0, "easting": 0.0} for i, e in entries.items()}
     path = tmp_path / "train.pickle"
     path.write_bytes(pickle.dumps(entries))
@@ -69,16 +87,25 @@ def test_eval_pickles_multi_session(tmp_path):
     root = tmp_path / "r"
     a = write_run(root, "oxford", "a", [[0, 0], [100, 0]])
     b = write_run(root, "oxford", "b", [[10, 0], [400, 0]], t0=5_000_000)
-    db = [{i: {"query": f"/abs/oxford/a/pointcloud_20m/{t}.bin", "northing": n, "easting": 0.0}
-           for i, (t, n) in enumerate(zip(a, [0.0, 100.0]))},
-          {i: {"query": f"/abs/oxford/b/pointcloud_20m/{t}.bin", "northing": n, "easting": 0.0}
-           for i, (t, n) in enumerate(zip(b, [10.0, 400.0]))}]
-    query = [{i: {**db[0][i], 1: [0] if i == 0 else []} for i in db[0]},
-             {i: {**db[1][i], 0: [0] if i == 0 else []} for i in db[1]}]
+    db = [
+        {
+            i: {"query": f"/abs/oxford/a/pointcloud_20m/{t}.bin", "northing": n, "easting": 0.0}
+            for i, (t, n) in enumerate(zip(a, [0.0, 100.0]))
+        },
+        {
+            i: {"query": f"/abs/oxford/b/pointcloud_20m/{t}.bin", "northing": n, "easting": 0.0}
+            for i, (t, n) in enumerate(zip(b, [10.0, 400.0]))
+        },
+    ]
+    query = [
+        {i: {**db[0][i], 1: [0] if i == 0 else []} for i in db[0]},
+        {i: {**db[1][i], 0: [0] if i == 0 else []} for i in db[1]},
+    ]
     (tmp_path / "db.pickle").write_bytes(pickle.dumps(db))
     (tmp_path / "q.pickle").write_bytes(pickle.dumps(query))
-    es = read_eval_pickles(tmp_path / "db.pickle", tmp_path / "q.pickle", root, "oxford",
-                           OXFORD_THRESHOLDS)
+    es = read_eval_pickles(
+        tmp_path / "db.pickle", tmp_path / "q.pickle", root, "oxford", OXFORD_THRESHOLDS
+    )
     assert es.matches[(0, 1)][0].tolist() == [0] and es.matches[(1, 0)][1].tolist() == []
     assert es.runs[1].rel_paths[1] == f"oxford/b/pointcloud_20m/{b[1]}.bin"
 
@@ -86,8 +113,15 @@ def test_eval_pickles_multi_session(tmp_path):
 def test_mulran_sequence_pickle_seconds_to_microseconds(tmp_path):
     root = tmp_path / "r"
     stamps = write_run(root, "DCC", "02", [[0, 0], [1, 0]])
-    seq = {i: {"query": f"DCC/02/pointcloud_20m/{t}.bin", "northing": float(i), "easting": 0.0,
-               "timestamp": 1567000000.5 + i} for i, t in enumerate(stamps)}
+    seq = {
+        i: {
+            "query": f"DCC/02/pointcloud_20m/{t}.bin",
+            "northing": float(i),
+            "easting": 0.0,
+            "timestamp": 1567000000.5 + i,
+        }
+        for i, t in enumerate(stamps)
+    }
     (tmp_path / "DCC_02.pickle").write_bytes(pickle.dumps(seq))
     es = read_sequence_pickle(tmp_path / "DCC_02.pickle", root, "DCC", MULRAN_THRESHOLDS)
     assert es.style == "single_session" and es.runs[0].timestamps[1] == 1567000001500000

@@ -11,15 +11,14 @@ from clpr.memory import ReplayMemory
 def _env(name, n=400):
     # pairs of scans 3 m apart, pairs 100 m apart: every scan has exactly one positive
     positions = [[100.0 * (i // 2) + 3.0 * (i % 2), 0.0] for i in range(n)]
-    run = RunScans("r", [f"{name}/{i}.bin" for i in range(n)], np.arange(n),
-                   np.asarray(positions))
+    run = RunScans("r", [f"{name}/{i}.bin" for i in range(n)], np.arange(n), np.asarray(positions))
     return build_training_set(name, [run], OXFORD_THRESHOLDS)
 
 
 def test_memory_stays_balanced_across_environments():
     rng = np.random.default_rng(0)
     memory = ReplayMemory(256)
-    for k, env in enumerate(["oxford", "dcc", "riverside", "inhouse"], start=1):
+    for env in ["oxford", "dcc", "riverside", "inhouse"]:
         memory.update(env, _env(env, n=600), rng)
         counts = memory.counts()
         assert sum(counts.values()) == 256

@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
+from conftest import random_cloud, write_run
 
 from clpr.data import pointnetvlad as pnv
 from clpr.errors import ClprError
-
-from conftest import random_cloud, write_run
 
 
 def test_cloud_round_trip_is_float64_4096x3(tmp_path):
@@ -56,14 +55,17 @@ def test_locations_csv_round_trip(tmp_path):
     np.testing.assert_allclose(loc.positions, [[1.5, 2.5], [3.0, -4.0]])
 
 
-@pytest.mark.parametrize("text, message", [
-    ("timestamp,northing\n1,2\n", "missing column\\(s\\) easting"),
-    ("timestamp,northing,easting\n1,2,3\n2,abc,4\n", "row 3: non-numeric northing 'abc'"),
-    ("timestamp,northing,easting\n1,2\n", "row 2: missing value for 'easting'"),
-    ("timestamp,northing,easting\nx1,2,3\n", "row 2: non-numeric timestamp 'x1'"),
-    ("timestamp,northing,easting\n1,2,3\n1,4,5\n", "duplicated timestamp 1"),
-    ("timestamp,northing,easting\n1,nan,3\n", "row 2: non-finite northing"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("timestamp,northing\n1,2\n", "missing column\\(s\\) easting"),
+        ("timestamp,northing,easting\n1,2,3\n2,abc,4\n", "row 3: non-numeric northing 'abc'"),
+        ("timestamp,northing,easting\n1,2\n", "row 2: missing value for 'easting'"),
+        ("timestamp,northing,easting\nx1,2,3\n", "row 2: non-numeric timestamp 'x1'"),
+        ("timestamp,northing,easting\n1,2,3\n1,4,5\n", "duplicated timestamp 1"),
+        ("timestamp,northing,easting\n1,nan,3\n", "row 2: non-finite northing"),
+    ],
+)
 def test_bad_csv_gives_one_line_error_with_row(tmp_path, text, message):
     path = tmp_path / "loc.csv"
     path.write_text(text)

@@ -1,16 +1,27 @@
 import numpy as np
 import pytest
 
-from clpr.data.preprocess import (PreprocessConfig, downsample_to, fit_ground_plane, normalise,
-                                  preprocess, voxel_downsample)
+from clpr.data.preprocess import (
+    PreprocessConfig,
+    downsample_to,
+    fit_ground_plane,
+    normalise,
+    preprocess,
+    voxel_downsample,
+)
 from clpr.errors import ClprError
 
 
 def _scene(rng, tilt_deg=2.0):
     """A tilted ground plane (12k points), a tall facade (6k) and a few objects (2k)."""
     ground = np.column_stack([rng.uniform(-30, 30, (12000, 2)), rng.normal(0, 0.02, 12000)])
-    facade = np.column_stack([np.full(6000, 12.0) + rng.normal(0, 0.02, 6000),
-                              rng.uniform(-30, 30, 6000), rng.uniform(0, 20, 6000)])
+    facade = np.column_stack(
+        [
+            np.full(6000, 12.0) + rng.normal(0, 0.02, 6000),
+            rng.uniform(-30, 30, 6000),
+            rng.uniform(0, 20, 6000),
+        ]
+    )
     objects = np.column_stack([rng.uniform(-20, 20, (2000, 2)), rng.uniform(0.5, 3, 2000)])
     pts = np.vstack([ground, facade, objects])
     t = np.radians(tilt_deg)

@@ -10,8 +10,11 @@ def test_builtin_protocols_load_and_are_registered():
     p = load_protocol("synth-4step")
     assert p.trained_environments() == ["urban", "campus", "riverside", "suburb"]
     assert p.steps[-1].evaluate[-1] == "unseen"
-    assert load_protocol("4step").environments["inhouse"].sets("inhouse") == \
-        ["business", "residential", "university"]
+    assert load_protocol("4step").environments["inhouse"].sets("inhouse") == [
+        "business",
+        "residential",
+        "university",
+    ]
     assert len(load_protocol("2step").steps) == 2
 
 
@@ -20,22 +23,38 @@ def test_unknown_protocol_lists_valid_names():
         load_protocol("five-step")
 
 
-@pytest.mark.parametrize("body, message", [
-    ("name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
-     "train_negative_m: 50}}\nsteps: [{train: [b], evaluate: [a]}]", "names environment 'b'"),
-    ("name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
-     "train_negative_m: 50, colour: red}}\nsteps: [{train: [a], evaluate: [a]}]",
-     "environments.a.colour: Extra inputs are not permitted"),
-    ("name: x\nenvironments: {a: {style: multi_session, test_m: far}}\nsteps: []",
-     "environments.a.test_m"),
-    ("name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
-     "train_negative_m: 50}, b: {style: multi_session, test_m: 25, train_positive_m: 10, "
-     "train_negative_m: 50}}\nsteps: [{train: [a], evaluate: [a]}, {train: [b], evaluate: [b]}]",
-     "step 2 does not evaluate 'a'"),
-    ("name: x\nenvironments: {k: {style: single_session, test_m: 3}}\n"
-     "steps: [{train: [k], evaluate: [k]}]", "'k' is trained but has no train thresholds"),
-    ("name: [unclosed", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            "name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
+            "train_negative_m: 50}}\nsteps: [{train: [b], evaluate: [a]}]",
+            "names environment 'b'",
+        ),
+        (
+            "name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
+            "train_negative_m: 50, colour: red}}\nsteps: [{train: [a], evaluate: [a]}]",
+            "environments.a.colour: Extra inputs are not permitted",
+        ),
+        (
+            "name: x\nenvironments: {a: {style: multi_session, test_m: far}}\nsteps: []",
+            "environments.a.test_m",
+        ),
+        (
+            "name: x\nenvironments: {a: {style: multi_session, test_m: 25, train_positive_m: 10, "
+            "train_negative_m: 50}, b: {style: multi_session, test_m: 25, train_positive_m: 10, "
+            "train_negative_m: 50}}\nsteps: [{train: [a], evaluate: [a]}, "
+            "{train: [b], evaluate: [b]}]",
+            "step 2 does not evaluate 'a'",
+        ),
+        (
+            "name: x\nenvironments: {k: {style: single_session, test_m: 3}}\n"
+            "steps: [{train: [k], evaluate: [k]}]",
+            "'k' is trained but has no train thresholds",
+        ),
+        ("name: [unclosed", "not valid YAML"),
+    ],
+)
 def test_invalid_protocol_files_name_the_key(tmp_path, body, message):
     path = tmp_path / "p.yaml"
     path.write_text(body)

@@ -14,13 +14,20 @@ def _world(boxes=(), cyls=(), sphs=()):
         if not rows:
             return maker(*([np.zeros(0)] * n))
         return maker(*np.array(rows, float).T)
-    return P.World(pack(list(boxes), P.boxes, 8), pack(list(cyls), P.cylinders, 6),
-                   pack(list(sphs), P.spheroids, 6))
+
+    return P.World(
+        pack(list(boxes), P.boxes, 8),
+        pack(list(cyls), P.cylinders, 6),
+        pack(list(sphs), P.spheroids, 6),
+    )
 
 
 def test_analytic_hits_and_occlusion():
-    world = _world(boxes=[(10, 0, 1, 5, 0, 0, 3, P.BUILDING), (20, 0, 1, 20, 0, 0, 30, P.WALL)],
-                   cyls=[(0, 5, 0.5, 0, 4, P.POLE)], sphs=[(-10, 0, 2, 2, 2, P.CANOPY)])
+    world = _world(
+        boxes=[(10, 0, 1, 5, 0, 0, 3, P.BUILDING), (20, 0, 1, 20, 0, 0, 30, P.WALL)],
+        cyls=[(0, 5, 0.5, 0, 4, P.POLE)],
+        sphs=[(-10, 0, 2, 2, 2, P.CANOPY)],
+    )
     origins = np.array([[0, 0, 1.8]] * 4)
     az = np.array([0, np.pi / 2, np.pi, -np.pi / 2])
     el = np.radians([-10.0, 0.0, 10.0])
@@ -30,7 +37,7 @@ def test_analytic_hits_and_occlusion():
     assert r[0, 2] == pytest.approx(19 / math.cos(math.radians(10)))  # over box 1, onto the wall
     assert k[0, 2] == P.WALL
     assert r[1, 1] == pytest.approx(4.5) and k[1, 1] == P.POLE
-    assert r[2, 1] == pytest.approx(10 - math.sqrt(4 - 0.2 ** 2)) and k[2, 1] == P.CANOPY
+    assert r[2, 1] == pytest.approx(10 - math.sqrt(4 - 0.2**2)) and k[2, 1] == P.CANOPY
     assert r[3, 0] == pytest.approx(1.8 / math.sin(math.radians(10))) and k[3, 0] == P.GROUND
     assert np.isinf(r[3, 1]) and k[3, 1] == -1  # sky
 
@@ -72,8 +79,13 @@ def _reference(world, o, a, e, max_range):
         t_in, t_out = (-qb - math.sqrt(disc)) / qa, (-qb + math.sqrt(disc)) / qa
         # the ray inside the infinite cylinder over [t_in, t_out]; intersect with the z slab
         with np.errstate(divide="ignore"):
-            tz = sorted([(c.z0[i] - o[2]) / v[2], (c.z1[i] - o[2]) / v[2]]) if v[2] else \
-                ([-math.inf, math.inf] if c.z0[i] <= o[2] <= c.z1[i] else [math.inf, -math.inf])
+            tz = (
+                sorted([(c.z0[i] - o[2]) / v[2], (c.z1[i] - o[2]) / v[2]])
+                if v[2]
+                else (
+                    [-math.inf, math.inf] if c.z0[i] <= o[2] <= c.z1[i] else [math.inf, -math.inf]
+                )
+            )
         tn, tf = max(t_in, tz[0]), min(t_out, tz[1])
         if tf >= tn and tn > 0 and tn < best:
             best, kind = tn, c.kind[i]
@@ -96,14 +108,35 @@ def test_matches_per_ray_reference_on_random_scenes():
     for _ in range(3):
         n = 12
         world = _world(
-            boxes=np.column_stack([rng.uniform(-30, 30, (n, 2)), rng.uniform(0.5, 6, (n, 2)),
-                                   rng.uniform(-3, 3, n), np.zeros(n), rng.uniform(0.5, 15, n),
-                                   np.full(n, P.BUILDING)]).tolist(),
-            cyls=np.column_stack([rng.uniform(-30, 30, (n, 2)), rng.uniform(0.1, 1, n),
-                                  np.zeros(n), rng.uniform(1, 8, n), np.full(n, P.POLE)]).tolist(),
-            sphs=np.column_stack([rng.uniform(-30, 30, (n, 2)), rng.uniform(2, 6, n),
-                                  rng.uniform(1, 3, n), rng.uniform(0.5, 3, n),
-                                  np.full(n, P.CANOPY)]).tolist())
+            boxes=np.column_stack(
+                [
+                    rng.uniform(-30, 30, (n, 2)),
+                    rng.uniform(0.5, 6, (n, 2)),
+                    rng.uniform(-3, 3, n),
+                    np.zeros(n),
+                    rng.uniform(0.5, 15, n),
+                    np.full(n, P.BUILDING),
+                ]
+            ).tolist(),
+            cyls=np.column_stack(
+                [
+                    rng.uniform(-30, 30, (n, 2)),
+                    rng.uniform(0.1, 1, n),
+                    np.zeros(n),
+                    rng.uniform(1, 8, n),
+                    np.full(n, P.POLE),
+                ]
+            ).tolist(),
+            sphs=np.column_stack(
+                [
+                    rng.uniform(-30, 30, (n, 2)),
+                    rng.uniform(2, 6, n),
+                    rng.uniform(1, 3, n),
+                    rng.uniform(0.5, 3, n),
+                    np.full(n, P.CANOPY),
+                ]
+            ).tolist(),
+        )
         origin = np.array([0.0, 0.0, 1.8])
         az = rng.uniform(-np.pi, np.pi, 60)
         el = np.radians(np.linspace(-25, 15, 9))

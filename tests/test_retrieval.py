@@ -40,8 +40,10 @@ def test_multi_session_is_unweighted_mean_over_pairs():
     # Run 0 has 1 query that hits; run 1 has 2 queries, one hit, one miss.
     e0 = np.array([[0.0], [10.0]], np.float32)
     e1 = np.array([[0.1], [9.9]], np.float32)
-    matches = {(0, 1): Neighbours.from_lists([[0], []]),   # query 0 of run 0 -> db run 1 idx 0
-               (1, 0): Neighbours.from_lists([[0], [0]])}  # q1 of run1 retrieves 1: a miss
+    matches = {
+        (0, 1): Neighbours.from_lists([[0], []]),  # query 0 of run 0 -> db run 1 idx 0
+        (1, 0): Neighbours.from_lists([[0], [0]]),
+    }  # q1 of run1 retrieves 1: a miss
     r = multi_session_recall([e0, e1], matches, num_neighbours=2)
     # pair (0,1): 100 %; pair (1,0): 50 %; mean 75 % (pooled would be 66.7 %)
     assert r.recall_at_1 == pytest.approx(75.0) and r.num_pairs == 2 and r.num_queries == 3

@@ -5,8 +5,13 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from clpr.models.sparse import (SparseConv3d, SparseConvTranspose3d, global_avg_pool,
-                                global_max_pool, quantize)
+from clpr.models.sparse import (
+    SparseConv3d,
+    SparseConvTranspose3d,
+    global_avg_pool,
+    global_max_pool,
+    quantize,
+)
 from clpr.models.sparse.coords import CoordinateContext, SparseTensor
 
 
@@ -45,8 +50,7 @@ def test_submanifold_conv_matches_dense_forward_and_backward(k):
     (out * g).sum().backward()
     (ref * g).sum().backward()
     torch.testing.assert_close(x.grad, dense_in.grad.permute(0, 2, 3, 4, 1)[mask])
-    torch.testing.assert_close(conv.weight.grad,
-                               w.grad.permute(2, 3, 4, 1, 0).reshape(k ** 3, 3, 4))
+    torch.testing.assert_close(conv.weight.grad, w.grad.permute(2, 3, 4, 1, 0).reshape(k**3, 3, 4))
 
 
 def test_strided_and_transposed_conv_match_dense():
@@ -83,10 +87,12 @@ def test_gradcheck_of_the_custom_backward():
 
     def f(x, w):
         from clpr.models.sparse.conv import sparse_conv
+
         return sparse_conv(x, w, x0.ctx.kernel_map(1, 3))
 
-    assert torch.autograd.gradcheck(f, (feats.clone().requires_grad_(),
-                                        conv.weight.detach().clone().requires_grad_()))
+    assert torch.autograd.gradcheck(
+        f, (feats.clone().requires_grad_(), conv.weight.detach().clone().requires_grad_())
+    )
 
 
 def test_point_order_does_not_change_the_output():
@@ -106,8 +112,12 @@ def test_point_order_does_not_change_the_output():
 
 
 def test_quantize_unique_voxels_per_cloud():
-    clouds = torch.tensor([[[0.001, 0.001, 0.001], [0.004, 0.002, 0.003], [0.5, 0.5, 0.5]],
-                           [[0.001, 0.001, 0.001], [0.9, -0.9, 0.0], [0.9, -0.9, 0.0]]])
+    clouds = torch.tensor(
+        [
+            [[0.001, 0.001, 0.001], [0.004, 0.002, 0.003], [0.5, 0.5, 0.5]],
+            [[0.001, 0.001, 0.001], [0.9, -0.9, 0.0], [0.9, -0.9, 0.0]],
+        ]
+    )
     q = quantize(clouds, 0.01)
     assert len(q.tensor.coords) == 4  # two voxels in each cloud
     assert q.point_to_voxel[0] == q.point_to_voxel[1] and q.point_to_voxel[4] == q.point_to_voxel[5]

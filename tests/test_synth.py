@@ -8,11 +8,11 @@ import pytest
 from clpr.data import pointnetvlad as pnv
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.layout import read_layout
+from clpr.errors import ClprError
 from clpr.synth.environments import ENVIRONMENTS, get_environment
 from clpr.synth.generate import build_environment, generate, simulate_job
 from clpr.synth.plan import TEST, TRAIN
 from clpr.synth.presets import get_preset
-from clpr.errors import ClprError
 
 
 def test_every_environment_is_written_in_pointnetvlad_format(tiny_root):
@@ -42,8 +42,9 @@ def test_generation_is_deterministic_and_independent_of_workers(tmp_path):
     b = generate(tmp_path / "b", "tiny", seed=5, envs=["suburb"], workers=2, progress=False)
     assert a["scans"] == b["scans"]
     files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*.bin"))
-    assert files and all((tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes()
-                         for f in files)
+    assert files and all(
+        (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes() for f in files
+    )
 
 
 def test_seed_changes_the_world():

@@ -58,8 +58,12 @@ def test_no_active_triplet_gives_zero_with_gradient_graph():
 def _training_set():
     positions = [[0, 0], [3, 0], [6, 0], [200, 0], [203, 0], [400, 0], [1000, 0]]
     n = len(positions)
-    run = RunScans("r", [f"e/r/{i}.bin" for i in range(n)], np.arange(n, dtype=np.int64),
-                   np.asarray(positions, float))
+    run = RunScans(
+        "r",
+        [f"e/r/{i}.bin" for i in range(n)],
+        np.arange(n, dtype=np.int64),
+        np.asarray(positions, float),
+    )
     return build_training_set("e", [run], OXFORD_THRESHOLDS)
 
 
@@ -79,7 +83,11 @@ def test_masks_follow_the_thresholds():
     ts = _training_set()
     clouds = np.zeros((len(ts), 8, 3), np.float32)
     batch = make_batch(ts, clouds, np.array([0, 1, 3, 5]))
-    assert batch.positives.tolist() == [[False, True, False, False], [True, False, False, False],
-                                         [False] * 4, [False] * 4]
+    assert batch.positives.tolist() == [
+        [False, True, False, False],
+        [True, False, False, False],
+        [False] * 4,
+        [False] * 4,
+    ]
     assert batch.negatives[0].tolist() == [False, False, True, True]
     assert not batch.negatives.diagonal().any()

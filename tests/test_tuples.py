@@ -9,14 +9,21 @@ from clpr.errors import ClprError
 
 def _run(name, positions):
     n = len(positions)
-    return RunScans(name, [f"e/{name}/{i}.bin" for i in range(n)], np.arange(n, dtype=np.int64),
-                    np.asarray(positions, float))
+    return RunScans(
+        name,
+        [f"e/{name}/{i}.bin" for i in range(n)],
+        np.arange(n, dtype=np.int64),
+        np.asarray(positions, float),
+    )
 
 
 def test_positives_exclude_self_and_non_negatives_include_self():
     # Along a line: 0, 6, 30, 49, 120 m. Positive < 10 m, negative > 50 m (Oxford thresholds).
-    ts = build_training_set("e", [_run("a", [[0, 0], [6, 0], [30, 0]]),
-                                  _run("b", [[49, 0], [120, 0]])], OXFORD_THRESHOLDS)
+    ts = build_training_set(
+        "e",
+        [_run("a", [[0, 0], [6, 0], [30, 0]]), _run("b", [[49, 0], [120, 0]])],
+        OXFORD_THRESHOLDS,
+    )
     assert [ts.positives[i].tolist() for i in range(5)] == [[1], [0], [], [], []]
     assert ts.non_negatives[0].tolist() == [0, 1, 2, 3]
     assert ts.non_negatives[4].tolist() == [4]
@@ -41,8 +48,12 @@ def test_eval_only_thresholds_refuse_training():
 
 
 def test_multi_session_matches_every_ordered_pair():
-    es = build_eval_set("e", "multi_session", [_run("a", [[0, 0], [100, 0]]),
-                                               _run("b", [[20, 0], [300, 0]])], OXFORD_THRESHOLDS)
+    es = build_eval_set(
+        "e",
+        "multi_session",
+        [_run("a", [[0, 0], [100, 0]]), _run("b", [[20, 0], [300, 0]])],
+        OXFORD_THRESHOLDS,
+    )
     assert set(es.matches) == {(0, 1), (1, 0)}
     assert es.matches[(0, 1)][0].tolist() == [0]  # 20 m < 25 m
     assert es.matches[(0, 1)][1].tolist() == []

@@ -39,10 +39,18 @@ def inputs_hash(root: Path, csv_paths: list[str], rel_paths: list[str]) -> str:
     return digest.hexdigest()
 
 
-def _meta(schema: str, env: str, thresholds: Thresholds, csvs: list[str], digest: str,
-          **extra) -> np.ndarray:
-    meta = {"schema": schema, "version": SCHEMA_VERSION, "env": env,
-            "thresholds": asdict(thresholds), "input_csvs": csvs, "inputs_sha256": digest, **extra}
+def _meta(
+    schema: str, env: str, thresholds: Thresholds, csvs: list[str], digest: str, **extra
+) -> np.ndarray:
+    meta = {
+        "schema": schema,
+        "version": SCHEMA_VERSION,
+        "env": env,
+        "thresholds": asdict(thresholds),
+        "input_csvs": csvs,
+        "inputs_sha256": digest,
+        **extra,
+    }
     return np.array(json.dumps(meta))
 
 
@@ -52,18 +60,36 @@ def _save(path: Path, arrays: dict) -> None:
 
 
 def save_training_set(path: Path, ts: TrainingSet, csvs: list[str], digest: str) -> None:
-    _save(path, {
-        "meta": _meta(TRAIN_SCHEMA, ts.env, ts.thresholds, csvs, digest, run_names=ts.run_names),
-        "rel_paths": np.array(ts.rel_paths), "timestamps": ts.timestamps,
-        "positions": ts.positions, "runs": ts.runs,
-        "pos_indptr": ts.positives.indptr, "pos_indices": ts.positives.indices,
-        "nonneg_indptr": ts.non_negatives.indptr, "nonneg_indices": ts.non_negatives.indices,
-    })
+    _save(
+        path,
+        {
+            "meta": _meta(
+                TRAIN_SCHEMA, ts.env, ts.thresholds, csvs, digest, run_names=ts.run_names
+            ),
+            "rel_paths": np.array(ts.rel_paths),
+            "timestamps": ts.timestamps,
+            "positions": ts.positions,
+            "runs": ts.runs,
+            "pos_indptr": ts.positives.indptr,
+            "pos_indices": ts.positives.indices,
+            "nonneg_indptr": ts.non_negatives.indptr,
+            "nonneg_indices": ts.non_negatives.indices,
+        },
+    )
 
 
 def save_eval_set(path: Path, es: EvalSet, csvs: list[str], digest: str) -> None:
-    arrays = {"meta": _meta(EVAL_SCHEMA, es.env, es.thresholds, csvs, digest, style=es.style,
-                            run_names=[r.name for r in es.runs])}
+    arrays = {
+        "meta": _meta(
+            EVAL_SCHEMA,
+            es.env,
+            es.thresholds,
+            csvs,
+            digest,
+            style=es.style,
+            run_names=[r.name for r in es.runs],
+        )
+    }
     for k, run in enumerate(es.runs):
         arrays[f"run{k}_rel_paths"] = np.array(run.rel_paths)
         arrays[f"run{k}_timestamps"] = run.timestamps
@@ -83,18 +109,23 @@ def _open(path: Path, schema: str, root: Path | None) -> tuple[dict, dict]:
             arrays = {k: npz[k] for k in npz.files}
         meta = json.loads(str(arrays.pop("meta")))
     except Exception as exc:  # zip, json or key errors all mean a damaged file
-        raise ClprError(f"{path}: unreadable prepared artifact ({type(exc).__name__}); "
-                        "re-run clpr prepare") from None
+        raise ClprError(
+            f"{path}: unreadable prepared artifact ({type(exc).__name__}); re-run clpr prepare"
+        ) from None
     if meta.get("schema") != schema:
         raise ClprError(f"{path}: is a '{meta.get('schema')}' artifact, expected '{schema}'")
     if meta.get("version") != SCHEMA_VERSION:
-        raise ClprError(f"{path}: stale artifact (schema v{meta.get('version')}, this clpr reads "
-                        f"v{SCHEMA_VERSION}); re-run clpr prepare")
+        raise ClprError(
+            f"{path}: stale artifact (schema v{meta.get('version')}, this clpr reads "
+            f"v{SCHEMA_VERSION}); re-run clpr prepare"
+        )
     if root is not None:
         rel_paths = _all_rel_paths(arrays)
         if inputs_hash(Path(root), meta["input_csvs"], rel_paths) != meta["inputs_sha256"]:
-            raise ClprError(f"{path}: stale artifact: the scans or CSVs under {root} changed "
-                            "since it was prepared; re-run clpr prepare")
+            raise ClprError(
+                f"{path}: stale artifact: the scans or CSVs under {root} changed "
+                "since it was prepared; re-run clpr prepare"
+            )
     return meta, arrays
 
 
@@ -104,15 +135,19 @@ def _all_rel_paths(arrays: dict) -> list[str]:
 
 
 def _run_key(key: str) -> int:
-    return -1 if key == "rel_paths" else int(key[3:key.index("_")])
+    return -1 if key == "rel_paths" else int(key[3 : key.index("_")])
 
 
 def load_training_set(path: Path, root: Path | None = None) -> TrainingSet:
     meta, a = _open(path, TRAIN_SCHEMA, root)
     return TrainingSet(
-        env=meta["env"], thresholds=Thresholds(**meta["thresholds"]),
-        rel_paths=[str(p) for p in a["rel_paths"]], timestamps=a["timestamps"],
-        positions=a["positions"], runs=a["runs"], run_names=list(meta["run_names"]),
+        env=meta["env"],
+        thresholds=Thresholds(**meta["thresholds"]),
+        rel_paths=[str(p) for p in a["rel_paths"]],
+        timestamps=a["timestamps"],
+        positions=a["positions"],
+        runs=a["runs"],
+        run_names=list(meta["run_names"]),
         positives=Neighbours(a["pos_indptr"], a["pos_indices"]),
         non_negatives=Neighbours(a["nonneg_indptr"], a["nonneg_indices"]),
     )
@@ -120,8 +155,15 @@ def load_training_set(path: Path, root: Path | None = None) -> TrainingSet:
 
 def load_eval_set(path: Path, root: Path | None = None) -> EvalSet:
     meta, a = _open(path, EVAL_SCHEMA, root)
-    runs = [EvalRun(name, [str(p) for p in a[f"run{k}_rel_paths"]], a[f"run{k}_timestamps"],
-                    a[f"run{k}_positions"]) for k, name in enumerate(meta["run_names"])]
+    runs = [
+        EvalRun(
+            name,
+            [str(p) for p in a[f"run{k}_rel_paths"]],
+            a[f"run{k}_timestamps"],
+            a[f"run{k}_positions"],
+        )
+        for k, name in enumerate(meta["run_names"])
+    ]
     matches = {}
     for key in a:
         if key.startswith("match_") and key.endswith("_indptr"):

@@ -42,8 +42,9 @@ def _replace(cloud: torch.Tensor, drop: torch.Tensor, g: torch.Generator) -> tor
 def augment_cloud(cloud: torch.Tensor, cfg: AugmentConfig, g: torch.Generator) -> torch.Tensor:
     """(N, 3) -> (N, 3)."""
     n = len(cloud)
-    noise = (torch.randn(cloud.shape, generator=g) * cfg.jitter_sigma).clamp(-cfg.jitter_clip,
-                                                                             cfg.jitter_clip)
+    noise = (torch.randn(cloud.shape, generator=g) * cfg.jitter_sigma).clamp(
+        -cfg.jitter_clip, cfg.jitter_clip
+    )
     cloud = cloud + noise
     share = float(torch.rand((), generator=g)) * cfg.remove_max_share
     drop = torch.rand(n, generator=g) < share
@@ -51,8 +52,10 @@ def augment_cloud(cloud: torch.Tensor, cfg: AugmentConfig, g: torch.Generator) -
     cloud = cloud + torch.randn(3, generator=g) * cfg.translate_sigma
     if float(torch.rand((), generator=g)) < cfg.erase_prob:
         lo, hi = cloud.min(0).values, cloud.max(0).values
-        size = (hi - lo) * (cfg.erase_scale[0] + torch.rand(3, generator=g)
-                            * (cfg.erase_scale[1] - cfg.erase_scale[0]))
+        size = (hi - lo) * (
+            cfg.erase_scale[0]
+            + torch.rand(3, generator=g) * (cfg.erase_scale[1] - cfg.erase_scale[0])
+        )
         corner = lo + torch.rand(3, generator=g) * (hi - lo - size)
         inside = ((cloud >= corner) & (cloud <= corner + size)).all(dim=1)
         cloud = _replace(cloud, inside, g)

@@ -63,8 +63,10 @@ class EnvironmentLayout:
         except (KeyError, TypeError) as exc:
             raise ClprError(f"{source}: invalid environment layout ({exc})") from None
         if layout.eval_style not in ("multi_session", "single_session"):
-            raise ClprError(f"{source}: eval_style must be multi_session or single_session, "
-                            f"got '{layout.eval_style}'")
+            raise ClprError(
+                f"{source}: eval_style must be multi_session or single_session, "
+                f"got '{layout.eval_style}'"
+            )
         return layout
 
 

@@ -14,9 +14,9 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 import numpy as np
 
 from clpr.data.layout import Thresholds
+from clpr.data.pointnetvlad import RunScans
 from clpr.data.records import EvalRun, EvalSet, Neighbours, TrainingSet
 from clpr.data.tuples import build_eval_set
-from clpr.data.pointnetvlad import RunScans
 from clpr.errors import ClprError
 
 
@@ -28,10 +28,15 @@ class LegacyTrainingTuple:
 
 
 _ALLOWED = {
-    ("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
-    ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
-    ("numpy._core.multiarray", "scalar"), ("collections", "OrderedDict"),
-    ("builtins", "set"), ("builtins", "frozenset"),
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "scalar"),
+    ("numpy._core.multiarray", "scalar"),
+    ("collections", "OrderedDict"),
+    ("builtins", "set"),
+    ("builtins", "frozenset"),
 }
 
 
@@ -95,9 +100,17 @@ def read_training_pickle(path: Path, root: Path, env: str, thresholds: Threshold
         positives.append(np.asarray(_field(e, "positives", path, k), dtype=np.int64))
         non_negatives.append(_non_negatives(e, len(keys), k, path))
     pos = np.asarray(positions, dtype=np.float64)
-    return TrainingSet(env, thresholds, rel, np.asarray(stamps, np.int64), pos,
-                       Neighbours.from_lists(positives), Neighbours.from_lists(non_negatives),
-                       np.zeros(len(rel), np.int64), ["all"])
+    return TrainingSet(
+        env,
+        thresholds,
+        rel,
+        np.asarray(stamps, np.int64),
+        pos,
+        Neighbours.from_lists(positives),
+        Neighbours.from_lists(non_negatives),
+        np.zeros(len(rel), np.int64),
+        ["all"],
+    )
 
 
 def _timestamp(entry, file) -> int:
@@ -125,8 +138,9 @@ def _non_negatives(entry, n: int, key: int, path: Path) -> np.ndarray:
     return np.flatnonzero(mask)
 
 
-def read_eval_pickles(database: Path, query: Path, root: Path, env: str,
-                      thresholds: Thresholds) -> EvalSet:
+def read_eval_pickles(
+    database: Path, query: Path, root: Path, env: str, thresholds: Thresholds
+) -> EvalSet:
     """PointNetVLAD multi-session ``*_evaluation_{database,query}.pickle`` pairs."""
     db_runs, q_runs = _unpickle(Path(database)), _unpickle(Path(query))
     if not isinstance(db_runs, list) or not isinstance(q_runs, list) or len(db_runs) != len(q_runs):
@@ -134,8 +148,10 @@ def read_eval_pickles(database: Path, query: Path, root: Path, env: str,
     runs, matches = [], {}
     for k, (db, qs) in enumerate(zip(db_runs, q_runs)):
         if [db[i]["query"] for i in sorted(db)] != [qs[i]["query"] for i in sorted(qs)]:
-            raise ClprError(f"{query}: run {k} lists other scans than the database pickle; "
-                            "separate query/database scans are not supported")
+            raise ClprError(
+                f"{query}: run {k} lists other scans than the database pickle; "
+                "separate query/database scans are not supported"
+            )
         runs.append(_eval_run(f"run{k}", db, root, Path(database)))
     for q, qs in enumerate(q_runs):
         for d in range(len(db_runs)):
@@ -160,6 +176,10 @@ def _eval_run(name: str, entries: dict, root: Path, source: Path) -> EvalRun:
     rel = [reroot(str(entries[i]["query"]), root, source) for i in keys]
     pos = np.array([[float(entries[i]["northing"]), float(entries[i]["easting"])] for i in keys])
     # MulRan pickles store seconds; clpr keeps microseconds as Oxford's file names do.
-    stamps = [int(round(float(entries[i]["timestamp"]) * 1e6)) if "timestamp" in entries[i]
-              else _timestamp({}, entries[i]["query"]) for i in keys]
+    stamps = [
+        int(round(float(entries[i]["timestamp"]) * 1e6))
+        if "timestamp" in entries[i]
+        else _timestamp({}, entries[i]["query"])
+        for i in keys
+    ]
     return EvalRun(name, rel, np.asarray(stamps, np.int64), pos.reshape(-1, 2))

@@ -49,13 +49,15 @@ def validate_cloud(cloud: np.ndarray, source: str | Path) -> None:
         raise ClprError(f"{source}: non-finite coordinate at point {row}")
     peak = float(np.abs(cloud).max()) if cloud.size else 0.0
     if peak > 1.0 + _RANGE_TOL:
-        raise ClprError(f"{source}: coordinate {peak:.3f} outside [-1, 1]; the cloud is not normalised")
+        raise ClprError(
+            f"{source}: coordinate {peak:.3f} outside [-1, 1]; the cloud is not normalised"
+        )
     if peak == 0.0:
         raise ClprError(f"{source}: all points are zero (empty scan)")
 
 
 def write_cloud(path: str | Path, cloud: np.ndarray) -> None:
-    """Write a ``(4096, 3)`` cloud as raw float64 (not atomic: callers write inside a staging dir)."""
+    """Write a ``(4096, 3)`` cloud as raw float64 (callers write inside a staging dir)."""
     cloud = np.asarray(cloud, dtype="<f8")
     if cloud.shape != (NUM_POINTS, 3):
         raise ValueError(f"PointNetVLAD clouds are ({NUM_POINTS}, 3), got {cloud.shape}")
@@ -82,15 +84,21 @@ def read_locations(csv_path: str | Path) -> RunLocations:
         header = [h.strip() for h in next(reader, [])]
         missing = [c for c in CSV_COLUMNS if c not in header]
         if missing:
-            raise ClprError(f"{csv_path}: missing column(s) {', '.join(missing)}; header is {header}")
+            raise ClprError(
+                f"{csv_path}: missing column(s) {', '.join(missing)}; header is {header}"
+            )
         cols = [header.index(c) for c in CSV_COLUMNS]
         stamps, pos = [], []
         for line_no, row in enumerate(reader, start=2):
             if not row:
                 continue
             stamps.append(_parse_timestamp(row, cols[0], csv_path, line_no))
-            pos.append([_parse_float(row, c, csv_path, line_no, CSV_COLUMNS[k + 1])
-                        for k, c in enumerate(cols[1:])])
+            pos.append(
+                [
+                    _parse_float(row, c, csv_path, line_no, CSV_COLUMNS[k + 1])
+                    for k, c in enumerate(cols[1:])
+                ]
+            )
     timestamps = np.asarray(stamps, dtype=np.int64)
     _refuse_duplicates(timestamps, csv_path)
     return RunLocations(csv_path, timestamps, np.asarray(pos, dtype=np.float64).reshape(-1, 2))
@@ -123,7 +131,9 @@ def _parse_timestamp(row: list[str], col: int, path: Path, line_no: int) -> int:
         except ValueError:
             raise ClprError(f"{path}: row {line_no}: non-numeric timestamp '{text}'") from None
         if not value.is_integer():
-            raise ClprError(f"{path}: row {line_no}: timestamp '{text}' is not an integer")
+            raise ClprError(
+                f"{path}: row {line_no}: timestamp '{text}' is not an integer"
+            ) from None
         return int(value)
 
 
@@ -165,11 +175,15 @@ def list_run(root: Path, env: str, run: str, cloud_folder: str, csv_name: str) -
     names = [str(t) for t in locations.timestamps]
     missing = [n for n in names if n not in files]
     if missing:
-        raise ClprError(f"{locations.csv_path}: row for timestamp {missing[0]} has no scan "
-                        f"{folder / (missing[0] + '.bin')} ({len(missing)} missing in all)")
+        raise ClprError(
+            f"{locations.csv_path}: row for timestamp {missing[0]} has no scan "
+            f"{folder / (missing[0] + '.bin')} ({len(missing)} missing in all)"
+        )
     orphans = sorted(set(files) - set(names))
     if orphans:
-        raise ClprError(f"{files[orphans[0]]}: scan has no row in {locations.csv_path} "
-                        f"({len(orphans)} such scans)")
+        raise ClprError(
+            f"{files[orphans[0]]}: scan has no row in {locations.csv_path} "
+            f"({len(orphans)} such scans)"
+        )
     rel = [f"{env}/{run}/{cloud_folder}/{n}.bin" for n in names]
     return RunScans(run, rel, locations.timestamps, locations.positions)

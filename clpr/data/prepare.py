@@ -9,11 +9,16 @@ from dataclasses import asdict
 from pathlib import Path
 
 from clpr.data import pointnetvlad as pnv
-from clpr.data.artifacts import (inputs_hash, load_eval_set, load_training_set, save_eval_set,
-                                 save_training_set)
+from clpr.data.artifacts import (
+    inputs_hash,
+    load_eval_set,
+    load_training_set,
+    save_eval_set,
+    save_training_set,
+)
 from clpr.data.layout import EnvironmentLayout
-from clpr.errors import ClprError
 from clpr.data.tuples import build_eval_set, build_training_set
+from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir, write_json
 
 INDEX_FILE = "prepared.json"
@@ -40,8 +45,13 @@ def prepare_environment(root: Path, layout: EnvironmentLayout):
 
 def write_prepared(out: Path, root: Path, dataset: str, results: dict, force: bool) -> Path:
     """``results[env] = (train or None, eval)`` as returned by ``prepare_environment``."""
-    index = {"schema": "clpr.prepared", "version": 1, "dataset": dataset,
-             "root": str(Path(root).resolve()), "environments": {}}
+    index = {
+        "schema": "clpr.prepared",
+        "version": 1,
+        "dataset": dataset,
+        "root": str(Path(root).resolve()),
+        "environments": {},
+    }
     with staging_dir(out, force=force) as tmp:
         for env, (train, evaluation) in results.items():
             entry = {}
@@ -52,8 +62,12 @@ def write_prepared(out: Path, root: Path, dataset: str, results: dict, force: bo
                 entry["train_scans"] = len(ts)
             es, csvs, digest = evaluation
             save_eval_set(tmp / f"{env}.eval.npz", es, csvs, digest)
-            entry.update(eval=f"{env}.eval.npz", eval_style=es.style,
-                         eval_queries=es.num_queries(), thresholds=asdict(es.thresholds))
+            entry.update(
+                eval=f"{env}.eval.npz",
+                eval_style=es.style,
+                eval_queries=es.num_queries(),
+                thresholds=asdict(es.thresholds),
+            )
             index["environments"][env] = entry
         write_json(tmp / INDEX_FILE, index)
     return out

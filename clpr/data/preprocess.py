@@ -41,8 +41,13 @@ def range_filter(points: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return points[(r > lo) & (r < hi)]
 
 
-def fit_ground_plane(points: np.ndarray, rng: np.random.Generator, iterations: int = 64,
-                     distance: float = 0.25, max_tilt_deg: float = 15.0) -> np.ndarray | None:
+def fit_ground_plane(
+    points: np.ndarray,
+    rng: np.random.Generator,
+    iterations: int = 64,
+    distance: float = 0.25,
+    max_tilt_deg: float = 15.0,
+) -> np.ndarray | None:
     """RANSAC plane ``(a, b, c, d)`` with unit upward normal (c > 0), refined by least squares.
 
     Hypotheses come from the lowest 30 % of points (the ground is below the sensor) and must be
@@ -83,9 +88,12 @@ def _refine_plane(points: np.ndarray, plane: np.ndarray, distance: float) -> np.
     return np.append(normal, -normal @ centre)
 
 
-def remove_ground(points: np.ndarray, rng: np.random.Generator, cfg: PreprocessConfig) -> np.ndarray:
-    plane = fit_ground_plane(points, rng, cfg.ransac_iterations, cfg.ground_distance_m,
-                             cfg.ground_max_tilt_deg)
+def remove_ground(
+    points: np.ndarray, rng: np.random.Generator, cfg: PreprocessConfig
+) -> np.ndarray:
+    plane = fit_ground_plane(
+        points, rng, cfg.ransac_iterations, cfg.ground_distance_m, cfg.ground_max_tilt_deg
+    )
     if plane is None:
         return points
     return points[points @ plane[:3] + plane[3] >= cfg.ground_distance_m]
@@ -98,13 +106,16 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     span = keys.max(axis=0) + 1
     linear = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
     _, inverse, counts = np.unique(linear, return_inverse=True, return_counts=True)
-    sums = np.stack([np.bincount(inverse, weights=points[:, k], minlength=len(counts))
-                     for k in range(3)], axis=1)
+    sums = np.stack(
+        [np.bincount(inverse, weights=points[:, k], minlength=len(counts)) for k in range(3)],
+        axis=1,
+    )
     return sums / counts[:, None]
 
 
-def downsample_to(points: np.ndarray, n: int, rng: np.random.Generator, voxel_start: float,
-                  growth: float) -> np.ndarray:
+def downsample_to(
+    points: np.ndarray, n: int, rng: np.random.Generator, voxel_start: float, growth: float
+) -> np.ndarray:
     """Voxel-downsample with the smallest voxel (>= ``voxel_start``) giving <= n points, then pad
     with random duplicates to exactly n (InCloud's MulRan recipe)."""
     reduced = voxel_downsample(points, voxel_start)
@@ -116,8 +127,9 @@ def downsample_to(points: np.ndarray, n: int, rng: np.random.Generator, voxel_st
     return reduced
 
 
-def _search_voxel(points: np.ndarray, n: int, too_small: float, count: int,
-                  growth: float) -> np.ndarray:
+def _search_voxel(
+    points: np.ndarray, n: int, too_small: float, count: int, growth: float
+) -> np.ndarray:
     # InCloud steps the voxel by +0.01 m until <= n points (dozens of passes). We bracket it
     # with geometric jumps (a surface's count falls ~ voxel^-2), then bisect until the result is
     # within 3 % of n or the bracket is within ``growth``: the same answer in ~6 passes.
@@ -146,8 +158,9 @@ def normalise(points: np.ndarray, mode: str) -> np.ndarray:
     raise ValueError(f"unknown normalisation '{mode}'")
 
 
-def preprocess(points: np.ndarray, cfg: PreprocessConfig, rng: np.random.Generator,
-               source: str = "scan") -> np.ndarray:
+def preprocess(
+    points: np.ndarray, cfg: PreprocessConfig, rng: np.random.Generator, source: str = "scan"
+) -> np.ndarray:
     """Raw sensor-frame points (M, >=3) -> (num_points, 3) float64 cloud in [-1, 1]."""
     pts = np.asarray(points, dtype=np.float64)[:, :3]
     pts = pts[np.isfinite(pts).all(axis=1)]

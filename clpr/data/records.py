@@ -32,7 +32,7 @@ class Neighbours:
         return len(self.indptr) - 1
 
     def __getitem__(self, i: int) -> np.ndarray:
-        return self.indices[self.indptr[i]:self.indptr[i + 1]]
+        return self.indices[self.indptr[i] : self.indptr[i + 1]]
 
     def counts(self) -> np.ndarray:
         return np.diff(self.indptr)
@@ -68,8 +68,14 @@ class TrainingSet:
         return len(self.rel_paths)
 
     def __getitem__(self, i: int) -> TrainingTuple:
-        return TrainingTuple(i, int(self.timestamps[i]), self.rel_paths[i], self.positives[i],
-                             self.non_negatives[i], self.positions[i])
+        return TrainingTuple(
+            i,
+            int(self.timestamps[i]),
+            self.rel_paths[i],
+            self.positives[i],
+            self.non_negatives[i],
+            self.positions[i],
+        )
 
 
 @dataclass(frozen=True)

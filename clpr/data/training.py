@@ -26,8 +26,12 @@ class Batch:
     ids: torch.Tensor  # (B,) index in the training set
 
     def to(self, device) -> "Batch":
-        return Batch(self.clouds.to(device), self.positives.to(device), self.negatives.to(device),
-                     self.ids.to(device))
+        return Batch(
+            self.clouds.to(device),
+            self.positives.to(device),
+            self.negatives.to(device),
+            self.ids.to(device),
+        )
 
 
 def load_training_clouds(ts: TrainingSet, root: Path) -> np.ndarray:
@@ -45,9 +49,13 @@ def masks(ts: TrainingSet, ids: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]
     return torch.from_numpy(pos), torch.from_numpy(~nonneg)
 
 
-def make_batch(ts: TrainingSet, clouds: np.ndarray, ids: np.ndarray,
-               augment: AugmentConfig | None = None,
-               generator: torch.Generator | None = None) -> Batch:
+def make_batch(
+    ts: TrainingSet,
+    clouds: np.ndarray,
+    ids: np.ndarray,
+    augment: AugmentConfig | None = None,
+    generator: torch.Generator | None = None,
+) -> Batch:
     """The batch of ``ids``; with ``augment`` (training) its clouds are augmented here, in the
     data pipeline, so no method or backbone can forget to."""
     pos, neg = masks(ts, ids)

@@ -26,26 +26,33 @@ def build_training_set(env: str, runs: list[RunScans], thresholds: Thresholds) -
     if not runs or sum(len(r.rel_paths) for r in runs) == 0:
         raise ClprError(f"environment '{env}': no training scans")
     positions = np.concatenate([r.positions for r in runs])
-    positives = [[j for j in row if j != i] for i, row in
-                 enumerate(_within(positions, positions, thresholds.train_positive_m))]
+    positives = [
+        [j for j in row if j != i]
+        for i, row in enumerate(_within(positions, positions, thresholds.train_positive_m))
+    ]
     non_negatives = _within(positions, positions, thresholds.train_negative_m)
     if not any(positives):
-        raise ClprError(f"environment '{env}': no scan has a positive within "
-                        f"{thresholds.train_positive_m} m; check positions/thresholds")
+        raise ClprError(
+            f"environment '{env}': no scan has a positive within "
+            f"{thresholds.train_positive_m} m; check positions/thresholds"
+        )
     run_index = np.concatenate([np.full(len(r.rel_paths), k) for k, r in enumerate(runs)])
     return TrainingSet(
-        env=env, thresholds=thresholds,
+        env=env,
+        thresholds=thresholds,
         rel_paths=[p for r in runs for p in r.rel_paths],
         timestamps=np.concatenate([r.timestamps for r in runs]),
         positions=positions,
         positives=Neighbours.from_lists(positives),
         non_negatives=Neighbours.from_lists(non_negatives),
-        runs=run_index.astype(np.int64), run_names=[r.run for r in runs],
+        runs=run_index.astype(np.int64),
+        run_names=[r.run for r in runs],
     )
 
 
-def build_eval_set(env: str, style: EvalStyle, runs: list[RunScans],
-                   thresholds: Thresholds) -> EvalSet:
+def build_eval_set(
+    env: str, style: EvalStyle, runs: list[RunScans], thresholds: Thresholds
+) -> EvalSet:
     """Database/query true matches for every ordered pair of runs (multi-session), or the bare
     chronological runs (single-session revisits are derived at evaluation time)."""
     eval_runs = [EvalRun(r.run, r.rel_paths, r.timestamps, r.positions) for r in runs]

@@ -32,6 +32,7 @@ def untrained_network(backbone: str, seed: int = 0, batch: int = 16):
     def describe(clouds):
         with torch.no_grad():
             return model(torch.from_numpy(clouds)).embedding.numpy()
+
     return describe
 
 
@@ -43,8 +44,9 @@ def get_descriptor(name: str):
         registry.get("backbones", backbone)  # a clear error for an unknown name
         return untrained_network(backbone)
     if name not in DESCRIPTORS:
-        raise ClprError(f"unknown descriptor '{name}'; valid: {', '.join(DESCRIPTORS)}, "
-                        "untrained:<backbone>")
+        raise ClprError(
+            f"unknown descriptor '{name}'; valid: {', '.join(DESCRIPTORS)}, untrained:<backbone>"
+        )
     return DESCRIPTORS[name]
 
 
@@ -55,13 +57,14 @@ def read_index(prepared: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def evaluate_baseline(prepared: Path, descriptor: str,
-                      root: Path | None = None) -> list[EnvironmentResult]:
+def evaluate_baseline(
+    prepared: Path, descriptor: str, root: Path | None = None
+) -> list[EnvironmentResult]:
     describe = get_descriptor(descriptor)
     index = read_index(prepared)
     root = Path(root or index["root"])
     results = []
-    for env, entry in index["environments"].items():
+    for entry in index["environments"].values():
         es = load_eval_set(Path(prepared) / entry["eval"], root)
         results.append(evaluate_environment(es, root, describe, batch=16))
     return results

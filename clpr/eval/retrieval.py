@@ -36,8 +36,9 @@ class PairRecall:
     num_queries: int  # queries with at least one true match
 
 
-def pair_recall(database: np.ndarray, queries: np.ndarray, truth: Neighbours,
-                num_neighbours: int = 25) -> PairRecall | None:
+def pair_recall(
+    database: np.ndarray, queries: np.ndarray, truth: Neighbours, num_neighbours: int = 25
+) -> PairRecall | None:
     """Recall of one (database run, query run) pair; None when no query has a true match."""
     evaluated = np.flatnonzero(truth.counts() > 0)
     if len(evaluated) == 0:
@@ -69,8 +70,11 @@ class MultiSessionRecall:
         return float(self.recall_at_k[0])
 
 
-def multi_session_recall(embeddings: list[np.ndarray], matches: dict[tuple[int, int], Neighbours],
-                         num_neighbours: int = 25) -> MultiSessionRecall:
+def multi_session_recall(
+    embeddings: list[np.ndarray],
+    matches: dict[tuple[int, int], Neighbours],
+    num_neighbours: int = 25,
+) -> MultiSessionRecall:
     """``embeddings[r]`` (N_r, D) per run; ``matches[(q, d)]`` true database indices per query."""
     pairs = []
     for (q, d), truth in sorted(matches.items()):
@@ -80,9 +84,12 @@ def multi_session_recall(embeddings: list[np.ndarray], matches: dict[tuple[int, 
                 pairs.append(result)
     if not pairs:
         raise ValueError("no (database, query) pair has a query with a true match")
-    return MultiSessionRecall(np.mean([p.recall_at_k for p in pairs], axis=0),
-                              float(np.mean([p.recall_at_1pct for p in pairs])), len(pairs),
-                              sum(p.num_queries for p in pairs))
+    return MultiSessionRecall(
+        np.mean([p.recall_at_k for p in pairs], axis=0),
+        float(np.mean([p.recall_at_1pct for p in pairs])),
+        len(pairs),
+        sum(p.num_queries for p in pairs),
+    )
 
 
 @dataclass(frozen=True)
@@ -92,8 +99,14 @@ class RevisitRecall:
     num_correct: int
 
 
-def revisit_recall(embeddings: np.ndarray, positions: np.ndarray, timestamps_s: np.ndarray,
-                   radius_m: float, time_window_s: float, chunk: int = 1024) -> RevisitRecall:
+def revisit_recall(
+    embeddings: np.ndarray,
+    positions: np.ndarray,
+    timestamps_s: np.ndarray,
+    radius_m: float,
+    time_window_s: float,
+    chunk: int = 1024,
+) -> RevisitRecall:
     """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s)."""
     order = np.argsort(timestamps_s, kind="stable")
     emb = np.asarray(embeddings, np.float64)[order]
@@ -101,7 +114,7 @@ def revisit_recall(embeddings: np.ndarray, positions: np.ndarray, timestamps_s: 
     # Scans [0, n_candidates[q]) are at least time_window older than query q.
     n_candidates = np.searchsorted(t, t - time_window_s, side="right")
     revisits = correct = 0
-    sq_norm = (emb ** 2).sum(axis=1)
+    sq_norm = (emb**2).sum(axis=1)
     for start in range(0, len(emb), chunk):
         q = np.arange(start, min(start + chunk, len(emb)))
         q = q[n_candidates[q] > 0]

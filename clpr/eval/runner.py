@@ -35,14 +35,17 @@ def load_clouds(root: Path, rel_paths: list[str]) -> np.ndarray:
 def describe_runs(eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64) -> list:
     out = []
     for run in eval_set.runs:
-        parts = [describe(load_clouds(root, run.rel_paths[i:i + batch]))
-                 for i in range(0, len(run), batch)]
+        parts = [
+            describe(load_clouds(root, run.rel_paths[i : i + batch]))
+            for i in range(0, len(run), batch)
+        ]
         out.append(np.concatenate(parts).astype(np.float32))
     return out
 
 
-def evaluate_environment(eval_set: EvalSet, root: Path, describe: Describe,
-                         batch: int = 64) -> EnvironmentResult:
+def evaluate_environment(
+    eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64
+) -> EnvironmentResult:
     embeddings = describe_runs(eval_set, root, describe, batch)
     return score_environment(eval_set, embeddings)
 
@@ -53,15 +56,19 @@ def score_environment(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Enviro
     if eval_set.style == "multi_session":
         r = multi_session_recall(embeddings, eval_set.matches)
         db = float(np.mean([len(run) for run in eval_set.runs]))
-        return EnvironmentResult(eval_set.env, eval_set.style, r.recall_at_1, r.recall_at_1pct,
-                                 r.num_queries, db)
-    results = [revisit_recall(e, run.positions, run.timestamps / 1e6, th.test_m,
-                              th.time_window_s or 0.0) for e, run in zip(embeddings, eval_set.runs)]
+        return EnvironmentResult(
+            eval_set.env, eval_set.style, r.recall_at_1, r.recall_at_1pct, r.num_queries, db
+        )
+    results = [
+        revisit_recall(e, run.positions, run.timestamps / 1e6, th.test_m, th.time_window_s or 0.0)
+        for e, run in zip(embeddings, eval_set.runs)
+    ]
     results = [r for r in results if r.num_revisits > 0]
     if not results:
         raise ValueError(f"environment '{eval_set.env}': no query has a true revisit")
     # MulRan convention: environment value = mean over its sequences (InCloud: 02 and 03).
     recall = float(np.mean([r.recall_at_1 for r in results]))
     db = float(np.mean([len(run) for run in eval_set.runs]) / 2)
-    return EnvironmentResult(eval_set.env, eval_set.style, recall, float("nan"),
-                             sum(r.num_revisits for r in results), db)
+    return EnvironmentResult(
+        eval_set.env, eval_set.style, recall, float("nan"), sum(r.num_revisits for r in results), db
+    )

@@ -34,7 +34,7 @@ def _fsync_dir(path: Path) -> None:
 
 @contextlib.contextmanager
 def atomic_write(path: str | Path, mode: str = "wb") -> Iterator:
-    """Open a temporary file next to ``path``; on clean exit fsync it and rename it onto ``path``."""
+    """Open a temporary file beside ``path``; on clean exit fsync it and rename it onto ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

@@ -51,6 +51,9 @@ class TripletLoss:
     def _reduce(terms: torch.Tensor, num_triplets: int):
         nonzero = terms > 0
         loss = terms[nonzero].mean() if nonzero.any() else terms.sum() * 0.0
-        stats = {"num_triplets": num_triplets, "num_non_zero": int(nonzero.sum()),
-                 "non_zero_share": float(nonzero.float().mean()) if num_triplets else 0.0}
+        stats = {
+            "num_triplets": num_triplets,
+            "num_non_zero": int(nonzero.sum()),
+            "non_zero_share": float(nonzero.float().mean()) if num_triplets else 0.0,
+        }
         return loss, stats

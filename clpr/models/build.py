@@ -16,8 +16,10 @@ def build_backbone(name: str, **params) -> nn.Module:
     valid = {f.name for f in dataclasses.fields(params_cls)}
     unknown = sorted(set(params) - valid)
     if unknown:
-        raise ClprError(f"backbone '{name}': unknown parameter(s) {', '.join(unknown)}; "
-                        f"valid: {', '.join(sorted(valid))}")
+        raise ClprError(
+            f"backbone '{name}': unknown parameter(s) {', '.join(unknown)}; "
+            f"valid: {', '.join(sorted(valid))}"
+        )
     return params_cls(**params).build()
 
 

@@ -41,14 +41,16 @@ class NetVLAD(nn.Module):
     """NetVLADLoupe as in PointNetVLAD's PyTorch port: soft assignment with batch norm, residuals
     to learned centres, intra- and global L2 normalisation, FC to ``output_dim``, BN, gating."""
 
-    def __init__(self, feature_size: int, cluster_size: int = 64, output_dim: int = 256,
-                 gating: bool = True) -> None:
+    def __init__(
+        self, feature_size: int, cluster_size: int = 64, output_dim: int = 256, gating: bool = True
+    ) -> None:
         super().__init__()
         scale = 1.0 / math.sqrt(feature_size)
         self.cluster_weights = nn.Parameter(torch.randn(feature_size, cluster_size) * scale)
         self.cluster_weights2 = nn.Parameter(torch.randn(1, feature_size, cluster_size) * scale)
         self.hidden1_weights = nn.Parameter(
-            torch.randn(cluster_size * feature_size, output_dim) / math.sqrt(cluster_size))
+            torch.randn(cluster_size * feature_size, output_dim) / math.sqrt(cluster_size)
+        )
         self.assignment_bn = nn.BatchNorm1d(cluster_size)
         self.output_bn = nn.BatchNorm1d(output_dim)
         self.gating = ContextGating(output_dim) if gating else nn.Identity()

@@ -35,8 +35,10 @@ from clpr.synth.worlds import BaseWorld, generate_world
 
 GENERATOR_VERSION = 1  # bump when a change alters generated scans
 MANIFEST = "benchmark.json"
-FOLDERS = {TRAIN: ("pointcloud_20m_10overlap", "pointcloud_locations_20m_10overlap.csv"),
-           TEST: ("pointcloud_20m", "pointcloud_locations_20m.csv")}
+FOLDERS = {
+    TRAIN: ("pointcloud_20m_10overlap", "pointcloud_locations_20m_10overlap.csv"),
+    TEST: ("pointcloud_20m", "pointcloud_locations_20m.csv"),
+}
 
 
 @dataclass
@@ -68,9 +70,11 @@ def build_environment(spec: EnvironmentSpec, preset: Preset, seed: int):
     runs = {}
     for k in sorted({j.run_index for j in jobs}):
         run_rng = _env_rng(seed, spec.name, k, 1)
-        runs[k] = RunContext(run_world(base, spec.variation, run_rng),
-                             draw_lane(spec.variation, run_rng),
-                             float(run_rng.uniform(*spec.variation.dropout)))
+        runs[k] = RunContext(
+            run_world(base, spec.variation, run_rng),
+            draw_lane(spec.variation, run_rng),
+            float(run_rng.uniform(*spec.variation.dropout)),
+        )
     sensor = spec.sensor.scaled(preset.sensor_scale) if preset.sensor_scale != 1 else spec.sensor
     return EnvContext(spec, base, runs, sensor), jobs, segments
 
@@ -80,13 +84,15 @@ def simulate_job(ctx: EnvContext, job: ScanJob, seed: int) -> np.ndarray:
     spec, run = ctx.spec, ctx.runs[job.run_index]
     rng = _env_rng(seed, spec.name, job.run_index, 2, job.index, 0 if job.split == TRAIN else 1)
     reach = spec.preprocess.crop_radius_m + 2.0
-    points, centre, heading = simulate(ctx.sensor, run.world, ctx.base.route, job.s, run.lane,
-                                       reach, rng, run.dropout)
+    points, centre, heading = simulate(
+        ctx.sensor, run.world, ctx.base.route, job.s, run.lane, reach, rng, run.dropout
+    )
     v = spec.variation
     tilt = np.radians(v.tilt_deg)
     yaw = heading + np.radians(rng.uniform(-v.heading_jitter_deg, v.heading_jitter_deg))
-    local = to_local(points, centre, ctx.sensor.height_m, yaw, rng.uniform(-tilt, tilt),
-                     rng.uniform(-tilt, tilt))
+    local = to_local(
+        points, centre, ctx.sensor.height_m, yaw, rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt)
+    )
     return preprocess(local, spec.preprocess, rng, source=f"{spec.name}/{job.run}/{job.index}")
 
 
@@ -104,21 +110,40 @@ def _work(job: ScanJob) -> tuple[ScanJob, np.ndarray]:
     return job, simulate_job(_WORKER["contexts"][job.env], job, _WORKER["seed"])
 
 
-def _layout(spec: EnvironmentSpec, jobs: list[ScanJob], segments, base: BaseWorld) -> EnvironmentLayout:
+def _layout(
+    spec: EnvironmentSpec, jobs: list[ScanJob], segments, base: BaseWorld
+) -> EnvironmentLayout:
     train_runs = sorted({j.run for j in jobs if j.split == TRAIN})
     test_runs = sorted({j.run for j in jobs if j.split == TEST})
     boxes = []
-    for lo, hi in segments:  # the bounding box of each test stretch, as (n_min, e_min, n_max, e_max)
+    for (
+        lo,
+        hi,
+    ) in segments:  # the bounding box of each test stretch, as (n_min, e_min, n_max, e_max)
         xy, _ = base.route.pose(np.linspace(lo, hi, 50))
         boxes.append((*xy.min(axis=0).round(2).tolist(), *xy.max(axis=0).round(2).tolist()))
-    return EnvironmentLayout(spec.name, spec.eval_style, spec.thresholds, tuple(train_runs),
-                             tuple(test_runs), *FOLDERS[TRAIN], *FOLDERS[TEST], tuple(boxes))
+    return EnvironmentLayout(
+        spec.name,
+        spec.eval_style,
+        spec.thresholds,
+        tuple(train_runs),
+        tuple(test_runs),
+        *FOLDERS[TRAIN],
+        *FOLDERS[TEST],
+        tuple(boxes),
+    )
 
 
 def manifest_for(preset: Preset, seed: int, envs: list[str]) -> dict:
-    return {"generator": "clpr.synth", "generator_version": GENERATOR_VERSION,
-            "clpr_version": clpr.__version__, "preset": preset.name, "seed": seed,
-            "environments": envs, "preset_config": asdict(preset)}
+    return {
+        "generator": "clpr.synth",
+        "generator_version": GENERATOR_VERSION,
+        "clpr_version": clpr.__version__,
+        "preset": preset.name,
+        "seed": seed,
+        "environments": envs,
+        "preset_config": asdict(preset),
+    }
 
 
 def existing_matches(out: Path, manifest: dict) -> bool:
@@ -133,8 +158,15 @@ def existing_matches(out: Path, manifest: dict) -> bool:
     return all(old.get(k) == manifest.get(k) for k in keys)
 
 
-def generate(out: Path, preset_name: str, seed: int = 0, envs: list[str] | None = None,
-             workers: int = 2, force: bool = False, progress: bool = True) -> dict:
+def generate(
+    out: Path,
+    preset_name: str,
+    seed: int = 0,
+    envs: list[str] | None = None,
+    workers: int = 2,
+    force: bool = False,
+    progress: bool = True,
+) -> dict:
     """Generate the benchmark into ``out``; returns the manifest (with scan counts)."""
     preset = get_preset(preset_name)
     envs = list(envs or ENVIRONMENTS)
@@ -149,7 +181,9 @@ def generate(out: Path, preset_name: str, seed: int = 0, envs: list[str] | None 
         rows = _write_scans(tmp, jobs, contexts, seed, workers, progress, preset.name)
         _write_csvs(tmp, rows)
         for name, (ctx, js, segments) in built.items():
-            write_json(tmp / name / LAYOUT_FILE, _layout(ctx.spec, js, segments, ctx.base).to_json())
+            write_json(
+                tmp / name / LAYOUT_FILE, _layout(ctx.spec, js, segments, ctx.base).to_json()
+            )
         manifest["scans"] = {name: len(js) for name, (_, js, _) in built.items()}
         for name in built:
             render_environment(tmp, name, tmp / "previews" / f"{name}.png")
@@ -159,8 +193,14 @@ def generate(out: Path, preset_name: str, seed: int = 0, envs: list[str] | None 
 
 def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> dict:
     rows: dict[tuple[str, str, str], list] = {}
-    bar = tqdm(total=len(jobs), desc=f"synth {label}", unit="scan", disable=not progress,
-               dynamic_ncols=True, mininterval=0.5)
+    bar = tqdm(
+        total=len(jobs),
+        desc=f"synth {label}",
+        unit="scan",
+        disable=not progress,
+        dynamic_ncols=True,
+        mininterval=0.5,
+    )
     limiter = None
     if workers == 1:
         limiter = threadpool_limits(1)
@@ -176,10 +216,12 @@ def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> d
             path = tmp / job.env / job.run / folder / f"{job.timestamp_us}.bin"
             path.parent.mkdir(parents=True, exist_ok=True)
             pnv.write_cloud(path, cloud)
-            xy, _ = contexts[job.env].base.route.pose(np.array([job.s]),
-                                                      contexts[job.env].runs[job.run_index].lane(
-                                                          np.array([job.s])))
-            rows.setdefault((job.env, job.run, job.split), []).append((job.index, job.timestamp_us, xy[0]))
+            xy, _ = contexts[job.env].base.route.pose(
+                np.array([job.s]), contexts[job.env].runs[job.run_index].lane(np.array([job.s]))
+            )
+            rows.setdefault((job.env, job.run, job.split), []).append(
+                (job.index, job.timestamp_us, xy[0])
+            )
             bar.update()
     finally:
         bar.close()

@@ -48,11 +48,14 @@ def _jobs(env: str, run: str, k: int, split: str, s: np.ndarray, speed: float) -
     start = _EPOCH_US + k * _DAY_US
     stamps = start + np.round(np.maximum(s, 0) / speed * 1e6).astype(np.int64)
     stamps += np.arange(len(s))  # strictly increasing even if two positions coincide
-    return [ScanJob(env, run, k, split, i, float(x), int(t)) for i, (x, t) in enumerate(zip(s, stamps))]
+    return [
+        ScanJob(env, run, k, split, i, float(x), int(t)) for i, (x, t) in enumerate(zip(s, stamps))
+    ]
 
 
-def plan_environment(spec: EnvironmentSpec, preset: Preset, margin_m: float,
-                     rng: np.random.Generator) -> tuple[list[ScanJob], list]:
+def plan_environment(
+    spec: EnvironmentSpec, preset: Preset, margin_m: float, rng: np.random.Generator
+) -> tuple[list[ScanJob], list]:
     """Scan jobs of one environment, plus its test segments.
 
     multi_session: every run gives training submaps outside the test regions (dilated by
@@ -73,14 +76,24 @@ def plan_environment(spec: EnvironmentSpec, preset: Preset, margin_m: float,
             run = f"run_{k:02d}"
             tr = _positions(length, 1, preset.train_spacing_m, jitter, rng)
             te = _positions(length, 1, preset.test_spacing_m, jitter, rng)
-            jobs += _jobs(spec.name, run, k, TRAIN,
-                          tr[~in_segments(tr, segments, length, margin_m)], spec.speed_mps)
-            jobs += _jobs(spec.name, run, k, TEST, te[in_segments(te, segments, length)],
-                          spec.speed_mps)
+            jobs += _jobs(
+                spec.name,
+                run,
+                k,
+                TRAIN,
+                tr[~in_segments(tr, segments, length, margin_m)],
+                spec.speed_mps,
+            )
+            jobs += _jobs(
+                spec.name, run, k, TEST, te[in_segments(te, segments, length)], spec.speed_mps
+            )
         return jobs, segments
     for k, (run, split) in enumerate([("run_01", TRAIN), ("run_02", TEST), ("run_03", TEST)]):
         s = _positions(length, 2, preset.revisit_spacing_m, jitter, rng)
-        keep = (~in_segments(s, segments, length, margin_m) if split == TRAIN
-                else in_segments(s, segments, length))
+        keep = (
+            ~in_segments(s, segments, length, margin_m)
+            if split == TRAIN
+            else in_segments(s, segments, length)
+        )
         jobs += _jobs(spec.name, run, k, split, s[keep], spec.speed_mps)
     return jobs, segments

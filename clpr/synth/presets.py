@@ -22,12 +22,37 @@ class Preset:
 
 
 PRESETS = {
-    "tiny": Preset("tiny", {"urban": 700, "campus": 800, "riverside": 800, "suburb": 700,
-                            "unseen": 500}, 2, 0.3, 14.0, 14.0, 16.0, 8.0, sensor_scale=0.35),
-    "small": Preset("small", {"urban": 2400, "campus": 2000, "riverside": 2000, "suburb": 2400,
-                              "unseen": 900}, 3, 0.4, 10.0, 10.0, 5.0, 3.0),
-    "full": Preset("full", {"urban": 8000, "campus": 4200, "riverside": 4200, "suburb": 8000,
-                            "unseen": 1500}, 4, 0.4, 10.0, 10.0, 5.0, 3.0),
+    "tiny": Preset(
+        "tiny",
+        {"urban": 700, "campus": 800, "riverside": 800, "suburb": 700, "unseen": 500},
+        2,
+        0.3,
+        14.0,
+        14.0,
+        16.0,
+        8.0,
+        sensor_scale=0.35,
+    ),
+    "small": Preset(
+        "small",
+        {"urban": 2400, "campus": 2000, "riverside": 2000, "suburb": 2400, "unseen": 900},
+        3,
+        0.4,
+        10.0,
+        10.0,
+        5.0,
+        3.0,
+    ),
+    "full": Preset(
+        "full",
+        {"urban": 8000, "campus": 4200, "riverside": 4200, "suburb": 8000, "unseen": 1500},
+        4,
+        0.4,
+        10.0,
+        10.0,
+        5.0,
+        3.0,
+    ),
 }
 
 

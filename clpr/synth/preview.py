@@ -30,8 +30,16 @@ def render_environment(root: Path, env: str, out_png: Path, count: int = 4) -> P
     for ax, (rel, cloud) in zip(np.atleast_1d(axes), scans):
         order = np.argsort(cloud[:, 2])  # draw high points last so facades stay visible
         lo, hi = np.percentile(cloud[:, 2], [2, 98])
-        ax.scatter(cloud[order, 0], cloud[order, 1], c=cloud[order, 2], s=0.6, cmap="viridis",
-                   vmin=lo, vmax=hi, linewidths=0)
+        ax.scatter(
+            cloud[order, 0],
+            cloud[order, 1],
+            c=cloud[order, 2],
+            s=0.6,
+            cmap="viridis",
+            vmin=lo,
+            vmax=hi,
+            linewidths=0,
+        )
         ax.set_xlim(-1, 1), ax.set_ylim(-1, 1), ax.set_aspect("equal")
         ax.set_xticks([]), ax.set_yticks([])
         ax.set_title(Path(rel).stem, fontsize=8)

@@ -15,8 +15,19 @@ import numpy as np
 
 # Semantic kinds, kept per primitive so run variation (cars, pedestrians, foliage) can find them.
 GROUND, BUILDING, WALL, FENCE, POLE, TRUNK, CANOPY, CAR, PEDESTRIAN, BUSH, RAIL = range(11)
-KIND_NAMES = ("ground", "building", "wall", "fence", "pole", "trunk", "canopy", "car",
-              "pedestrian", "bush", "rail")
+KIND_NAMES = (
+    "ground",
+    "building",
+    "wall",
+    "fence",
+    "pole",
+    "trunk",
+    "canopy",
+    "car",
+    "pedestrian",
+    "bush",
+    "rail",
+)
 
 
 @dataclass
@@ -59,8 +70,12 @@ def concat(cls, parts: list):
     """Concatenate several Boxes (or Cylinders, Spheroids) into one."""
     if not parts:
         return _empty(cls)
-    return cls(**{f.name: np.concatenate([np.asarray(getattr(p, f.name), float) for p in parts])
-                  for f in fields(cls)})
+    return cls(
+        **{
+            f.name: np.concatenate([np.asarray(getattr(p, f.name), float) for p in parts])
+            for f in fields(cls)
+        }
+    )
 
 
 def take(obj, mask: np.ndarray):
@@ -80,17 +95,22 @@ class World:
 
     @staticmethod
     def merge(worlds: list["World"]) -> "World":
-        return World(concat(Boxes, [w.boxes for w in worlds]),
-                     concat(Cylinders, [w.cylinders for w in worlds]),
-                     concat(Spheroids, [w.spheroids for w in worlds]))
+        return World(
+            concat(Boxes, [w.boxes for w in worlds]),
+            concat(Cylinders, [w.cylinders for w in worlds]),
+            concat(Spheroids, [w.spheroids for w in worlds]),
+        )
 
     @staticmethod
     def empty() -> "World":
         return World(_empty(Boxes), _empty(Cylinders), _empty(Spheroids))
 
     def select(self, boxes: np.ndarray, cylinders: np.ndarray, spheroids: np.ndarray) -> "World":
-        return World(take(self.boxes, boxes), take(self.cylinders, cylinders),
-                     take(self.spheroids, spheroids))
+        return World(
+            take(self.boxes, boxes),
+            take(self.cylinders, cylinders),
+            take(self.spheroids, spheroids),
+        )
 
     def near(self, x: float, y: float, radius: float) -> "World":
         """Primitives whose plan footprint may come within ``radius`` of (x, y)."""

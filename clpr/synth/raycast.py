@@ -49,9 +49,13 @@ def _prism_hits(d_in, d_out, z0, z1, oz, slope, cos_el):
     with np.errstate(divide="ignore", invalid="ignore"):
         d_top = (hi - oz[:, None]) / slope
         d_bottom = (lo - oz[:, None]) / slope
-    d = np.where((z_in >= lo) & (z_in <= hi), d_in[:, None],
-                 np.where((z_in > hi) & (slope < 0), d_top,
-                          np.where((z_in < lo) & (slope > 0), d_bottom, np.inf)))
+    d = np.where(
+        (z_in >= lo) & (z_in <= hi),
+        d_in[:, None],
+        np.where(
+            (z_in > hi) & (slope < 0), d_top, np.where((z_in < lo) & (slope > 0), d_bottom, np.inf)
+        ),
+    )
     d = np.where(d <= d_out[:, None], d, np.inf)
     return d / cos_el
 
@@ -72,8 +76,13 @@ def _spheroid_hits(world: World, obj, ox, oy, oz, ux, uy, cos_el, sin_el):
     return np.where(disc >= 0, hit, np.inf)
 
 
-def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, elevations: np.ndarray,
-         max_range: float) -> tuple[np.ndarray, np.ndarray]:
+def cast(
+    world: World,
+    origins: np.ndarray,
+    azimuths: np.ndarray,
+    elevations: np.ndarray,
+    max_range: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Cast columns of rays.
 
     Args:
@@ -94,32 +103,54 @@ def cast(world: World, origins: np.ndarray, azimuths: np.ndarray, elevations: np
         col, obj = np.nonzero((d_out >= np.maximum(d_in, 0.0)) & (d_in <= max_range))
         if len(col):
             pair_cols.append(col)
-            pair_ranges.append(hits_fn(col, obj, np.maximum(d_in[col, obj], 0.0),
-                                       d_out[col, obj]))
+            pair_ranges.append(hits_fn(col, obj, np.maximum(d_in[col, obj], 0.0), d_out[col, obj]))
             pair_kinds.append(kinds[obj])
 
     b, c = world.boxes, world.cylinders
     if len(b.cx):
         d_in, d_out = _box_intervals(world, ox, oy, ux, uy)
-        keep(d_in, d_out, b.kind, lambda col, obj, di, do: _prism_hits(
-            di, do, b.z0[obj], b.z1[obj], oz[col], slope, cos_el))
+        keep(
+            d_in,
+            d_out,
+            b.kind,
+            lambda col, obj, di, do: _prism_hits(
+                di, do, b.z0[obj], b.z1[obj], oz[col], slope, cos_el
+            ),
+        )
     if len(c.cx):
         d_in, d_out = _circle_intervals(c.cx, c.cy, c.r, ox, oy, ux, uy)
-        keep(d_in, d_out, c.kind, lambda col, obj, di, do: _prism_hits(
-            di, do, c.z0[obj], c.z1[obj], oz[col], slope, cos_el))
+        keep(
+            d_in,
+            d_out,
+            c.kind,
+            lambda col, obj, di, do: _prism_hits(
+                di, do, c.z0[obj], c.z1[obj], oz[col], slope, cos_el
+            ),
+        )
     s = world.spheroids
     if len(s.cx):
         d_in, d_out = _circle_intervals(s.cx, s.cy, s.r, ox, oy, ux, uy)
-        keep(d_in, d_out, s.kind, lambda col, obj, di, do: _spheroid_hits(
-            world, obj, ox[col], oy[col], oz[col], ux[col], uy[col], cos_el, sin_el))
+        keep(
+            d_in,
+            d_out,
+            s.kind,
+            lambda col, obj, di, do: _spheroid_hits(
+                world, obj, ox[col], oy[col], oz[col], ux[col], uy[col], cos_el, sin_el
+            ),
+        )
 
     with np.errstate(divide="ignore"):
         ground = np.where(sin_el < 0, oz[:, None] / -sin_el, np.inf)  # (C, E)
     ranges = np.broadcast_to(ground, (n_cols, el.shape[1])).copy()
     kinds = np.full(ranges.shape, GROUND, dtype=np.int16)
     if pair_cols:
-        _reduce_nearest(ranges, kinds, np.concatenate(pair_cols), np.concatenate(pair_ranges),
-                        np.concatenate(pair_kinds))
+        _reduce_nearest(
+            ranges,
+            kinds,
+            np.concatenate(pair_cols),
+            np.concatenate(pair_ranges),
+            np.concatenate(pair_kinds),
+        )
     kinds[~(ranges <= max_range)] = -1
     ranges[~(ranges <= max_range)] = np.inf
     return ranges, kinds

@@ -21,7 +21,7 @@ class Route:
         self._tree = cKDTree(self.points)
 
     def pose(self, s: np.ndarray, lateral: np.ndarray | float = 0.0):
-        """Positions (K, 2) and headings (K,) at arc lengths ``s``, offset ``lateral`` m to the left."""
+        """Positions (K, 2) and headings (K,) at arc lengths ``s``, ``lateral`` m to the left."""
         s = np.mod(np.asarray(s, float), self.length)
         closed = np.vstack([self.points, self.points[:1]])
         arc = np.append(self.arc, self.length)
@@ -55,7 +55,12 @@ def _grid_loop(length: float, rng: np.random.Generator) -> np.ndarray:
     w = length / (2 * (1 + aspect))
     h = aspect * w
     corner, n = min(10.0, 0.1 * w), 12
-    centres = [(w - corner, h - corner), (corner, h - corner), (corner, corner), (w - corner, corner)]
+    centres = [
+        (w - corner, h - corner),
+        (corner, h - corner),
+        (corner, corner),
+        (w - corner, corner),
+    ]
     pts = []
     for k, (cx, cy) in enumerate(centres):
         a = np.linspace(0, np.pi / 2, n) + k * np.pi / 2

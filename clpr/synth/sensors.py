@@ -45,8 +45,11 @@ class Pushbroom:
     noise_m: float = 0.02
 
     def scaled(self, factor: float) -> "Pushbroom":
-        return replace(self, fan_rays=max(32, int(self.fan_rays * factor)),
-                       pose_spacing_m=self.pose_spacing_m / max(factor, 1e-3) ** 0.5)
+        return replace(
+            self,
+            fan_rays=max(32, int(self.fan_rays * factor)),
+            pose_spacing_m=self.pose_spacing_m / max(factor, 1e-3) ** 0.5,
+        )
 
 
 Sensor = Spinning | Pushbroom
@@ -62,8 +65,16 @@ def _points(origins, azimuths, elevations, ranges, rng, noise, dropout):
     return origins[col] + r[:, None] * direction
 
 
-def simulate(sensor: Sensor, world: World, route: Route, s: float, lateral: LateralFn,
-             reach_m: float, rng: np.random.Generator, dropout: float = 0.0):
+def simulate(
+    sensor: Sensor,
+    world: World,
+    route: Route,
+    s: float,
+    lateral: LateralFn,
+    reach_m: float,
+    rng: np.random.Generator,
+    dropout: float = 0.0,
+):
     """World-frame points of one scan (or submap) centred at arc length ``s``.
 
     ``reach_m``: nothing farther than this from the scan centre is kept later (the crop), so
@@ -74,8 +85,11 @@ def simulate(sensor: Sensor, world: World, route: Route, s: float, lateral: Late
     if isinstance(sensor, Spinning):
         rng_m = min(sensor.max_range_m, reach_m)
         origins = np.array([[centre[0, 0], centre[0, 1], sensor.height_m]])
-        az = heading[0] + rng.uniform(0, 2 * np.pi) + np.linspace(0, 2 * np.pi,
-                                                                  sensor.azimuth_steps, False)
+        az = (
+            heading[0]
+            + rng.uniform(0, 2 * np.pi)
+            + np.linspace(0, 2 * np.pi, sensor.azimuth_steps, False)
+        )
         origins = np.repeat(origins, len(az), axis=0)
         near = world.near(centre[0, 0], centre[0, 1], rng_m)
     else:
@@ -86,16 +100,21 @@ def simulate(sensor: Sensor, world: World, route: Route, s: float, lateral: Late
         origins = np.column_stack([np.repeat(xy, 2, axis=0), np.full(2 * n_poses, sensor.height_m)])
         az = np.repeat(head, 2) + np.tile([np.pi / 2, -np.pi / 2], n_poses)
         near = world.near(centre[0, 0], centre[0, 1], rng_m + sensor.submap_m / 2)
-    elevations = np.radians(np.linspace(sensor.elev_min_deg, sensor.elev_max_deg,
-                                        sensor.beams if isinstance(sensor, Spinning)
-                                        else sensor.fan_rays))
+    elevations = np.radians(
+        np.linspace(
+            sensor.elev_min_deg,
+            sensor.elev_max_deg,
+            sensor.beams if isinstance(sensor, Spinning) else sensor.fan_rays,
+        )
+    )
     ranges, _ = cast(near, origins, az, elevations, rng_m)
     pts = _points(origins, az, elevations, ranges, rng, sensor.noise_m, dropout)
     return pts, centre[0], float(heading[0])
 
 
-def to_local(points: np.ndarray, centre: np.ndarray, height: float, yaw: float,
-             roll: float, pitch: float) -> np.ndarray:
+def to_local(
+    points: np.ndarray, centre: np.ndarray, height: float, yaw: float, roll: float, pitch: float
+) -> np.ndarray:
     """World points into the vehicle frame at ``centre`` heading ``yaw`` with a small roll/pitch."""
     p = points - np.array([centre[0], centre[1], height])
     cy, sy = np.cos(-yaw), np.sin(-yaw)

@@ -43,8 +43,12 @@ class Lane:
 
 
 def draw_lane(v: RunVariation, rng: np.random.Generator) -> Lane:
-    return Lane(rng.uniform(-v.lane_offset_m, v.lane_offset_m), v.lane_drift_m,
-                rng.uniform(0, 2 * np.pi), rng.uniform(150.0, 400.0))
+    return Lane(
+        rng.uniform(-v.lane_offset_m, v.lane_offset_m),
+        v.lane_drift_m,
+        rng.uniform(0, 2 * np.pi),
+        rng.uniform(150.0, 400.0),
+    )
 
 
 def _cars(base: BaseWorld, v: RunVariation, rng) -> P.Boxes:
@@ -70,10 +74,20 @@ def _pedestrians(base: BaseWorld, rng) -> P.Cylinders:
     parts = []
     for (lo, hi), spacing in base.pedestrian_bands:
         n = rng.poisson(2 * base.route.length / spacing)
-        xy, _ = base.route.pose(rng.uniform(0, base.route.length, n),
-                                rng.choice([-1.0, 1.0], n) * rng.uniform(lo, hi, n))
-        parts.append(P.cylinders(xy[:, 0], xy[:, 1], rng.uniform(0.2, 0.3, n), 0.0,
-                                 rng.uniform(1.5, 1.9, n), P.PEDESTRIAN))
+        xy, _ = base.route.pose(
+            rng.uniform(0, base.route.length, n),
+            rng.choice([-1.0, 1.0], n) * rng.uniform(lo, hi, n),
+        )
+        parts.append(
+            P.cylinders(
+                xy[:, 0],
+                xy[:, 1],
+                rng.uniform(0.2, 0.3, n),
+                0.0,
+                rng.uniform(1.5, 1.9, n),
+                P.PEDESTRIAN,
+            )
+        )
     return P.concat(P.Cylinders, parts)
 
 
@@ -98,8 +112,10 @@ def _trees(base: BaseWorld, v: RunVariation, rng) -> P.World:
 def run_world(base: BaseWorld, v: RunVariation, rng: np.random.Generator) -> P.World:
     """The world as one run sees it."""
     trees = _trees(base, v, rng)
-    return P.World.merge([
-        P.World(_buildings(base, v, rng), base.static.cylinders, base.static.spheroids),
-        trees,
-        P.World(_cars(base, v, rng), _pedestrians(base, rng), P.concat(P.Spheroids, [])),
-    ])
+    return P.World.merge(
+        [
+            P.World(_buildings(base, v, rng), base.static.cylinders, base.static.spheroids),
+            trees,
+            P.World(_cars(base, v, rng), _pedestrians(base, rng), P.concat(P.Spheroids, [])),
+        ]
+    )

@@ -85,8 +85,16 @@ def _clear_of_road(route: Route, cx, cy, hx, hy, yaw, clearance: float) -> np.nd
     """True where a box's corners and edge midpoints are all >= clearance from the route."""
     u = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
     v = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
-    px = cx[:, None] + np.cos(yaw)[:, None] * u * hx[:, None] - np.sin(yaw)[:, None] * v * hy[:, None]
-    py = cy[:, None] + np.sin(yaw)[:, None] * u * hx[:, None] + np.cos(yaw)[:, None] * v * hy[:, None]
+    px = (
+        cx[:, None]
+        + np.cos(yaw)[:, None] * u * hx[:, None]
+        - np.sin(yaw)[:, None] * v * hy[:, None]
+    )
+    py = (
+        cy[:, None]
+        + np.sin(yaw)[:, None] * u * hx[:, None]
+        + np.cos(yaw)[:, None] * v * hy[:, None]
+    )
     d = route.distance(np.stack([px.ravel(), py.ravel()], axis=1)).reshape(px.shape)
     return (d >= clearance).all(axis=1)
 
@@ -103,10 +111,19 @@ def _frontage(route: Route, f: Frontage, rng, clearance: float) -> P.Boxes:
         n = len(s_mid)
         depth, setback = _uniform(rng, f.depth, n), _uniform(rng, f.setback, n)
         xy, heading = route.pose(s_mid, side * (setback + depth / 2))
-        b = P.boxes(xy[:, 0], xy[:, 1], width / 2, depth / 2, heading, 0.0,
-                    _uniform(rng, f.height, n), f.kind)
-        keep = (rng.random(n) < f.fill) & _clear_of_road(route, b.cx, b.cy, b.hx, b.hy, b.yaw,
-                                                          clearance)
+        b = P.boxes(
+            xy[:, 0],
+            xy[:, 1],
+            width / 2,
+            depth / 2,
+            heading,
+            0.0,
+            _uniform(rng, f.height, n),
+            f.kind,
+        )
+        keep = (rng.random(n) < f.fill) & _clear_of_road(
+            route, b.cx, b.cy, b.hx, b.hy, b.yaw, clearance
+        )
         parts.append(P.take(b, keep))
     return P.concat(P.Boxes, parts)
 
@@ -128,8 +145,9 @@ def _linear(route: Route, a: Along, rng, kind: int, half_thick: float, z0: float
     s, side, lat = _along_positions(route, a, rng)
     length = _uniform(rng, a.length, len(s))
     xy, heading = route.pose(s, side * lat)
-    return P.boxes(xy[:, 0], xy[:, 1], length / 2, half_thick, heading, z0,
-                   _uniform(rng, height, len(s)), kind)
+    return P.boxes(
+        xy[:, 0], xy[:, 1], length / 2, half_thick, heading, z0, _uniform(rng, height, len(s)), kind
+    )
 
 
 def _trees(xy: np.ndarray, shape: TreeShape, rng) -> P.World:
@@ -137,8 +155,7 @@ def _trees(xy: np.ndarray, shape: TreeShape, rng) -> P.World:
     trunk_h = _uniform(rng, shape.trunk_height, n)
     radius = _uniform(rng, shape.canopy_radius, n)
     rz = radius * _uniform(rng, shape.canopy_aspect, n)
-    trunks = P.cylinders(xy[:, 0], xy[:, 1], rng.uniform(0.12, 0.35, n), 0.0, trunk_h + rz,
-                         P.TRUNK)
+    trunks = P.cylinders(xy[:, 0], xy[:, 1], rng.uniform(0.12, 0.35, n), 0.0, trunk_h + rz, P.TRUNK)
     canopies = P.spheroids(xy[:, 0], xy[:, 1], trunk_h + 0.8 * rz, radius, rz, P.CANOPY)
     return P.World(P.World.empty().boxes, trunks, canopies)
 
@@ -175,9 +192,11 @@ def generate_world(stats: WorldStats, route_length: float, rng: np.random.Genera
     cyl, sph, tree_xy, car_slots, peds = [], [], [], [], []
     for a in stats.along:
         if a.kind in ("fence", "rail", "wall"):
-            kind, thick, z0, h = {"fence": (P.FENCE, 0.05, 0.0, (1.0, 1.8)),
-                                  "rail": (P.RAIL, 0.1, 0.3, (0.8, 0.9)),
-                                  "wall": (P.WALL, 0.2, 0.0, (2.0, 3.5))}[a.kind]
+            kind, thick, z0, h = {
+                "fence": (P.FENCE, 0.05, 0.0, (1.0, 1.8)),
+                "rail": (P.RAIL, 0.1, 0.3, (0.8, 0.9)),
+                "wall": (P.WALL, 0.2, 0.0, (2.0, 3.5)),
+            }[a.kind]
             b = _linear(route, a, rng, kind, thick, z0, h)
             keep = _clear_of_road(route, b.cx, b.cy, b.hx, b.hy, b.yaw, clear)
             boxes.append(P.take(b, keep))
@@ -188,8 +207,16 @@ def generate_world(stats: WorldStats, route_length: float, rng: np.random.Genera
         s, side, lat = _along_positions(route, a, rng)
         xy, heading = route.pose(s, side * lat)
         if a.kind == "pole":
-            cyl.append(P.cylinders(xy[:, 0], xy[:, 1], rng.uniform(0.1, 0.2, len(s)), 0.0,
-                                   rng.uniform(5.0, 9.0, len(s)), P.POLE))
+            cyl.append(
+                P.cylinders(
+                    xy[:, 0],
+                    xy[:, 1],
+                    rng.uniform(0.1, 0.2, len(s)),
+                    0.0,
+                    rng.uniform(5.0, 9.0, len(s)),
+                    P.POLE,
+                )
+            )
         elif a.kind == "car":
             car_slots.append(np.column_stack([xy, heading + rng.normal(0, 0.03, len(s))]))
         elif a.kind == "tree":
@@ -209,7 +236,6 @@ def generate_world(stats: WorldStats, route_length: float, rng: np.random.Genera
     bushes = P.concat(P.Spheroids, sph)
     bush_ok = _outside_boxes(np.column_stack([bushes.cx, bushes.cy]), static_boxes, 0.5)
     bush_ok &= route.distance(np.column_stack([bushes.cx, bushes.cy])) >= clear
-    static = P.World(static_boxes, P.concat(P.Cylinders, cyl),
-                     P.take(bushes, bush_ok))
+    static = P.World(static_boxes, P.concat(P.Cylinders, cyl), P.take(bushes, bush_ok))
     slots = np.concatenate(car_slots) if car_slots else np.zeros((0, 3))
     return BaseWorld(route, static, _trees(all_tree_xy, stats.tree, rng), slots, peds)

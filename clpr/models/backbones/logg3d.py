@@ -16,24 +16,36 @@ import torch.nn.functional as F
 from torch import nn
 
 from clpr.models.output import ModelOutput
-from clpr.models.sparse import (SparseBatchNorm, SparseConv3d, SparseConvTranspose3d,
-                                SparseReLU, SparseTensor, cat_features, global_max_pool,
-                                quantize)
+from clpr.models.sparse import (
+    SparseBatchNorm,
+    SparseConv3d,
+    SparseConvTranspose3d,
+    SparseReLU,
+    SparseTensor,
+    cat_features,
+    conv_bn_relu,
+    global_max_pool,
+    quantize,
+)
 from clpr.models.sparse.pointvoxel import point_to_voxel, voxel_to_point
 from clpr.registry import register
-
-
-def _conv_block(conv: nn.Module, channels: int) -> nn.Sequential:
-    return nn.Sequential(conv, SparseBatchNorm(channels), SparseReLU())
 
 
 class ResidualBlock(nn.Module):
     def __init__(self, inc: int, outc: int) -> None:
         super().__init__()
-        self.net = nn.Sequential(SparseConv3d(inc, outc, 3), SparseBatchNorm(outc), SparseReLU(),
-                                 SparseConv3d(outc, outc, 3), SparseBatchNorm(outc))
-        self.downsample = (nn.Identity() if inc == outc else
-                           nn.Sequential(SparseConv3d(inc, outc, 1), SparseBatchNorm(outc)))
+        self.net = nn.Sequential(
+            SparseConv3d(inc, outc, 3),
+            SparseBatchNorm(outc),
+            SparseReLU(),
+            SparseConv3d(outc, outc, 3),
+            SparseBatchNorm(outc),
+        )
+        self.downsample = (
+            nn.Identity()
+            if inc == outc
+            else nn.Sequential(SparseConv3d(inc, outc, 1), SparseBatchNorm(outc))
+        )
         self.relu = SparseReLU()
 
     def forward(self, x: SparseTensor) -> SparseTensor:
@@ -42,14 +54,17 @@ class ResidualBlock(nn.Module):
 
 
 def _down_stage(inc: int, outc: int) -> nn.Sequential:
-    return nn.Sequential(_conv_block(SparseConv3d(inc, inc, 2, stride=2), inc),
-                         ResidualBlock(inc, outc), ResidualBlock(outc, outc))
+    return nn.Sequential(
+        conv_bn_relu(SparseConv3d(inc, inc, 2, stride=2), inc),
+        ResidualBlock(inc, outc),
+        ResidualBlock(outc, outc),
+    )
 
 
 class _UpStage(nn.Module):
     def __init__(self, inc: int, skipc: int, outc: int) -> None:
         super().__init__()
-        self.up = _conv_block(SparseConvTranspose3d(inc, outc), outc)
+        self.up = conv_bn_relu(SparseConvTranspose3d(inc, outc), outc)
         self.fuse = nn.Sequential(ResidualBlock(outc + skipc, outc), ResidualBlock(outc, outc))
 
     def forward(self, x: SparseTensor, skip: SparseTensor) -> SparseTensor:
@@ -64,13 +79,22 @@ class SPVCNN(nn.Module):
     def __init__(self, in_channels: int, output_dim: int, cr: float, dropout: float) -> None:
         super().__init__()
         cs = [int(cr * c) for c in (32, 32, 64, 128, 256, 256, 128, 96, 96)]
-        self.stem = nn.Sequential(_conv_block(SparseConv3d(in_channels, cs[0], 3), cs[0]),
-                                  _conv_block(SparseConv3d(cs[0], cs[0], 3), cs[0]))
+        self.stem = nn.Sequential(
+            conv_bn_relu(SparseConv3d(in_channels, cs[0], 3), cs[0]),
+            conv_bn_relu(SparseConv3d(cs[0], cs[0], 3), cs[0]),
+        )
         self.down = nn.ModuleList([_down_stage(cs[i], cs[i + 1]) for i in range(4)])
-        self.up = nn.ModuleList([_UpStage(cs[4], cs[3], cs[5]), _UpStage(cs[5], cs[2], cs[6]),
-                                 _UpStage(cs[6], cs[1], cs[7]), _UpStage(cs[7], cs[0], cs[8])])
-        self.point_mlps = nn.ModuleList([_point_mlp(cs[0], cs[4]), _point_mlp(cs[4], cs[6]),
-                                         _point_mlp(cs[6], cs[8])])
+        self.up = nn.ModuleList(
+            [
+                _UpStage(cs[4], cs[3], cs[5]),
+                _UpStage(cs[5], cs[2], cs[6]),
+                _UpStage(cs[6], cs[1], cs[7]),
+                _UpStage(cs[7], cs[0], cs[8]),
+            ]
+        )
+        self.point_mlps = nn.ModuleList(
+            [_point_mlp(cs[0], cs[4]), _point_mlp(cs[4], cs[6]), _point_mlp(cs[6], cs[8])]
+        )
         self.classifier = nn.Linear(cs[8], output_dim)
         self.dropout = nn.Dropout(dropout)
 

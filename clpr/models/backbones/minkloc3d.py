@@ -15,8 +15,16 @@ from torch import nn
 
 from clpr.models.heads import GeM
 from clpr.models.output import ModelOutput
-from clpr.models.sparse import (SparseBatchNorm, SparseConv3d, SparseConvTranspose3d,
-                                SparseReLU, SparseTensor, global_avg_pool, quantize)
+from clpr.models.sparse import (
+    SparseBatchNorm,
+    SparseConv3d,
+    SparseConvTranspose3d,
+    SparseReLU,
+    SparseTensor,
+    conv_bn_relu,
+    global_avg_pool,
+    quantize,
+)
 from clpr.registry import register
 
 
@@ -29,8 +37,9 @@ class BasicBlock(nn.Module):
         self.relu = SparseReLU()
         self.downsample = None
         if in_planes != planes:
-            self.downsample = nn.Sequential(SparseConv3d(in_planes, planes, 1),
-                                            SparseBatchNorm(planes))
+            self.downsample = nn.Sequential(
+                SparseConv3d(in_planes, planes, 1), SparseBatchNorm(planes)
+            )
 
     def forward(self, x: SparseTensor) -> SparseTensor:
         out = self.bn2(self.conv2(self.relu(self.bn1(self.conv1(x)))))
@@ -54,30 +63,38 @@ class ECA(nn.Module):
         return x.with_feats(x.feats * gates.index_select(0, x.batch))
 
 
-def _conv_bn_relu(conv: nn.Module, channels: int) -> nn.Sequential:
-    return nn.Sequential(conv, SparseBatchNorm(channels), SparseReLU())
-
-
 class MinkFPN(nn.Module):
-    def __init__(self, planes: tuple[int, ...], layers: tuple[int, ...], num_top_down: int,
-                 conv0_kernel: int, feature_size: int, eca: bool) -> None:
+    def __init__(
+        self,
+        planes: tuple[int, ...],
+        layers: tuple[int, ...],
+        num_top_down: int,
+        conv0_kernel: int,
+        feature_size: int,
+        eca: bool,
+    ) -> None:
         super().__init__()
         if not 0 < num_top_down <= len(planes) - 1:
             raise ValueError("num_top_down must be in 1..len(planes)-1")
         self.num_top_down = num_top_down
-        self.conv0 = _conv_bn_relu(SparseConv3d(1, planes[0], conv0_kernel), planes[0])
+        self.conv0 = conv_bn_relu(SparseConv3d(1, planes[0], conv0_kernel), planes[0])
         self.down = nn.ModuleList()
         self.blocks = nn.ModuleList()
         in_planes = planes[0]
         for p, n in zip(planes, layers):
-            self.down.append(_conv_bn_relu(SparseConv3d(in_planes, in_planes, 2, stride=2), in_planes))
-            self.blocks.append(nn.Sequential(*[BasicBlock(in_planes if i == 0 else p, p, eca)
-                                               for i in range(n)]))
+            self.down.append(
+                conv_bn_relu(SparseConv3d(in_planes, in_planes, 2, stride=2), in_planes)
+            )
+            self.blocks.append(
+                nn.Sequential(*[BasicBlock(in_planes if i == 0 else p, p, eca) for i in range(n)])
+            )
             in_planes = p
-        self.lateral = nn.ModuleList([SparseConv3d(planes[-1 - i], feature_size, 1)
-                                      for i in range(num_top_down + 1)])
-        self.up = nn.ModuleList([SparseConvTranspose3d(feature_size, feature_size)
-                                 for _ in range(num_top_down)])
+        self.lateral = nn.ModuleList(
+            [SparseConv3d(planes[-1 - i], feature_size, 1) for i in range(num_top_down + 1)]
+        )
+        self.up = nn.ModuleList(
+            [SparseConvTranspose3d(feature_size, feature_size) for _ in range(num_top_down)]
+        )
 
     def forward(self, x: SparseTensor) -> SparseTensor:
         x = self.conv0(x)
@@ -116,8 +133,14 @@ class MinkLoc3DParams:
     voxel_size: float = 0.01
 
     def build(self) -> nn.Module:
-        fpn = MinkFPN(tuple(self.planes), tuple(self.layers), self.num_top_down,
-                      self.conv0_kernel, self.feature_size, self.eca)
+        fpn = MinkFPN(
+            tuple(self.planes),
+            tuple(self.layers),
+            self.num_top_down,
+            self.conv0_kernel,
+            self.feature_size,
+            self.eca,
+        )
         return MinkLoc3D(fpn, self.voxel_size)
 
 

@@ -20,21 +20,23 @@ from torch import nn
 
 from clpr.models.heads import NetVLAD
 from clpr.models.output import ModelOutput
-from clpr.models.sparse import (SparseBatchNorm, SparseConv3d, SparseReLU, SparseTensor,
-                                global_avg_pool, quantize)
+from clpr.models.sparse import (
+    SparseConv3d,
+    SparseTensor,
+    conv_bn_relu,
+    global_avg_pool,
+    quantize,
+)
 from clpr.models.sparse.layers import segment_sum
 from clpr.registry import register
-
-
-def _conv_block(conv: nn.Module, channels: int) -> nn.Sequential:
-    return nn.Sequential(conv, SparseBatchNorm(channels), SparseReLU())
 
 
 class AdaptiveReceptiveField(nn.Module):
     def __init__(self, channels: int, kernels: tuple[int, ...] = (1, 3, 5), reduction: int = 4):
         super().__init__()
-        self.branches = nn.ModuleList([_conv_block(SparseConv3d(channels, channels, k), channels)
-                                       for k in kernels])
+        self.branches = nn.ModuleList(
+            [conv_bn_relu(SparseConv3d(channels, channels, k), channels) for k in kernels]
+        )
         hidden = max(channels // reduction, 8)
         self.squeeze = nn.Sequential(nn.Linear(channels, hidden), nn.ReLU(True))
         self.select = nn.Linear(hidden, channels * len(kernels))
@@ -95,8 +97,9 @@ class TransLoc3D(nn.Module):
         super().__init__()
         c = p.stem_channels
         self.voxel_size = p.voxel_size
-        self.stem = nn.Sequential(_conv_block(SparseConv3d(1, c, 5), c),
-                                  _conv_block(SparseConv3d(c, c, 2, stride=2), c))
+        self.stem = nn.Sequential(
+            conv_bn_relu(SparseConv3d(1, c, 5), c), conv_bn_relu(SparseConv3d(c, c, 2, stride=2), c)
+        )
         self.arfm = AdaptiveReceptiveField(c)
         self.embed = nn.Linear(c, p.model_dim)
         self.layers = nn.ModuleList([TransformerLayer(p.model_dim, s, p.heads) for s in p.slots])

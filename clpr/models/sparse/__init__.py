@@ -6,7 +6,13 @@ kernel offset (custom autograd, so nothing is stored per offset); kernel maps ar
 coordinate set and shared by every layer through a ``CoordinateContext``.
 """
 
-from clpr.models.sparse.coords import CoordinateContext, SparseTensor, quantize  # noqa: F401
 from clpr.models.sparse.conv import SparseConv3d, SparseConvTranspose3d  # noqa: F401
-from clpr.models.sparse.layers import (SparseBatchNorm, SparseReLU, cat_features,  # noqa: F401
-                                       global_avg_pool, global_max_pool)
+from clpr.models.sparse.coords import CoordinateContext, SparseTensor, quantize  # noqa: F401
+from clpr.models.sparse.layers import (  # noqa: F401
+    SparseBatchNorm,
+    SparseReLU,
+    cat_features,
+    conv_bn_relu,
+    global_avg_pool,
+    global_max_pool,
+)

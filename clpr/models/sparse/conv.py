@@ -55,17 +55,23 @@ class SparseConv3d(nn.Module):
     k=2, s=2 down-sampling conv of MinkLoc3D / SPVCNN. Weight: (kernel volume, C_in, C_out),
     offset index ((dx * k) + dy) * k + dz, i.e. ``conv3d.weight.permute(2, 3, 4, 1, 0)``."""
 
-    def __init__(self, in_channels: int, out_channels: int, kernel_size: int = 3,
-                 stride: int = 1, bias: bool = False) -> None:
+    def __init__(
+        self,
+        in_channels: int,
+        out_channels: int,
+        kernel_size: int = 3,
+        stride: int = 1,
+        bias: bool = False,
+    ) -> None:
         super().__init__()
         if stride == 1 and kernel_size % 2 == 0:
             raise ValueError("submanifold convolution needs an odd kernel size")
         if stride != 1 and (stride, kernel_size) != (2, 2):
             raise ValueError("strided sparse convolution supports kernel_size=2, stride=2")
         self.kernel_size, self.stride = kernel_size, stride
-        self.weight = nn.Parameter(torch.empty(kernel_size ** 3, in_channels, out_channels))
+        self.weight = nn.Parameter(torch.empty(kernel_size**3, in_channels, out_channels))
         self.bias = nn.Parameter(torch.zeros(out_channels)) if bias else None
-        bound = 1.0 / math.sqrt(in_channels * kernel_size ** 3)  # as nn.Conv3d's default scale
+        bound = 1.0 / math.sqrt(in_channels * kernel_size**3)  # as nn.Conv3d's default scale
         nn.init.uniform_(self.weight, -bound * math.sqrt(3), bound * math.sqrt(3))
 
     def forward(self, x: SparseTensor) -> SparseTensor:
@@ -79,8 +85,10 @@ class SparseConv3d(nn.Module):
         return SparseTensor(out, stride, x.ctx)
 
     def extra_repr(self) -> str:
-        return (f"{self.weight.shape[1]}, {self.weight.shape[2]}, kernel_size={self.kernel_size}, "
-                f"stride={self.stride}")
+        return (
+            f"{self.weight.shape[1]}, {self.weight.shape[2]}, kernel_size={self.kernel_size}, "
+            f"stride={self.stride}"
+        )
 
 
 class SparseConvTranspose3d(nn.Module):

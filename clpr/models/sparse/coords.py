@@ -87,10 +87,10 @@ class CoordinateContext:
         neighbours = _neighbour_table(level, stride, k)  # (N, k^3), -1 where absent
         offset, row = torch.nonzero(neighbours.T >= 0, as_tuple=True)  # grouped by offset
         source = neighbours[row, offset]
-        counts = torch.bincount(offset, minlength=k ** 3).tolist()
+        counts = torch.bincount(offset, minlength=k**3).tolist()
         sources, rows = source.split(counts), row.split(counts)
-        centre = (k ** 3) // 2
-        pairs = tuple((None, None) if o == centre else (sources[o], rows[o]) for o in range(k ** 3))
+        centre = (k**3) // 2
+        pairs = tuple((None, None) if o == centre else (sources[o], rows[o]) for o in range(k**3))
         return KernelMap(pairs, n)
 
     def down_map(self, stride: int):
@@ -114,15 +114,17 @@ class CoordinateContext:
     def strided_map(self, stride: int) -> KernelMap:
         """k=2, s=2 convolution from stride s to 2s, grouped by offset."""
         parent, offset = self.down_map(stride)
-        pairs = tuple((idx, parent[idx]) for idx in
-                      (torch.nonzero(offset == o).squeeze(1) for o in range(8)))
+        pairs = tuple(
+            (idx, parent[idx]) for idx in (torch.nonzero(offset == o).squeeze(1) for o in range(8))
+        )
         return KernelMap(pairs, len(self.levels[2 * stride].coords))
 
     def transposed_map(self, stride: int) -> KernelMap:
         """k=2, s=2 transposed convolution from stride 2s back to the existing stride s."""
         parent, offset = self.down_map(stride)
-        pairs = tuple((parent[idx], idx) for idx in
-                      (torch.nonzero(offset == o).squeeze(1) for o in range(8)))
+        pairs = tuple(
+            (parent[idx], idx) for idx in (torch.nonzero(offset == o).squeeze(1) for o in range(8))
+        )
         return KernelMap(pairs, len(self.levels[stride].coords))
 
 
@@ -147,15 +149,16 @@ def _neighbour_table(level: "_Level", stride: int, k: int) -> torch.Tensor:
     counts = torch.bincount(level.coords[:, 0]).tolist()
     start = 0
     for count in counts:
-        rows = level.order[start:start + count]  # key order groups each cloud's voxels
+        rows = level.order[start : start + count]  # key order groups each cloud's voxels
         start += count
         if count:
             table[rows] = _cloud_neighbours(level, rows, offsets, stride)
     return table
 
 
-def _cloud_neighbours(level: "_Level", rows: torch.Tensor, offsets: torch.Tensor,
-                      stride: int) -> torch.Tensor:
+def _cloud_neighbours(
+    level: "_Level", rows: torch.Tensor, offsets: torch.Tensor, stride: int
+) -> torch.Tensor:
     cells = level.coords[rows, 1:] // stride
     reach = int(offsets.max())
     lo = cells.min(dim=0).values - reach

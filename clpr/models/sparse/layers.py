@@ -18,6 +18,11 @@ class SparseReLU(nn.Module):
         return x.with_feats(torch.relu(x.feats))
 
 
+def conv_bn_relu(conv: nn.Module, channels: int) -> nn.Sequential:
+    """The ubiquitous conv -> BN -> ReLU block of the sparse backbones."""
+    return nn.Sequential(conv, SparseBatchNorm(channels), SparseReLU())
+
+
 def cat_features(a: SparseTensor, b: SparseTensor) -> SparseTensor:
     if a.stride != b.stride or a.ctx is not b.ctx:
         raise ValueError("can only concatenate features on the same coordinates")

@@ -17,7 +17,9 @@ def _voxel_of(points: torch.Tensor, stride: int) -> torch.Tensor:
     return torch.cat([points[:, :1].to(torch.int64), grid], dim=1)
 
 
-def point_to_voxel(x: SparseTensor, points: torch.Tensor, point_feats: torch.Tensor) -> SparseTensor:
+def point_to_voxel(
+    x: SparseTensor, points: torch.Tensor, point_feats: torch.Tensor
+) -> SparseTensor:
     """Average the features of the points falling in each voxel of ``x`` (its coordinates)."""
     idx = x.ctx.lookup(x.stride, _voxel_of(points, x.stride))
     keep = idx >= 0
