@@ -1,0 +1,155 @@
+"""Typed run configuration: defaults in code, optional partial YAML, validated dotted overrides.
+
+``load_config(path, ["optim.lr=1e-3", "backbone.name=pointnetvlad"])``. An unknown key or a value
+of the wrong type is a one-line error naming the key; component parameters (``backbone.params``,
+``method.params``) are validated by that component's own Params dataclass when it is built.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from clpr.errors import ClprError
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class ComponentConfig(_Section):
+    name: str
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
+class MemoryConfig(_Section):
+    pairs: int = Field(256, ge=0)  # anchor-positive pairs (InCloud / KDF: 256)
+
+
+class OptimConfig(_Section):
+    lr: float = Field(1e-4, gt=0)  # the paper's value (InCloud's code uses 1e-3)
+    weight_decay: float = Field(1e-3, ge=0)
+    epochs: int = Field(60, ge=1)
+    milestones: list[int] = Field(default_factory=lambda: [30])
+    gamma: float = Field(0.1, gt=0)
+
+
+class BatchConfig(_Section):
+    initial: int = Field(16, ge=2)
+    max: int = Field(256, ge=2)
+    expansion_rate: float = Field(1.4, ge=1.0)
+    expansion_threshold: float = Field(0.7, ge=0, le=1)  # grow when non-zero triplets < this
+
+
+class LossConfig(_Section):
+    margin: float = Field(0.2, gt=0)
+    swap: bool = True
+    mining: Literal["hard", "all"] = "hard"
+
+
+class AugmentSection(_Section):
+    enabled: bool = True
+    jitter_sigma: float = 0.001
+    jitter_clip: float = 0.002
+    remove_max_share: float = Field(0.1, ge=0, lt=1)
+    translate_sigma: float = 0.01
+    erase_prob: float = Field(0.4, ge=0, le=1)
+    yaw_max_deg: float = 5.0
+    flip_prob: float = Field(0.25, ge=0, le=1)
+
+
+class EvalConfig(_Section):
+    batch: int = Field(32, ge=1)
+
+
+class RunConfig(_Section):
+    seed: int = 0
+    device: str = "auto"  # auto | cpu | cuda | cuda:N
+    protocol: str = "synth-4step"
+    prepared: Optional[str] = None  # artifact folder [default: the protocol's]
+    backbone: ComponentConfig = Field(default_factory=lambda: ComponentConfig(name="minkloc3d"))
+    method: ComponentConfig = Field(default_factory=lambda: ComponentConfig(name="finetune"))
+    memory: MemoryConfig = Field(default_factory=MemoryConfig)
+    optim: OptimConfig = Field(default_factory=OptimConfig)
+    batch: BatchConfig = Field(default_factory=BatchConfig)
+    loss: LossConfig = Field(default_factory=LossConfig)
+    augment: AugmentSection = Field(default_factory=AugmentSection)
+    eval: EvalConfig = Field(default_factory=EvalConfig)
+
+
+def _set_dotted(data: dict, dotted: str, value: Any) -> None:
+    keys = dotted.split(".")
+    node = data
+    for key in keys[:-1]:
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            raise ClprError(f"override '{dotted}': '{key}' is not a section")
+    node[keys[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    if "=" not in text:
+        raise ClprError(f"override '{text}' must look like key.sub=value")
+    key, raw = text.split("=", 1)
+    try:
+        value = yaml.safe_load(raw) if raw != "" else ""
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+def _validation_error(exc: ValidationError, source: str) -> ClprError:
+    err = exc.errors()[0]
+    where = ".".join(str(x) for x in err["loc"])
+    if err["type"] == "extra_forbidden":
+        section = RunConfig
+        for part in err["loc"][:-1]:
+            field = section.model_fields.get(str(part))
+            section = field.annotation if field and isinstance(field.annotation, type) else None
+            if section is None or not issubclass(section, BaseModel):
+                break
+        valid = ", ".join(section.model_fields) if section else ""
+        return ClprError(f"{source}: unknown config key '{where}'; valid here: {valid}")
+    return ClprError(f"{source}: config key '{where}': {err['msg']} (got {err.get('input')!r})")
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> RunConfig:
+    data: dict = {}
+    source = "config"
+    if path is not None:
+        path = Path(path)
+        source = str(path)
+        if not path.is_file():
+            raise ClprError(f"{path}: config file not found")
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ClprError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(data, dict):
+            raise ClprError(f"{path}: a config file must be a mapping of sections")
+    for text in overrides or []:
+        key, value = parse_override(text)
+        _set_dotted(data, key, value)
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise _validation_error(exc, source) from None
+
+
+def resolve_device(name: str):
+    """``auto`` -> the first CUDA device when torch sees one, else the CPU. No literal 'cuda'
+    anywhere else in clpr: the device comes from here."""
+    import torch
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise ClprError(f"config key 'device': unknown device '{name}'") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ClprError(f"config key 'device': '{name}' requested but torch sees no CUDA device")
+    return device
