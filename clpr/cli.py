@@ -181,6 +181,41 @@ def baseline(
     console.print(table)
 
 
+@app.command()
+def train(
+    overrides: Optional[list[str]] = typer.Argument(None, help="config overrides key.sub=value"),
+    config: Optional[Path] = typer.Option(None, help="YAML config (partial is fine)"),
+    protocol: Optional[str] = typer.Option(None, help="protocol name or YAML path"),
+    prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: protocol's]"),
+    out: Path = typer.Option(..., help="run folder to create"),
+    force: bool = typer.Option(False, help="replace an existing run folder"),
+) -> None:
+    """Train a continual protocol and record the recall matrix.
+
+    Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
+    """
+    import numpy as np
+
+    from clpr.config import load_config
+    from clpr.engine.train import run_protocol
+    from clpr.eval.continual import forgetting, mean_final_recall
+    from clpr.protocol import load_protocol
+
+    cfg = load_config(config, list(overrides or []))
+    proto = load_protocol(protocol or cfg.protocol)
+    folder = prepared or Path(cfg.prepared or proto.prepared or "")
+    matrix = run_protocol(cfg, proto, folder, out, force=force)
+    table = Table(title=f"Recall@1 (%) — {proto.name}, {cfg.method.name}, {cfg.backbone.name}")
+    table.add_column("step")
+    names = proto.evaluated_environments()
+    for name in names:
+        table.add_column(name, justify="right")
+    for t, row in enumerate(matrix):
+        table.add_row(str(t + 1), *("" if np.isnan(v) else f"{v:.1f}" for v in row))
+    console.print(table)
+    console.print(f"mR@1 {mean_final_recall(matrix):.2f}  F {forgetting(matrix):.2f}  -> {out}")
+
+
 def main() -> None:
     try:
         app()

@@ -16,21 +16,31 @@ def test_defaults_follow_the_paper():
 def test_yaml_file_and_dotted_overrides(tmp_path):
     path = tmp_path / "run.yaml"
     path.write_text("optim: {lr: 0.001}\nbackbone: {name: pointnetvlad}\n")
-    cfg = load_config(path, ["optim.epochs=12", "backbone.params.num_points=1024",
-                             "optim.milestones=[4, 8]", "augment.enabled=false"])
+    cfg = load_config(
+        path,
+        [
+            "optim.epochs=12",
+            "backbone.params.num_points=1024",
+            "optim.milestones=[4, 8]",
+            "augment.enabled=false",
+        ],
+    )
     assert cfg.optim.lr == 1e-3 and cfg.optim.epochs == 12 and cfg.optim.milestones == [4, 8]
     assert cfg.backbone.name == "pointnetvlad" and cfg.backbone.params == {"num_points": 1024}
     assert cfg.augment.enabled is False
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (["optim.learning_rate=1"], "unknown config key 'optim.learning_rate'; valid here: lr"),
-    (["optimizer.lr=1"], "unknown config key 'optimizer'; valid here: seed, device"),
-    (["optim.epochs=many"], "config key 'optim.epochs'.*'many'"),
-    (["optim.lr=-1"], "config key 'optim.lr'"),
-    (["loss.mining=random"], "config key 'loss.mining'"),
-    (["optim.lr"], "must look like key.sub=value"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["optim.learning_rate=1"], "unknown config key 'optim.learning_rate'; valid here: lr"),
+        (["optimizer.lr=1"], "unknown config key 'optimizer'; valid here: seed, device"),
+        (["optim.epochs=many"], "config key 'optim.epochs'.*'many'"),
+        (["optim.lr=-1"], "config key 'optim.lr'"),
+        (["loss.mining=random"], "config key 'loss.mining'"),
+        (["optim.lr"], "must look like key.sub=value"),
+    ],
+)
 def test_bad_config_is_a_one_line_error_naming_the_key(overrides, message):
     with pytest.raises(ClprError, match=message) as info:
         load_config(None, overrides)

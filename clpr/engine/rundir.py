@@ -1,0 +1,99 @@
+"""A self-describing run folder: config, protocol, versions, checkpoints, recall matrix."""
+
+from __future__ import annotations
+
+import csv
+import io
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+import clpr
+from clpr.eval.continual import (
+    forgetting,
+    forgetting_per_env,
+    mean_final_recall,
+    mean_incremental_recall,
+)
+from clpr.io.atomic import atomic_write, refuse_existing, write_json, write_text
+
+
+def create(run_dir: Path, config: dict, protocol: dict, force: bool) -> None:
+    refuse_existing(run_dir, force)
+    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
+    write_text(run_dir / "protocol.yaml", yaml.safe_dump(protocol, sort_keys=False))
+    write_json(run_dir / "versions.json", versions())
+
+
+def versions() -> dict:
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            timeout=5,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return {
+        "clpr": clpr.__version__,
+        "git_commit": commit or None,
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def save_checkpoint(run_dir: Path, step: int, state: dict) -> Path:
+    path = run_dir / "checkpoints" / f"step_{step + 1}.pt"
+    with atomic_write(path, "wb") as handle:
+        torch.save(state, handle)
+    return path
+
+
+def write_recall(run_dir: Path, matrix: np.ndarray, envs: list[str], steps: list[str]) -> None:
+    """recall_matrix.json / .csv (rows = steps, columns = environments, %) and metrics.json."""
+    rows = [[None if np.isnan(v) else round(float(v), 4) for v in row] for row in matrix]
+    write_json(
+        run_dir / "recall_matrix.json", {"environments": envs, "steps": steps, "recall_at_1": rows}
+    )
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(["step"] + envs)
+    for name, row in zip(steps, rows):
+        writer.writerow([name] + ["" if v is None else v for v in row])
+    write_text(run_dir / "recall_matrix.csv", buf.getvalue())
+    per_env = forgetting_per_env(matrix)
+    write_json(
+        run_dir / "metrics.json",
+        {
+            "mean_recall_at_1": mean_final_recall(matrix),
+            "forgetting": forgetting(matrix),
+            "forgetting_legacy": forgetting(matrix, legacy=True),
+            "mean_incremental_recall_at_1": mean_incremental_recall(matrix),
+            "forgetting_per_env": {
+                e: (None if np.isnan(f) else float(f)) for e, f in zip(envs, per_env)
+            },
+        },
+    )
+
+
+class ScalarLog:
+    """Per-epoch scalars as CSV (append-only, flushed every row)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.header = path, None
+
+    def write(self, row: dict) -> None:
+        if self.header is None:
+            self.header = list(row)
+            with self.path.open("w", newline="") as handle:
+                csv.writer(handle).writerow(self.header)
+        with self.path.open("a", newline="") as handle:
+            csv.writer(handle).writerow([row.get(k, "") for k in self.header])

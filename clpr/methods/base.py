@@ -1,0 +1,75 @@
+"""The method interface: a few hooks the engine calls by name; methods never step the optimizer.
+
+* ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters);
+* ``loss_terms(batch, out, ctx)`` — named extra loss terms for one batch (the engine adds the
+  place-recognition loss, sums, and does the only backward/step);
+* ``after_step(ctx)`` — once after a step is trained (e.g. compute a Fisher matrix);
+* ``describe(model, teacher, clouds)`` — the retrieval descriptor (fusion methods override it);
+* ``state_dict()`` / ``load_state_dict()`` — for checkpoints.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import torch
+from torch import nn
+
+from clpr import registry
+from clpr.errors import ClprError
+
+
+@dataclass(frozen=True)
+class StepContext:
+    """Read-only view of the engine's state handed to the hooks."""
+
+    step: int  # 0-based protocol step
+    envs: tuple[str, ...]  # environments trained at this step
+    model: nn.Module
+    teacher: Optional[nn.Module]  # frozen copy of the previous step's model, in eval mode
+    device: torch.device
+    epoch: int = 0  # 0-based, for loss_terms
+    epochs: int = 1
+
+
+class Method:
+    @dataclass
+    class Params:
+        pass
+
+    def __init__(self, params: Any) -> None:
+        self.params = params
+
+    def before_step(self, ctx: StepContext) -> None:
+        return None
+
+    def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
+        return {}
+
+    def after_step(self, ctx: StepContext) -> None:
+        return None
+
+    def describe(
+        self, model: nn.Module, teacher: Optional[nn.Module], clouds: torch.Tensor
+    ) -> torch.Tensor:
+        return model(clouds).embedding
+
+    def state_dict(self) -> dict:
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        return None
+
+
+def build_method(name: str, params: dict) -> Method:
+    cls = registry.get("methods", name)
+    valid = {f.name for f in dataclasses.fields(cls.Params)}
+    unknown = sorted(set(params) - valid)
+    if unknown:
+        raise ClprError(
+            f"method '{name}': unknown parameter(s) {', '.join(unknown)}; "
+            f"valid: {', '.join(sorted(valid)) or '(none)'}"
+        )
+    return cls(cls.Params(**params))
