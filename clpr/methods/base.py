@@ -73,3 +73,19 @@ def build_method(name: str, params: dict) -> Method:
             f"valid: {', '.join(sorted(valid)) or '(none)'}"
         )
     return cls(cls.Params(**params))
+
+
+def relaxation(epoch: int, epochs: int, gamma: float = 10.0) -> float:
+    """Distillation weight factor lambda(e) / lambda0 = 1 / (1 + exp(gamma (l_e - 0.5))) with
+    l = linspace(0, 1, E) as InCloud computes it (0-based epoch e): ~1 at the start, 1/2 at mid
+    training, ~0 at the end (paper-notes 1: the paper's typeset formula is a typo of this)."""
+    import math
+
+    position = epoch / (epochs - 1) if epochs > 1 else 0.0
+    return 1.0 / (1.0 + math.exp(gamma * (position - 0.5)))
+
+
+def teacher_embedding(ctx: StepContext, batch) -> torch.Tensor:
+    """The frozen previous model's embedding of the batch (no gradient, eval mode)."""
+    with torch.no_grad():
+        return ctx.teacher(batch.clouds).embedding
