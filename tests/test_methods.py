@@ -165,3 +165,74 @@ def test_every_method_runs_a_two_step_protocol(name, tiny_prepared, tmp_path):
     assert "nan" not in log.lower()
     method = build_method(name, {})
     method.load_state_dict(method.state_dict())
+
+
+def test_ewc_penalty_by_hand_and_fisher_on_the_given_past_batches():
+    from clpr.methods.ewc import diagonal_fisher, ewc_penalty
+
+    model = torch.nn.Linear(2, 1, bias=False)
+    with torch.no_grad():
+        model.weight[:] = torch.tensor([[1.0, 2.0]])
+    anchor = {"weight": torch.tensor([[0.0, 0.0]])}
+    fisher = {"weight": torch.tensor([[3.0, 0.5]])}
+    assert ewc_penalty(model, anchor, fisher).item() == pytest.approx(3 * 1 + 0.5 * 4)
+
+    class Wrap(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.lin = torch.nn.Linear(1, 1, bias=False)
+
+        def forward(self, clouds):
+            return ModelOutput(self.lin(clouds[:, 0, :1]))
+
+    net = Wrap()
+    with torch.no_grad():
+        net.lin.weight.fill_(2.0)
+
+    def loss(emb, pos, neg):  # L = sum(emb) -> dL/dw = sum(x)
+        return emb.sum(), {}
+
+    past = [
+        SimpleNamespace(clouds=torch.tensor([[[1.0]], [[2.0]]]), positives=None, negatives=None),
+        SimpleNamespace(clouds=torch.tensor([[[0.5]]]), positives=None, negatives=None),
+    ]
+    f = diagonal_fisher(net, past, loss)
+    assert f["lin.weight"].item() == pytest.approx((3.0**2 + 0.5**2) / 2)
+    assert net.lin.weight.grad is None  # the real model is untouched
+
+
+def test_ewc_uses_memory_of_past_environments_not_the_new_data():
+    from clpr.methods.ewc import EWC
+
+    class Lin(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.lin = torch.nn.Linear(3, 3)
+
+        def forward(self, clouds):
+            return ModelOutput(self.lin(clouds.mean(dim=1)))
+
+    seen = []
+
+    def memory_batches():
+        seen.append("memory")
+        yield SimpleNamespace(clouds=torch.randn(4, 8, 3), positives=None, negatives=None)
+
+    teacher = Lin()
+    ctx = StepContext(
+        1,
+        ("b",),
+        Lin(),
+        teacher,
+        torch.device("cpu"),
+        0,
+        1,
+        memory_batches=memory_batches,
+        place_loss=lambda e, p, n: ((e**2).sum(), {}),
+    )
+    method = EWC(EWC.Params())
+    method.before_step(ctx)
+    assert seen == ["memory"] and set(method.fisher) == {"lin.weight", "lin.bias"}
+    assert method.fisher["lin.weight"].abs().sum() > 0
+    terms = method.loss_terms(None, None, ctx)
+    assert terms["ewc"].item() > 0  # the new model differs from the anchor

@@ -54,9 +54,9 @@ def mix(
             nonneg.append(np.unique(np.array([me, partner] + near)))
             envs.append(pair.env)
         clouds.append(np.stack([a_cloud, p_cloud]))
-    first = parts[0][0]
+    first = parts[0][0] if parts else memory[0][1]  # memory alone: EWC's past-data batches
     mixed = TrainingSet(
-        env="+".join(ts.env for ts, _ in parts),
+        env="+".join(ts.env for ts, _ in parts) or "memory",
         thresholds=first.thresholds,
         rel_paths=rel,
         timestamps=np.concatenate(stamps),

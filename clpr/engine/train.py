@@ -83,6 +83,23 @@ def _step_data(envs: dict[str, Environment], names, memory: ReplayMemory, root: 
     return mix(parts, stored)
 
 
+def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
+    """Batches of the replay memory alone (past environments), for methods such as EWC."""
+
+    def batches():
+        if not memory.pairs:
+            return
+        stored = [
+            (p, envs[p.env].train, envs[p.env].clouds[p.anchor], envs[p.env].clouds[p.positive])
+            for p in memory.pairs
+        ]
+        data, clouds, _ = mix([], stored)
+        for ids in PairBatchSampler(data, batch_size, rng).epoch():
+            yield make_batch(data, clouds, ids).to(device)
+
+    return batches
+
+
 def run_protocol(
     cfg: RunConfig,
     protocol: Protocol,
@@ -120,10 +137,18 @@ def run_protocol(
         scheduler = torch.optim.lr_scheduler.MultiStepLR(
             optimizer, cfg.optim.milestones, cfg.optim.gamma
         )
-        ctx = StepContext(t, tuple(step.train), model, teacher, device, 0, cfg.optim.epochs)
+        extras = {
+            "memory_batches": _memory_batches(envs, memory, cfg.batch.initial, rng, device),
+            "place_loss": loss_fn,
+        }
+        ctx = StepContext(
+            t, tuple(step.train), model, teacher, device, 0, cfg.optim.epochs, **extras
+        )
         method.before_step(ctx)
         for epoch in range(cfg.optim.epochs):
-            ctx = StepContext(t, tuple(step.train), model, teacher, device, epoch, cfg.optim.epochs)
+            ctx = StepContext(
+                t, tuple(step.train), model, teacher, device, epoch, cfg.optim.epochs, **extras
+            )
             batches = sampler.epoch()
             sums, shares, start = {}, [], time.perf_counter()
             bar = tqdm(

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Callable, Iterable, Optional
 
 import torch
 from torch import nn
@@ -32,6 +32,10 @@ class StepContext:
     device: torch.device
     epoch: int = 0  # 0-based, for loss_terms
     epochs: int = 1
+    # Batches of the replay memory (past environments only, before this step's update), and the
+    # place-recognition loss ``(embedding, positives, negatives) -> (loss, stats)``.
+    memory_batches: Optional[Callable[[], Iterable[Any]]] = None
+    place_loss: Optional[Callable] = None
 
 
 class Method:
