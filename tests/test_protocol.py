@@ -16,6 +16,8 @@ def test_builtin_protocols_load_and_are_registered():
         "university",
     ]
     assert len(load_protocol("2step").steps) == 2
+    joint = load_protocol("synth-joint")  # the upper bound: one step with every environment
+    assert len(joint.steps) == 1 and joint.steps[0].train == p.trained_environments()
 
 
 def test_unknown_protocol_lists_valid_names():
