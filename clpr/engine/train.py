@@ -17,13 +17,12 @@ import torch
 from tqdm import tqdm
 
 from clpr.config import RunConfig, resolve_device
-from clpr.data import pointnetvlad as pnv
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.mixing import mix
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import rundir
-from clpr.eval.runner import score_environment
+from clpr.eval.runner import describe_runs, score_environment
 from clpr.losses.triplet import TripletLoss
 from clpr.memory import ReplayMemory
 from clpr.methods.base import StepContext, build_method
@@ -55,21 +54,17 @@ def _load_environments(protocol: Protocol, prepared: Path, root: Path) -> dict[s
 
 def evaluate(method, model, teacher, env: Environment, root: Path, device, batch: int) -> float:
     """Recall@1 (%) of one environment: the mean over its evaluation sets."""
+
+    def describe(clouds: np.ndarray) -> np.ndarray:
+        x = torch.from_numpy(clouds).to(device)
+        return method.describe(model, teacher, x).float().cpu().numpy()
+
     model.eval()
-    recalls = []
     with torch.no_grad():
-        for es in env.evals:
-            embeddings = []
-            for run in es.runs:
-                parts = []
-                for i in range(0, len(run), batch):
-                    clouds = np.stack(
-                        [pnv.read_cloud(root / p) for p in run.rel_paths[i : i + batch]]
-                    )
-                    x = torch.from_numpy(clouds).to(device)
-                    parts.append(method.describe(model, teacher, x).float().cpu().numpy())
-                embeddings.append(np.concatenate(parts))
-            recalls.append(score_environment(es, embeddings).recall_at_1)
+        recalls = [
+            score_environment(es, describe_runs(es, root, describe, batch)).recall_at_1
+            for es in env.evals
+        ]
     model.train()
     return float(np.mean(recalls))
 

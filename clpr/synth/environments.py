@@ -18,7 +18,6 @@ from clpr.data.layout import (
 )
 from clpr.data.preprocess import PreprocessConfig
 from clpr.errors import ClprError
-from clpr.synth import primitives as P
 from clpr.synth.sensors import Pushbroom, Sensor, Spinning
 from clpr.synth.variation import RunVariation
 from clpr.synth.worlds import Along, Frontage, Scatter, TreeShape, WorldStats
@@ -224,6 +223,3 @@ def get_environment(name: str) -> EnvironmentSpec:
         return ENVIRONMENTS[name]
     except KeyError:
         raise ClprError(f"unknown environment '{name}'; valid: {', '.join(ENVIRONMENTS)}") from None
-
-
-_ = P  # primitives kinds are referenced by WorldStats defaults
