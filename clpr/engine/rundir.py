@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import platform
 import subprocess
 from pathlib import Path
@@ -85,15 +86,34 @@ def write_recall(run_dir: Path, matrix: np.ndarray, envs: list[str], steps: list
 
 
 class ScalarLog:
-    """Per-epoch scalars as CSV (append-only, flushed every row)."""
+    """Per-epoch scalars: a CSV (append-only, one flushed row per epoch) and TensorBoard events
+    under ``<run>/tensorboard`` (``tensorboard --logdir <run>``)."""
 
-    def __init__(self, path: Path) -> None:
-        self.path, self.header = path, None
+    def __init__(self, run_dir: Path) -> None:
+        from torch.utils.tensorboard import SummaryWriter
 
-    def write(self, row: dict) -> None:
+        self.path, self.header = run_dir / "scalars.csv", None
+        self.writer = SummaryWriter(log_dir=str(run_dir / "tensorboard"))
+
+    def write(self, row: dict, terms: dict[str, float], global_step: int) -> None:
+        row = {**row, "terms": json.dumps(terms)}
         if self.header is None:
             self.header = list(row)
             with self.path.open("w", newline="") as handle:
                 csv.writer(handle).writerow(self.header)
         with self.path.open("a", newline="") as handle:
             csv.writer(handle).writerow([row.get(k, "") for k in self.header])
+        prefix = f"step_{row['step']}"
+        for name, value in terms.items():
+            self.writer.add_scalar(f"{prefix}/loss_{name}", value, global_step)
+        for name in ("non_zero_share", "batch_size", "lr"):
+            self.writer.add_scalar(f"{prefix}/{name}", float(row[name]), global_step)
+        self.writer.flush()
+
+    def recall(self, step: int, recalls: dict[str, float]) -> None:
+        for env, value in recalls.items():
+            self.writer.add_scalar(f"recall_at_1/{env}", value, step)
+        self.writer.flush()
+
+    def close(self) -> None:
+        self.writer.close()

@@ -119,7 +119,7 @@ def run_protocol(
     augment = AugmentConfig(**cfg.augment.model_dump())
     names = protocol.evaluated_environments()
     recall = np.full((len(protocol.steps), len(names)), np.nan)
-    log = rundir.ScalarLog(run_dir / "scalars.csv")
+    log = rundir.ScalarLog(run_dir)
     teacher = None
     for t, step in enumerate(protocol.steps):
         if t > 0:  # the frozen previous model, in eval mode (InCloud left BN in train mode)
@@ -169,19 +169,19 @@ def run_protocol(
                 bar.set_postfix(
                     loss=f"{float(total.detach()):.3f}", nz=f"{stats['non_zero_share']:.2f}"
                 )
+            lr = optimizer.param_groups[0]["lr"]  # the rate this epoch used
             scheduler.step()
             share = float(np.mean(shares)) if shares else 0.0
-            log.write(
-                {
-                    "step": t + 1,
-                    "epoch": epoch + 1,
-                    "batch_size": sampler.batch_size,
-                    "lr": optimizer.param_groups[0]["lr"],
-                    "non_zero_share": share,
-                    "seconds": round(time.perf_counter() - start, 2),
-                    "terms": json.dumps({k: v / max(len(batches), 1) for k, v in sums.items()}),
-                }
-            )
+            terms_mean = {k: v / max(len(batches), 1) for k, v in sums.items()}
+            row = {
+                "step": t + 1,
+                "epoch": epoch + 1,
+                "batch_size": sampler.batch_size,
+                "lr": lr,
+                "non_zero_share": share,
+                "seconds": round(time.perf_counter() - start, 2),
+            }
+            log.write(row, terms_mean, t * cfg.optim.epochs + epoch)
             if share < cfg.batch.expansion_threshold:  # MinkLoc3D: easy batches -> bigger ones
                 sampler.batch_size = min(
                     int(sampler.batch_size * cfg.batch.expansion_rate), cfg.batch.max
@@ -193,6 +193,7 @@ def run_protocol(
             recall[t, names.index(name)] = evaluate(
                 method, model, teacher, envs[name], root, device, cfg.eval.batch
             )
+        log.recall(t + 1, {n: recall[t, names.index(n)] for n in step.evaluate})
         rundir.write_recall(
             run_dir, recall[: t + 1], names, [f"step {i + 1}" for i in range(t + 1)]
         )
@@ -209,4 +210,5 @@ def run_protocol(
                 "recall": recall[: t + 1].tolist(),
             },
         )
+    log.close()
     return recall
