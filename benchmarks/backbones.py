@@ -16,7 +16,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 BACKBONES = ["pointnetvlad", "minkloc3d", "minkloc3dv2", "logg3d", "transloc3d"]
@@ -38,7 +37,7 @@ def load_clouds(n: int = 16) -> torch.Tensor:
         layout = read_layout(root / env)
         run = pnv.list_run(root, env, layout.test_runs[0], layout.test_folder, layout.test_csv)
         paths += run.rel_paths[: n // 4]
-    return torch.from_numpy(np.stack([pnv.read_cloud(root / p) for p in paths]))
+    return torch.from_numpy(pnv.read_clouds(root, paths))
 
 
 def matmul_peak_gflops(size: int = 2048, iters: int = 10) -> float:

@@ -41,6 +41,11 @@ def read_cloud(path: str | Path, num_points: int = NUM_POINTS) -> np.ndarray:
     return cloud.astype(np.float32)
 
 
+def read_clouds(root: str | Path, rel_paths: list[str]) -> np.ndarray:
+    """Several clouds under ``root`` as one float32 ``(len, 4096, 3)`` array."""
+    return np.stack([read_cloud(Path(root) / rel) for rel in rel_paths])
+
+
 def validate_cloud(cloud: np.ndarray, source: str | Path) -> None:
     """Raise a one-line error for NaN/inf, out-of-range or all-zero clouds."""
     finite = np.isfinite(cloud)

@@ -36,7 +36,7 @@ class Batch:
 
 def load_training_clouds(ts: TrainingSet, root: Path) -> np.ndarray:
     """All clouds of a training set, (N, 4096, 3) float32 (48 KB each)."""
-    return np.stack([pnv.read_cloud(Path(root) / rel) for rel in ts.rel_paths])
+    return pnv.read_clouds(root, ts.rel_paths)
 
 
 def masks(ts: TrainingSet, ids: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:

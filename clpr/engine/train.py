@@ -69,13 +69,16 @@ def evaluate(method, model, teacher, env: Environment, root: Path, device, batch
     return float(np.mean(recalls))
 
 
-def _step_data(envs: dict[str, Environment], names, memory: ReplayMemory, root: Path):
-    parts = [(envs[n].train, envs[n].clouds) for n in names]
-    stored = []
-    for pair in memory.pairs:
-        src = envs[pair.env]
-        stored.append((pair, src.train, src.clouds[pair.anchor], src.clouds[pair.positive]))
-    return mix(parts, stored)
+def _stored(envs: dict[str, Environment], memory: ReplayMemory) -> list:
+    """Each memory pair with its environment's training set and its two clouds, for ``mix``."""
+    return [
+        (p, envs[p.env].train, envs[p.env].clouds[p.anchor], envs[p.env].clouds[p.positive])
+        for p in memory.pairs
+    ]
+
+
+def _step_data(envs: dict[str, Environment], names, memory: ReplayMemory):
+    return mix([(envs[n].train, envs[n].clouds) for n in names], _stored(envs, memory))
 
 
 def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
@@ -84,11 +87,7 @@ def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
     def batches():
         if not memory.pairs:
             return
-        stored = [
-            (p, envs[p.env].train, envs[p.env].clouds[p.anchor], envs[p.env].clouds[p.positive])
-            for p in memory.pairs
-        ]
-        data, clouds, _ = mix([], stored)
+        data, clouds, _ = mix([], _stored(envs, memory))
         for ids in PairBatchSampler(data, batch_size, rng).epoch():
             yield make_batch(data, clouds, ids).to(device)
 
@@ -124,7 +123,7 @@ def run_protocol(
     for t, step in enumerate(protocol.steps):
         if t > 0:  # the frozen previous model, in eval mode (InCloud left BN in train mode)
             teacher = copy.deepcopy(model).eval().requires_grad_(False)
-        data, clouds, _ = _step_data(envs, step.train, memory, root)
+        data, clouds, _ = _step_data(envs, step.train, memory)
         sampler = PairBatchSampler(data, cfg.batch.initial, rng)
         optimizer = torch.optim.Adam(
             model.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay

@@ -29,7 +29,7 @@ class EnvironmentResult:
 
 
 def load_clouds(root: Path, rel_paths: list[str]) -> np.ndarray:
-    return np.stack([pnv.read_cloud(root / rel) for rel in rel_paths])
+    return pnv.read_clouds(root, rel_paths)
 
 
 def describe_runs(eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64) -> list:
