@@ -197,8 +197,8 @@ def train(
     import numpy as np
 
     from clpr.config import load_config
+    from clpr.engine.rundir import summary_metrics
     from clpr.engine.train import run_protocol
-    from clpr.eval.continual import forgetting, mean_final_recall
     from clpr.protocol import load_protocol
 
     cfg = load_config(config, list(overrides or []))
@@ -213,7 +213,35 @@ def train(
     for t, row in enumerate(matrix):
         table.add_row(str(t + 1), *("" if np.isnan(v) else f"{v:.1f}" for v in row))
     console.print(table)
-    console.print(f"mR@1 {mean_final_recall(matrix):.2f}  F {forgetting(matrix):.2f}  -> {out}")
+    trained = [n for n in names if n in proto.trained_environments()]
+    metrics = summary_metrics(matrix, names, trained)
+    console.print(
+        f"mR@1 {metrics['mean_recall_at_1']:.2f}  F {metrics['forgetting']:.2f} "
+        f"(over {', '.join(trained)})  -> {out}"
+    )
+
+
+@app.command()
+def report(
+    runs: list[Path] = typer.Argument(..., help="run folders (one per method/backbone/seed)"),
+    out: Optional[Path] = typer.Option(
+        None, help="report folder [default: RUN/report for one run]"
+    ),
+    title: str = typer.Option("clpr report", help="title of the report"),
+    force: bool = typer.Option(False, help="replace an existing folder that is not a report"),
+) -> None:
+    """Tables (console, Markdown, CSV), recall-matrix heat-maps, curves and report.html."""
+    from clpr.report.runner import write_report
+    from clpr.report.tables import to_rich
+
+    if out is None:
+        if len(runs) != 1:
+            raise ClprError("report: --out is required for more than one run")
+        out = runs[0] / "report"
+    table, _ = write_report(runs, out, title, force)
+    wide = console if console.is_terminal else Console(width=200)  # logs: never truncate cells
+    wide.print(to_rich(table, title))
+    console.print(f"report -> {out / 'report.html'}")
 
 
 def main() -> None:

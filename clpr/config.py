@@ -35,6 +35,16 @@ class OptimConfig(_Section):
     epochs: int = Field(60, ge=1)
     milestones: list[int] = Field(default_factory=lambda: [30])
     gamma: float = Field(0.1, gt=0)
+    # Step 1 (metric learning only) may need longer to converge than later steps; train it until
+    # its recall plateaus so that later drops are forgetting, not "still learning".
+    initial_epochs: Optional[int] = Field(None, ge=1)  # [default: epochs]
+    initial_milestones: Optional[list[int]] = None  # [default: milestones]
+
+    def schedule(self, step: int) -> tuple[int, list[int]]:
+        """(epochs, lr milestones) of a 0-based protocol step."""
+        if step == 0:
+            return (self.initial_epochs or self.epochs, self.initial_milestones or self.milestones)
+        return self.epochs, self.milestones
 
 
 class BatchConfig(_Section):
@@ -78,6 +88,9 @@ class RunConfig(_Section):
     loss: LossConfig = Field(default_factory=LossConfig)
     augment: AugmentSection = Field(default_factory=AugmentSection)
     eval: EvalConfig = Field(default_factory=EvalConfig)
+    # Start from the step-1 checkpoint of another run of the same protocol, backbone and seed
+    # instead of training step 1 again (methods share their initial model, as in the paper).
+    initial_from: Optional[str] = None
 
 
 def _set_dotted(data: dict, dotted: str, value: Any) -> None:
@@ -88,6 +101,16 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
         if not isinstance(node, dict):
             raise ClprError(f"override '{dotted}': '{key}' is not a section")
     node[keys[-1]] = value
+
+
+def _merged(base: dict, update: dict) -> dict:
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and key != "params":
+            out[key] = _merged(out[key], value)
+        else:  # component params are replaced as a whole: they belong to the named component
+            out[key] = value
+    return out
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -130,6 +153,8 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
             raise ClprError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(data, dict):
             raise ClprError(f"{path}: a config file must be a mapping of sections")
+    # Start from the defaults so that a partial section ("method.params.x=1") keeps the rest.
+    data = _merged(RunConfig().model_dump(), data)
     for text in overrides or []:
         key, value = parse_override(text)
         _set_dotted(data, key, value)

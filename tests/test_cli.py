@@ -76,13 +76,29 @@ def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):
 
 
 def test_train_validates_config_and_never_overwrites_a_run(tmp_path, tiny_prepared):
-    res = clpr("train", "--protocol", "synth-2step", "--prepared", tiny_prepared, "--out",
-               tmp_path / "run", "optim.nope=1")
+    res = clpr(
+        "train",
+        "--protocol",
+        "synth-2step",
+        "--prepared",
+        tiny_prepared,
+        "--out",
+        tmp_path / "run",
+        "optim.nope=1",
+    )
     assert res.returncode == 2 and "unknown config key 'optim.nope'" in res.stderr
     assert not (tmp_path / "run").exists()
     (tmp_path / "run").mkdir()
-    res = clpr("train", "--protocol", "synth-2step", "--prepared", tiny_prepared, "--out",
-               tmp_path / "run", "optim.epochs=1")
+    res = clpr(
+        "train",
+        "--protocol",
+        "synth-2step",
+        "--prepared",
+        tiny_prepared,
+        "--out",
+        tmp_path / "run",
+        "optim.epochs=1",
+    )
     assert res.returncode == 2 and "already exists; pass --force" in res.stderr
     res = clpr("train", "--protocol", "nine-step", "--out", tmp_path / "other")
     assert res.returncode == 2 and "unknown protocol 'nine-step'" in res.stderr

@@ -15,7 +15,14 @@ from clpr.protocol import load_protocol
 
 def test_finetune_runs_the_4step_protocol_and_writes_a_self_describing_run(tiny_prepared, tmp_path):
     cfg = load_config(
-        None, ["optim.epochs=1", "batch.initial=8", "memory.pairs=16", "eval.batch=64"]
+        None,
+        [
+            "optim.epochs=1",
+            "batch.initial=8",
+            "memory.pairs=16",
+            "eval.batch=64",
+            "method.params.replay=true",
+        ],
     )
     run = tmp_path / "run"
     matrix = run_protocol(cfg, load_protocol("synth-4step"), tiny_prepared, run, progress=False)
@@ -58,3 +65,37 @@ def test_memory_items_are_positive_only_to_their_partner(tiny_prepared, tiny_roo
         a, p = n + 2 * k, n + 2 * k + 1
         assert data.positives[a].tolist() == [p] and data.positives[p].tolist() == [a]
         assert not np.isin(data.non_negatives[a], np.arange(n)).any()  # campus: all negatives
+
+
+def _two_step(tiny_prepared, run, *extra):
+    cfg = load_config(
+        None,
+        ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64", *extra],
+    )
+    return run_protocol(cfg, load_protocol("synth-2step"), tiny_prepared, run, progress=False)
+
+
+def test_a_run_started_from_another_runs_step_1_ends_bit_identical(tiny_prepared, tmp_path):
+    full = _two_step(tiny_prepared, tmp_path / "full", "method.name=kdf")
+    shared = _two_step(
+        tiny_prepared, tmp_path / "shared", "method.name=kdf", f"initial_from={tmp_path / 'full'}"
+    )
+    np.testing.assert_array_equal(full, shared)  # RNG, memory and weights restored exactly
+    scalars = (tmp_path / "shared" / "scalars.csv").read_text().splitlines()
+    assert all(not line.startswith("1,") for line in scalars[1:])  # step 1 was not retrained
+
+
+def test_initial_from_refuses_a_different_step_1(tiny_prepared, tmp_path):
+    import pytest
+
+    from clpr.errors import ClprError
+
+    source = tmp_path / "src"
+    _two_step(tiny_prepared, source)
+    with pytest.raises(ClprError, match="different 'seed'"):
+        _two_step(tiny_prepared, tmp_path / "a", "seed=1", f"initial_from={source}")
+    with pytest.raises(ClprError, match="contrastive loss"):
+        _two_step(tiny_prepared, tmp_path / "b", "method.name=ccl", f"initial_from={source}")
+    with pytest.raises(ClprError, match="step_1.pt not found"):
+        _two_step(tiny_prepared, tmp_path / "c", f"initial_from={tmp_path / 'nothing'}")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

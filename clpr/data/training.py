@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import torch
@@ -24,13 +25,16 @@ class Batch:
     positives: torch.Tensor  # (B, B) bool
     negatives: torch.Tensor  # (B, B) bool
     ids: torch.Tensor  # (B,) index in the training set
+    from_memory: Optional[torch.Tensor] = None  # (B,) bool: a replayed cloud of a past step
 
     def to(self, device) -> "Batch":
+        memory = self.from_memory.to(device) if self.from_memory is not None else None
         return Batch(
             self.clouds.to(device),
             self.positives.to(device),
             self.negatives.to(device),
             self.ids.to(device),
+            memory,
         )
 
 
@@ -55,16 +59,20 @@ def make_batch(
     ids: np.ndarray,
     augment: AugmentConfig | None = None,
     generator: torch.Generator | None = None,
+    memory_start: int | None = None,
 ) -> Batch:
-    """The batch of ``ids``; with ``augment`` (training) its clouds are augmented here, in the
-    data pipeline, so no method or backbone can forget to."""
+    """The batch of ``ids`` (items from ``memory_start`` on are replayed memory). With
+    ``augment`` (training) its clouds are augmented here, in the data pipeline, so no method or
+    backbone can forget to."""
     pos, neg = masks(ts, ids)
     batch_clouds = torch.from_numpy(clouds[ids])
     if augment is not None and augment.enabled:
         if generator is None:
             raise ValueError("augmentation needs a torch.Generator (for reproducible runs)")
         batch_clouds = augment_batch(batch_clouds, augment, generator)
-    return Batch(batch_clouds, pos, neg, torch.as_tensor(ids))
+    ids_t = torch.as_tensor(ids)
+    from_memory = ids_t >= memory_start if memory_start is not None else None
+    return Batch(batch_clouds, pos, neg, ids_t, from_memory)
 
 
 class PairBatchSampler:

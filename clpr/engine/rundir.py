@@ -58,11 +58,33 @@ def save_checkpoint(run_dir: Path, step: int, state: dict) -> Path:
     return path
 
 
-def write_recall(run_dir: Path, matrix: np.ndarray, envs: list[str], steps: list[str]) -> None:
-    """recall_matrix.json / .csv (rows = steps, columns = environments, %) and metrics.json."""
-    rows = [[None if np.isnan(v) else round(float(v), 4) for v in row] for row in matrix]
+def _rows(matrix: np.ndarray) -> list:
+    return [[None if np.isnan(v) else round(float(v), 4) for v in row] for row in matrix]
+
+
+def write_recall(
+    run_dir: Path,
+    matrix: np.ndarray,
+    envs: list[str],
+    steps: list[str],
+    trained: list[str] | None = None,
+    recall_at_1pct: np.ndarray | None = None,
+) -> None:
+    """recall_matrix.json / .csv (rows = steps, columns = environments, %) and metrics.json.
+    mR@1 and forgetting are over the ``trained`` environments (evaluation-only ones such as
+    ``unseen`` are generalization, reported apart); default: all."""
+    trained = list(envs) if trained is None else list(trained)
+    rows = _rows(matrix)
+    pct = _rows(recall_at_1pct) if recall_at_1pct is not None else None
     write_json(
-        run_dir / "recall_matrix.json", {"environments": envs, "steps": steps, "recall_at_1": rows}
+        run_dir / "recall_matrix.json",
+        {
+            "environments": envs,
+            "trained": trained,
+            "steps": steps,
+            "recall_at_1": rows,
+            "recall_at_1pct": pct,
+        },
     )
     buf = io.StringIO()
     writer = csv.writer(buf)
@@ -70,19 +92,24 @@ def write_recall(run_dir: Path, matrix: np.ndarray, envs: list[str], steps: list
     for name, row in zip(steps, rows):
         writer.writerow([name] + ["" if v is None else v for v in row])
     write_text(run_dir / "recall_matrix.csv", buf.getvalue())
-    per_env = forgetting_per_env(matrix)
-    write_json(
-        run_dir / "metrics.json",
-        {
-            "mean_recall_at_1": mean_final_recall(matrix),
-            "forgetting": forgetting(matrix),
-            "forgetting_legacy": forgetting(matrix, legacy=True),
-            "mean_incremental_recall_at_1": mean_incremental_recall(matrix),
-            "forgetting_per_env": {
-                e: (None if np.isnan(f) else float(f)) for e, f in zip(envs, per_env)
-            },
+    write_json(run_dir / "metrics.json", summary_metrics(matrix, envs, trained))
+
+
+def summary_metrics(matrix: np.ndarray, envs: list[str], trained: list[str]) -> dict:
+    cols = [envs.index(e) for e in trained]
+    sub = np.asarray(matrix, float)[:, cols]
+    per_env = forgetting_per_env(sub)
+    final = np.asarray(matrix, float)[-1]
+    return {
+        "mean_recall_at_1": mean_final_recall(sub),
+        "forgetting": forgetting(sub),
+        "forgetting_legacy": forgetting(sub, legacy=True),
+        "mean_incremental_recall_at_1": mean_incremental_recall(sub),
+        "forgetting_per_env": {
+            e: (None if np.isnan(f) else float(f)) for e, f in zip(trained, per_env)
         },
-    )
+        "final_recall_at_1": {e: (None if np.isnan(v) else float(v)) for e, v in zip(envs, final)},
+    }
 
 
 class ScalarLog:

@@ -1,8 +1,13 @@
 """The method interface: a few hooks the engine calls by name; methods never step the optimizer.
 
-* ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters);
+* ``uses_memory()`` — whether the replay memory is mixed into this method's batches;
+* ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters, build a
+  projector); ``trainable_modules()`` — modules besides the backbone that the optimizer updates;
+* ``place_loss(batch, out, ctx)`` — the place-recognition loss (default: the engine's triplet
+  loss; the contrastive ``-C`` variants override it);
 * ``loss_terms(batch, out, ctx)`` — named extra loss terms for one batch (the engine adds the
   place-recognition loss, sums, and does the only backward/step);
+* ``after_update(ctx)`` — after each optimizer step (e.g. a momentum encoder's update);
 * ``after_step(ctx)`` — once after a step is trained (e.g. compute a Fisher matrix);
 * ``describe(model, teacher, clouds)`` — the retrieval descriptor (fusion methods override it);
 * ``state_dict()`` / ``load_state_dict()`` — for checkpoints.
@@ -36,9 +41,15 @@ class StepContext:
     # place-recognition loss ``(embedding, positives, negatives) -> (loss, stats)``.
     memory_batches: Optional[Callable[[], Iterable[Any]]] = None
     place_loss: Optional[Callable] = None
+    data: Any = None  # the step's mixed TrainingSet (batch ids index it)
+    steps: int = 1  # number of steps of the protocol
 
 
 class Method:
+    # Which place-recognition loss step 1 trains with: runs may share a step 1 (``initial_from``)
+    # only within one kind.
+    place_kind = "triplet"
+
     @dataclass
     class Params:
         pass
@@ -46,7 +57,20 @@ class Method:
     def __init__(self, params: Any) -> None:
         self.params = params
 
+    def uses_memory(self) -> bool:
+        return True
+
     def before_step(self, ctx: StepContext) -> None:
+        return None
+
+    def trainable_modules(self) -> list[nn.Module]:
+        return []
+
+    def place_loss(self, batch, out, ctx: StepContext):
+        """(loss, stats with ``non_zero_share``) on the whole mixed batch."""
+        return ctx.place_loss(out.embedding, batch.positives, batch.negatives)
+
+    def after_update(self, ctx: StepContext) -> None:
         return None
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:

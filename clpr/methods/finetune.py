@@ -1,5 +1,6 @@
-"""Fine-tuning: each new environment is learnt with the place-recognition loss alone (the
-forgetting baseline; with ``memory.pairs > 0`` it is replay-only)."""
+"""Fine-tuning: each new environment is learnt with the place-recognition loss alone, without
+replay (the paper's forgetting baseline). ``replay: true`` gives the paper's ablation "Base":
+the place-recognition loss on new data mixed with the replay memory."""
 
 from dataclasses import dataclass
 
@@ -11,4 +12,7 @@ from clpr.registry import register
 class FineTune(Method):
     @dataclass
     class Params:
-        pass
+        replay: bool = False
+
+    def uses_memory(self) -> bool:
+        return self.params.replay

@@ -1,7 +1,7 @@
 name: synth-joint
 description: >
   Joint training, the upper bound of the 4-step comparison: all four training environments of the
-  embedded benchmark learnt at once in a single step (run it with method.name=finetune).
+  embedded benchmark learnt at once in a single step (run it with method.name=joint).
 prepared: data/synth-small-prepared
 environments:
   urban: {style: multi_session, train_positive_m: 10, train_negative_m: 50, test_m: 25}

@@ -1,0 +1,128 @@
+"""The CCL contrastive place-recognition loss as a component that methods own (``ccl``, ``kdf-c``,
+``micl`` with ``place: contrastive``): a projector, a momentum key encoder and a bank of key
+features indexed by the step's dataset elements. Not a method itself (no ``register``).
+
+Choices, and why:
+* The key encoder is a momentum copy (m = 0.99) of backbone + projector, re-initialised from the
+  query encoder at the start of each step (CCL builds it per step), kept in train mode as MoCo.
+* The bank is filled lazily with each batch's keys *before* negatives are drawn, so in-batch
+  true negatives are candidates from the first batch on (CCL pre-fills it with one extra pass).
+* The retrieval descriptor stays the backbone embedding (CCL trains only z but evaluates x;
+  here gradients of z flow through the backbone, so x is trained too).
+* The batch size stays fixed (``non_zero_share`` reported as 1): CCL uses fixed batches, and the
+  triplet expansion rule has no meaning for this loss.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Optional
+
+import numpy as np
+import torch
+from torch import nn
+
+from clpr.losses.contrastive import Projector, asymmetric_contrastive_loss
+from clpr.methods.base import StepContext
+
+
+def embedding_dim(model: nn.Module, device: torch.device) -> int:
+    """D of a backbone, from one forward pass on two random clouds (the contract fixes only the
+    shape (B, D), not where D is stored)."""
+    was_training = model.training
+    model.eval()
+    with torch.no_grad():
+        probe = torch.rand(2, 4096, 3, generator=torch.Generator().manual_seed(0)) * 2 - 1
+        dim = model(probe.to(device)).embedding.shape[1]
+    model.train(was_training)
+    return int(dim)
+
+
+def partners(positives: torch.Tensor) -> torch.Tensor:
+    """For each batch element, the batch index of one positive (the sampler's pair partner is the
+    first positive of a pair layout [a0, p0, a1, p1, ...]); elements without one get themselves."""
+    has = positives.any(1)
+    first = positives.float().argmax(1)
+    own = torch.arange(len(positives), device=positives.device)
+    return torch.where(has, first, own)
+
+
+class ContrastivePlace:
+    def __init__(
+        self,
+        projection_dim: int = 128,
+        momentum: float = 0.99,
+        temperature: float = 0.07,
+        num_negatives: int = 1000,
+    ) -> None:
+        self.projection_dim, self.momentum = projection_dim, momentum
+        self.temperature, self.num_negatives = temperature, num_negatives
+        self.projector: Optional[Projector] = None
+        self.key_model: Optional[nn.Module] = None
+        self.key_projector: Optional[Projector] = None
+        self.bank: Optional[torch.Tensor] = None
+        self.filled: Optional[torch.Tensor] = None
+        self._pending: Optional[dict] = None
+
+    def begin_step(self, ctx: StepContext) -> None:
+        if self.projector is None:
+            dim = embedding_dim(ctx.model, ctx.device)
+            self.projector = Projector(dim, self.projection_dim).to(ctx.device)
+            if self._pending is not None:  # restored from a checkpoint before it was built
+                self.projector.load_state_dict(self._pending)
+                self._pending = None
+        self.query_model = ctx.model
+        self.key_model = copy.deepcopy(ctx.model).requires_grad_(False)
+        self.key_projector = copy.deepcopy(self.projector).requires_grad_(False)
+        self.data = ctx.data
+        self.bank = torch.zeros(len(ctx.data), self.projection_dim, device=ctx.device)
+        self.filled = torch.zeros(len(ctx.data), dtype=torch.bool, device=ctx.device)
+
+    def loss(self, batch, out, ctx: StepContext):
+        queries = self.projector(out.embedding)
+        self.last_queries = queries  # methods reuse the batch's projections (KD, MI terms)
+        with torch.no_grad():
+            keys = self.key_projector(self.key_model(batch.clouds).embedding)
+            self.bank[batch.ids] = keys
+            self.filled[batch.ids] = True
+            near = non_negative_rows(self.data, batch.ids.cpu().numpy()).to(self.bank.device)
+            allowed = self.filled[None, :] & ~near
+        loss = asymmetric_contrastive_loss(
+            queries,
+            keys,
+            partners(batch.positives),
+            self.bank,
+            allowed,
+            self.num_negatives,
+            self.temperature,
+        )
+        return loss, {"non_zero_share": 1.0}
+
+    def momentum_update(self) -> None:
+        pairs = ((self.key_model, self.query_model), (self.key_projector, self.projector))
+        with torch.no_grad():
+            for key, query in pairs:
+                for k, q in zip(key.parameters(), query.parameters()):
+                    k.mul_(self.momentum).add_(q.detach(), alpha=1 - self.momentum)
+                for k, q in zip(key.buffers(), query.buffers()):
+                    k.copy_(q)
+
+    def state_dict(self) -> dict:
+        return {"projector": self.projector.state_dict() if self.projector else None}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("projector") is None:
+            return
+        if self.projector is None:
+            self._pending = state["projector"]
+        else:
+            self.projector.load_state_dict(state["projector"])
+
+
+def non_negative_rows(data, ids: np.ndarray) -> torch.Tensor:
+    """(len(ids), N) bool: element j is within the negative radius of ids[r] (or is ids[r])."""
+    out = np.zeros((len(ids), len(data)), bool)
+    for row, i in enumerate(ids):
+        out[row, data.non_negatives[i]] = True
+        out[row, i] = True
+    return torch.from_numpy(out)

@@ -1,0 +1,72 @@
+"""CCL (Cui et al., 2023): contrastive continual place recognition. The place-recognition loss is
+the asymmetric contrastive loss with a momentum key encoder and a bank of key features
+(``_contrastive.ContrastivePlace``); knowledge is kept by distilling the row-softmax distribution of
+the batch similarities of the *memory* samples' projections, old vs new, weighted by the decaying
+lambda(e) (lambda0 = 1, as CCL)."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import torch
+
+from clpr.losses.contrastive import similarity_distribution_kd
+from clpr.methods._contrastive import ContrastivePlace
+from clpr.methods.base import Method, StepContext, relaxation
+from clpr.registry import register
+
+
+@register("methods", "ccl")
+class CCL(Method):
+    place_kind = "contrastive"
+
+    @dataclass
+    class Params:
+        weight: float = 1.0  # lambda0 of the distribution distillation
+        decay: bool = True
+        kd_temperature: float = 0.1
+        temperature: float = 0.07  # contrastive InfoNCE
+        num_negatives: int = 1000
+        momentum: float = 0.99
+        projection_dim: int = 128
+
+    def __init__(self, params: "CCL.Params") -> None:
+        super().__init__(params)
+        self.contrastive = ContrastivePlace(
+            params.projection_dim, params.momentum, params.temperature, params.num_negatives
+        )
+        self.teacher_projector = None
+
+    def before_step(self, ctx: StepContext) -> None:
+        self.contrastive.begin_step(ctx)
+        self.teacher_projector = None
+        if ctx.teacher is not None:
+            projector = copy.deepcopy(self.contrastive.projector)
+            self.teacher_projector = projector.eval().requires_grad_(False)
+
+    def trainable_modules(self):
+        return [self.contrastive.projector]
+
+    def place_loss(self, batch, out, ctx: StepContext):
+        return self.contrastive.loss(batch, out, ctx)
+
+    def after_update(self, ctx: StepContext) -> None:
+        self.contrastive.momentum_update()
+
+    def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
+        memory = batch.from_memory
+        if ctx.teacher is None or memory is None or int(memory.sum()) < 2:
+            return {}
+        new = self.contrastive.last_queries[memory]
+        with torch.no_grad():
+            old = self.teacher_projector(ctx.teacher(batch.clouds[memory]).embedding)
+        factor = relaxation(ctx.epoch, ctx.epochs) if self.params.decay else 1.0
+        kd = similarity_distribution_kd(new, old, self.params.kd_temperature)
+        return {"distribution": self.params.weight * factor * kd}
+
+    def state_dict(self) -> dict:
+        return {"contrastive": self.contrastive.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.contrastive.load_state_dict(state.get("contrastive", {}))

@@ -1,0 +1,51 @@
+"""KDF-C, the paper's contrastive variant ("Ours-C"): KDF's ranking and distribution distillation
+and knowledge fusion, with CCL's asymmetric contrastive place-recognition loss instead of the
+triplet loss (paper-notes 12)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from clpr.methods._contrastive import ContrastivePlace
+from clpr.methods.base import StepContext
+from clpr.methods.kdf import KDF
+from clpr.registry import register
+
+
+@register("methods", "kdf-c")
+class KDFContrastive(KDF):
+    place_kind = "contrastive"
+
+    @dataclass
+    class Params(KDF.Params):
+        temperature_contrastive: float = 0.07
+        num_negatives: int = 1000
+        momentum: float = 0.99
+        projection_dim: int = 128
+
+    def __init__(self, params: "KDFContrastive.Params") -> None:
+        super().__init__(params)
+        self.contrastive = ContrastivePlace(
+            params.projection_dim,
+            params.momentum,
+            params.temperature_contrastive,
+            params.num_negatives,
+        )
+
+    def before_step(self, ctx: StepContext) -> None:
+        self.contrastive.begin_step(ctx)
+
+    def trainable_modules(self):
+        return [self.contrastive.projector]
+
+    def place_loss(self, batch, out, ctx: StepContext):
+        return self.contrastive.loss(batch, out, ctx)
+
+    def after_update(self, ctx: StepContext) -> None:
+        self.contrastive.momentum_update()
+
+    def state_dict(self) -> dict:
+        return {"contrastive": self.contrastive.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.contrastive.load_state_dict(state.get("contrastive", {}))

@@ -1,0 +1,112 @@
+"""MICL (Liu et al., 2024): mutual-information-based continual place recognition.
+
+On the projections z (L2-normalised, tau = 0.07) of a mixed new + memory batch, three InfoNCE
+terms with the mean over positives (``losses.contrastive.mutual_info_loss``):
+* L_new — new model, new-environment elements among themselves;
+* L_seen — new model, memory elements among themselves;
+* L_cp — anchors from the new model on memory, positives/negatives from the *old* model on memory.
+Total L_PR + w (L_new + L_seen + L_cp); MICL's code ignores its weight (w = 1). ``place: triplet``
+is MICL-T (the triplet loss on the mixed batch stands for its L_trip(new) + L_trip(memory));
+``place: contrastive`` is MICL-C (CCL's contrastive loss, whose projector the MI terms share).
+MICL's optional uncertainty weighting is not implemented (its code notes bugs with it).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import torch
+
+from clpr.errors import ClprError
+from clpr.losses.contrastive import Projector, mutual_info_loss
+from clpr.methods._contrastive import ContrastivePlace, embedding_dim
+from clpr.methods.base import Method, StepContext
+from clpr.registry import register
+
+
+@register("methods", "micl")
+class MICL(Method):
+    @dataclass
+    class Params:
+        place: str = "triplet"  # triplet (MICL-T) | contrastive (MICL-C)
+        weight: float = 1.0
+        temperature: float = 0.07
+        projection_dim: int = 128
+        num_negatives: int = 1000  # contrastive place loss only
+        momentum: float = 0.99
+
+    def __init__(self, params: "MICL.Params") -> None:
+        if params.place not in ("triplet", "contrastive"):
+            raise ClprError(
+                f"method 'micl': place must be triplet or contrastive, got '{params.place}'"
+            )
+        super().__init__(params)
+        self.place_kind = params.place
+        self.contrastive = None
+        if params.place == "contrastive":
+            self.contrastive = ContrastivePlace(
+                params.projection_dim, params.momentum, 0.07, params.num_negatives
+            )
+        self.projector = None  # triplet version: MICL's own projection head
+        self._pending = None  # its restored state, until it is built
+        self.teacher_projector = None
+
+    def _projector(self):
+        return self.contrastive.projector if self.contrastive else self.projector
+
+    def before_step(self, ctx: StepContext) -> None:
+        if self.contrastive is not None:
+            self.contrastive.begin_step(ctx)
+        elif self.projector is None:
+            self.projector = Projector(
+                embedding_dim(ctx.model, ctx.device), self.params.projection_dim
+            )
+            self.projector.to(ctx.device)
+            if self._pending is not None:
+                self.projector.load_state_dict(self._pending)
+        self.teacher_projector = None
+        if ctx.teacher is not None:
+            self.teacher_projector = copy.deepcopy(self._projector()).eval().requires_grad_(False)
+
+    def trainable_modules(self):
+        return [self._projector()]
+
+    def place_loss(self, batch, out, ctx: StepContext):
+        if self.contrastive is not None:
+            return self.contrastive.loss(batch, out, ctx)
+        return super().place_loss(batch, out, ctx)
+
+    def after_update(self, ctx: StepContext) -> None:
+        if self.contrastive is not None:
+            self.contrastive.momentum_update()
+
+    def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
+        memory = batch.from_memory
+        if ctx.teacher is None or memory is None:
+            return {}
+        z = self.contrastive.last_queries if self.contrastive else self.projector(out.embedding)
+        tau, new = self.params.temperature, ~memory
+        pos, neg = batch.positives, batch.negatives
+
+        def within(mask):
+            return pos[mask][:, mask], neg[mask][:, mask]
+
+        terms = {"mi_new": mutual_info_loss(z[new], z[new], *within(new), tau)}
+        if int(memory.sum()) >= 2:
+            with torch.no_grad():
+                old = self.teacher_projector(ctx.teacher(batch.clouds[memory]).embedding)
+            terms["mi_seen"] = mutual_info_loss(z[memory], z[memory], *within(memory), tau)
+            terms["mi_cp"] = mutual_info_loss(z[memory], old, *within(memory), tau)
+        return {k: self.params.weight * v for k, v in terms.items()}
+
+    def state_dict(self) -> dict:
+        if self.contrastive is not None:
+            return {"contrastive": self.contrastive.state_dict()}
+        return {"projector": self.projector.state_dict() if self.projector else None}
+
+    def load_state_dict(self, state: dict) -> None:
+        if self.contrastive is not None:
+            self.contrastive.load_state_dict(state.get("contrastive", {}))
+        elif state.get("projector") is not None:
+            self._pending = state["projector"]

@@ -1,0 +1,83 @@
+"""PNG figures with matplotlib (Agg backend, no display): recall-matrix heat-maps side by side
+(the paper's Fig. 4) and each environment's Recall@1 across steps."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from clpr.report.summary import RunSummary
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
+    _pyplot().close(fig)
+    return buf.getvalue()
+
+
+def heatmaps_png(runs: list[RunSummary]) -> bytes:
+    """One heat-map per run (rows = steps, columns = environments, values in the cells)."""
+    plt = _pyplot()
+    width = max(len(r.environments) for r in runs)
+    fig, axes = plt.subplots(
+        1,
+        len(runs),
+        figsize=(1.0 + 1.1 * width * len(runs), 0.9 + 0.6 * max(len(r.steps) for r in runs)),
+        squeeze=False,
+    )
+    for ax, run in zip(axes[0], runs):
+        m = np.ma.masked_invalid(run.recall_at_1)
+        ax.imshow(m, vmin=0, vmax=100, cmap="viridis", aspect="auto")
+        for (i, j), v in np.ndenumerate(run.recall_at_1):
+            if np.isfinite(v):
+                ax.text(
+                    j,
+                    i,
+                    f"{v:.1f}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="black" if v > 60 else "white",
+                )
+        ax.set_xticks(range(len(run.environments)), run.environments, rotation=30, ha="right")
+        ax.set_yticks(range(len(run.steps)), run.steps)
+        f = "–" if not np.isfinite(run.forgetting) else f"{run.forgetting:.1f}"
+        ax.set_title(f"{run.label}\nmR@1 {run.mean_recall:.1f}  F {f}", fontsize=9)
+        ax.set_ylabel("after step")
+    return _png(fig)
+
+
+def curves_png(runs: list[RunSummary]) -> bytes:
+    """For each environment, Recall@1 across steps, one line per run."""
+    plt = _pyplot()
+    envs: list[str] = []
+    for run in runs:
+        envs += [e for e in run.environments if e not in envs]
+    fig, axes = plt.subplots(
+        1, len(envs), figsize=(2.6 * len(envs), 2.6), squeeze=False, sharey=True
+    )
+    for ax, env in zip(axes[0], envs):
+        for run in runs:
+            if env not in run.environments:
+                continue
+            values = run.recall_at_1[:, run.environments.index(env)]
+            steps = np.arange(1, len(values) + 1)
+            ax.plot(steps, values, marker="o", label=run.label)
+        ax.set_title(env, fontsize=9)
+        ax.set_xlabel("step")
+        ax.set_xticks(range(1, max(len(r.steps) for r in runs) + 1))
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("Recall@1 (%)")
+    axes[0][-1].legend(fontsize=7, loc="best")
+    return _png(fig)

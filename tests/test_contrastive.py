@@ -1,0 +1,196 @@
+"""The contrastive lineage (CCL, MICL, KDF-C): loss functions against hand computations, the
+momentum key encoder, and the methods' terms on a mixed new + memory batch."""
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from clpr.losses.contrastive import (
+    asymmetric_contrastive_loss,
+    mutual_info_loss,
+    sample_negatives,
+    similarity_distribution_kd,
+)
+from clpr.losses.triplet import TripletLoss
+from clpr.methods._contrastive import ContrastivePlace, partners
+from clpr.methods.base import StepContext, build_method
+from clpr.models.output import ModelOutput
+
+
+def _unit(*shape):
+    return torch.nn.functional.normalize(torch.randn(*shape, dtype=torch.float64), dim=-1)
+
+
+def test_asymmetric_contrastive_loss_by_hand():
+    torch.manual_seed(0)
+    q, k, bank = _unit(3, 4), _unit(3, 4), _unit(5, 4)
+    partner = torch.tensor([1, 0, 0])
+    allowed = torch.tensor([[1, 1, 0, 0, 1], [1, 1, 1, 1, 1], [0, 0, 0, 0, 1]], dtype=torch.bool)
+    tau = 0.07
+    expected = 0.0
+    for i in range(3):
+        pos = math.exp(float(q[i] @ k[partner[i]]) / tau)
+        neg = sum(math.exp(float(q[i] @ bank[m]) / tau) for m in range(5) if allowed[i, m])
+        expected += -math.log(pos / (pos + neg)) / 3
+    got = asymmetric_contrastive_loss(
+        q, k, partner, bank, allowed, num_negatives=10, temperature=tau
+    )
+    assert got.item() == pytest.approx(expected, rel=1e-9)
+
+
+def test_negative_sampling_draws_only_allowed_entries_and_at_most_k():
+    torch.manual_seed(1)
+    allowed = torch.rand(6, 50) < 0.3
+    allowed[0] = False  # a query without any negative
+    index, valid = sample_negatives(allowed, 8)
+    assert index.shape == (6, 8) and not valid[0].any()
+    for row in range(6):
+        chosen = index[row][valid[row]]
+        assert allowed[row, chosen].all()
+        assert len(chosen) == min(8, int(allowed[row].sum())) and len(set(chosen.tolist())) == len(
+            chosen
+        )
+
+
+def test_mutual_info_loss_matches_a_naive_loop():
+    torch.manual_seed(2)
+    a, t = _unit(5, 3), _unit(5, 3)
+    pos = torch.zeros(5, 5, dtype=torch.bool)
+    pos[0, 1] = pos[1, 0] = pos[0, 2] = pos[2, 0] = True
+    neg = ~pos & ~torch.eye(5, dtype=torch.bool)
+    neg[4] = False  # anchor 4 has no negative: skipped
+    tau, total, count = 0.07, 0.0, 0
+    for i in range(5):
+        P = [j for j in range(5) if pos[i, j]]
+        N = [j for j in range(5) if neg[i, j]]
+        if not P or not N:
+            continue
+        mean_pos = sum(math.exp(float(a[i] @ t[j]) / tau) for j in P) / len(P)
+        negs = sum(math.exp(float(a[i] @ t[j]) / tau) for j in N)
+        total += -math.log(mean_pos / (mean_pos + negs))
+        count += 1
+    assert mutual_info_loss(a, t, pos, neg, tau).item() == pytest.approx(total / count, rel=1e-9)
+    empty = torch.zeros(5, 5, dtype=torch.bool)
+    assert mutual_info_loss(a, t, empty, neg, tau).item() == 0.0
+
+
+def test_similarity_distribution_kd_by_hand_and_zero_for_equal_inputs():
+    torch.manual_seed(3)
+    new, old = _unit(3, 4), _unit(3, 4)
+    tau, expected = 0.1, 0.0
+    for i in range(3):
+        others = [j for j in range(3) if j != i]
+        zq = sum(math.exp(float(old[i] @ old[j]) / tau) for j in others)
+        zp = sum(math.exp(float(new[i] @ new[j]) / tau) for j in others)
+        for j in others:
+            q = math.exp(float(old[i] @ old[j]) / tau) / zq
+            p = math.exp(float(new[i] @ new[j]) / tau) / zp
+            expected += q * math.log(q / p) / 3
+    assert similarity_distribution_kd(new, old, tau).item() == pytest.approx(expected, rel=1e-9)
+    assert similarity_distribution_kd(old, old, tau).item() == pytest.approx(0.0, abs=1e-12)
+
+
+def test_partners_follow_the_pair_layout():
+    pos = torch.zeros(4, 4, dtype=torch.bool)
+    pos[0, 1] = pos[1, 0] = pos[2, 3] = pos[3, 2] = True
+    assert partners(pos).tolist() == [1, 0, 3, 2]
+
+
+class _Net(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.lin = torch.nn.Linear(3, 6)
+
+    def forward(self, clouds):
+        return ModelOutput(self.lin(clouds.mean(dim=1)))
+
+
+class _Data:
+    def __init__(self, n):
+        self.non_negatives = [torch.tensor([i, i ^ 1]).numpy() for i in range(n)]
+
+    def __len__(self):
+        return len(self.non_negatives)
+
+
+def _batch(n=8, memory=4):
+    pos = torch.zeros(n, n, dtype=torch.bool)
+    for i in range(0, n, 2):
+        pos[i, i + 1] = pos[i + 1, i] = True
+    neg = ~pos & ~torch.eye(n, dtype=torch.bool)
+    from_memory = torch.arange(n) >= n - memory
+    return SimpleNamespace(
+        clouds=torch.randn(n, 16, 3),
+        positives=pos,
+        negatives=neg,
+        ids=torch.arange(n),
+        from_memory=from_memory,
+    )
+
+
+def _ctx(model, teacher=None, n=8):
+    return StepContext(
+        1,
+        ("b",),
+        model,
+        teacher,
+        torch.device("cpu"),
+        0,
+        4,
+        place_loss=TripletLoss(),
+        data=_Data(n),
+    )
+
+
+def test_momentum_key_encoder_moves_by_one_minus_m_towards_the_query_encoder():
+    torch.manual_seed(4)
+    model = _Net()
+    place = ContrastivePlace(projection_dim=4, momentum=0.9)
+    place.begin_step(_ctx(model))
+    before = place.key_model.lin.weight.clone()
+    with torch.no_grad():
+        model.lin.weight.add_(1.0)
+    place.momentum_update()
+    torch.testing.assert_close(place.key_model.lin.weight, 0.9 * before + 0.1 * model.lin.weight)
+    assert not place.key_model.lin.weight.requires_grad
+
+
+@pytest.mark.parametrize(
+    "name, params, expected",
+    [
+        ("ccl", {}, {"distribution"}),
+        ("micl", {}, {"mi_new", "mi_seen", "mi_cp"}),
+        ("micl", {"place": "contrastive"}, {"mi_new", "mi_seen", "mi_cp"}),
+        ("kdf-c", {}, {"rkd", "dkd"}),
+    ],
+)
+def test_contrastive_methods_give_their_terms_on_a_mixed_batch(name, params, expected):
+    torch.manual_seed(5)
+    model, teacher = _Net(), _Net().eval()
+    method = build_method(name, params)
+    ctx = _ctx(model, teacher)
+    method.before_step(ctx)
+    batch = _batch()
+    out = model(batch.clouds)
+    place, stats = method.place_loss(batch, out, ctx)
+    terms = method.loss_terms(batch, out, ctx)
+    assert set(terms) == expected and torch.isfinite(place)
+    total = place + sum(terms.values())
+    total.backward()
+    assert model.lin.weight.grad is not None and torch.isfinite(model.lin.weight.grad).all()
+    modules = method.trainable_modules()
+    assert modules and any(p.grad is not None for m in modules for p in m.parameters())
+    assert method.state_dict()
+
+
+def test_ccl_distills_only_with_memory_in_the_batch():
+    model, teacher = _Net(), _Net().eval()
+    method = build_method("ccl", {})
+    ctx = _ctx(model, teacher)
+    method.before_step(ctx)
+    batch = _batch(memory=0)
+    out = model(batch.clouds)
+    method.place_loss(batch, out, ctx)
+    assert method.loss_terms(batch, out, ctx) == {}
