@@ -244,6 +244,34 @@ def report(
     console.print(f"report -> {out / 'report.html'}")
 
 
+@app.command()
+def sweep(
+    sweep_file: Path = typer.Argument(..., help="sweep YAML (or the name of one in sweeps/)"),
+    out: Optional[Path] = typer.Option(None, help="sweep folder [default: runs/sweeps/NAME]"),
+    jobs: int = typer.Option(1, help="cells run in parallel worker processes"),
+    render_only: bool = typer.Option(False, help="only render the tables of finished cells"),
+    print_commands: bool = typer.Option(
+        False, help="print one `clpr train` command per cell (for a scheduler) and exit"
+    ),
+) -> None:
+    """Run every cell of a sweep not finished yet (re-run to continue), render the tables."""
+    from clpr.sweep.runner import commands, run_sweep, write_cell_configs
+    from clpr.sweep.spec import load_sweep
+
+    spec = load_sweep(sweep_file)
+    folder = out or Path("runs") / "sweeps" / spec.name
+    if print_commands:
+        write_cell_configs(spec, folder)
+        for line in commands(spec, folder, sweep_file):
+            print(line)
+        return
+    rendered = run_sweep(spec, folder, jobs, echo=console.print, render_only=render_only)
+    for name, text in rendered.items():
+        console.print(f"[bold]{spec.name}: {name}[/]")
+        console.print(text, markup=False, highlight=False)
+    console.print(f"sweep -> {folder}")
+
+
 def main() -> None:
     try:
         app()

@@ -1,0 +1,118 @@
+"""``run_sweep``: run the cells not finished yet, then render the tables. Re-running a sweep
+skips finished cells and restarts interrupted ones, so an interrupted sweep just continues."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+from clpr.io.atomic import write_text
+from clpr.protocol import load_protocol
+from clpr.report.runner import write_report
+from clpr.report.summary import load_run
+from clpr.sweep import tables
+from clpr.sweep.cells import Cell, build_cells, run_cell, state
+from clpr.sweep.spec import SweepSpec
+
+
+def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
+    protocol = load_protocol(spec.protocol)
+    return spec.prepared or cells[0].config.prepared or protocol.prepared or ""
+
+
+def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:
+    if not batch:
+        return
+    if jobs <= 1:
+        for cell in batch:
+            echo(f"[sweep] {cell.name}: running")
+            run_cell(cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), 0, True)
+            echo(f"[sweep] {cell.name}: done")
+        return
+    threads = max(1, (os.cpu_count() or 1) // jobs)
+    # spawn, not fork: forking a process that has run torch threads can deadlock
+    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+        futures = {
+            pool.submit(
+                run_cell,
+                c.config.model_dump(),
+                spec.protocol,
+                prepared,
+                str(c.folder),
+                threads,
+                False,
+            ): c
+            for c in batch
+        }
+        for future, cell in futures.items():
+            echo(f"[sweep] {cell.name}: running in a worker")
+        for future, cell in futures.items():
+            future.result()
+            echo(f"[sweep] {cell.name}: done")
+
+
+def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
+    """One ``clpr train`` command per cell for a cluster scheduler; leaders first (the others
+    start from their step 1)."""
+    lines = []
+    for cell in build_cells(spec, out):
+        cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
+        lines.append(
+            f"clpr train --config {cfg} --out {cell.folder}"
+            + ("" if cell.leader is None else f"   # after {cell.leader.folder}")
+        )
+    return lines
+
+
+def write_cell_configs(spec: SweepSpec, out: Path) -> None:
+    for cell in build_cells(spec, out):
+        cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
+        write_text(cfg, yaml.safe_dump(cell.config.model_dump(), sort_keys=False))
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    jobs: int = 1,
+    echo: Callable[[str], None] = print,
+    render_only: bool = False,
+) -> dict[str, str]:
+    out = Path(out)
+    cells = build_cells(spec, out)
+    total = len(load_protocol(spec.protocol).steps)
+    prepared = _prepared(spec, cells)
+    write_text(out / "sweep.yaml", yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
+    if not render_only:
+        states = {c.name: state(c, total) for c in cells}
+        for cell in cells:
+            if states[cell.name] == "done":
+                echo(f"[sweep] {cell.name}: finished earlier, skipped")
+        todo = [c for c in cells if states[c.name] != "done"]
+        _run_all([c for c in todo if c.leader is None], spec, prepared, jobs, echo)
+        _run_all([c for c in todo if c.leader is not None], spec, prepared, jobs, echo)
+    return render(spec, cells, total, out)
+
+
+def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[str, str]:
+    done: dict = {}
+    finished = []
+    for cell in cells:
+        if state(cell, total) == "done":
+            run = load_run(cell.folder)
+            done.setdefault((cell.method.title(), cell.backbone.name), []).append(run)
+            finished.append(cell.folder)
+    rendered = {}
+    for name in spec.tables:
+        builder = tables.methods_table if name == "methods" else tables.generalization_table
+        md, csv_text = builder(spec, done)
+        write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
+        write_text(out / f"table-{name}.csv", csv_text)
+        rendered[name] = md
+    if finished:
+        write_report(finished, out / "report", title=spec.name)
+    return rendered

@@ -1,0 +1,119 @@
+"""The sweep file (YAML), validated: what to run and which tables to render.
+
+    name: table2-synth
+    protocol: synth-4step
+    config: configs/synth-small-minkloc3d.yaml   # base run config (relative to the sweep file)
+    overrides: [optim.epochs=12]                 # applied to every cell
+    methods:                                     # group: triplet | contrastive (Table II rows)
+      - {name: finetune}
+      - {name: kdf, params: {divergence: kl}, label: "KDF (KL)"}
+    backbones:
+      - {name: minkloc3d, params: {voxel_size: 0.02}}
+    seeds: [0]
+    tables: [methods, generalization]
+
+Cells sharing (backbone, seed, place-recognition loss) share step 1: the first trains it, the
+others start from its checkpoint (``initial_from``), which gives the same result as training it
+again (tests/test_engine.py) in a fraction of the time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from clpr.errors import ClprError
+
+TABLES = ("methods", "generalization")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class MethodEntry(_Strict):
+    name: str
+    params: dict[str, Any] = Field(default_factory=dict)
+    label: Optional[str] = None
+    group: Literal["triplet", "contrastive"] = "triplet"
+
+    def title(self) -> str:
+        if self.label:
+            return self.label
+        if not self.params:
+            return self.name
+        return (
+            self.name + " (" + ", ".join(f"{k}={v}" for k, v in sorted(self.params.items())) + ")"
+        )
+
+    def slug(self) -> str:
+        text = self.title().lower()
+        return "".join(c if c.isalnum() or c in "-_." else "-" for c in text).strip("-")
+
+
+class BackboneEntry(_Strict):
+    name: str
+    params: dict[str, Any] = Field(default_factory=dict)
+
+
+class SweepSpec(_Strict):
+    name: str
+    protocol: str
+    config: Optional[str] = None
+    prepared: Optional[str] = None
+    overrides: list[str] = Field(default_factory=list)
+    methods: list[MethodEntry]
+    backbones: list[BackboneEntry]
+    seeds: list[int] = Field(default_factory=lambda: [0])
+    tables: list[str] = Field(default_factory=lambda: ["methods"])
+    share_initial: bool = True
+    base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
+
+    @field_validator("tables")
+    @classmethod
+    def _known_tables(cls, value: list[str]) -> list[str]:
+        unknown = [t for t in value if t not in TABLES]
+        if unknown:
+            raise ValueError(f"unknown table '{unknown[0]}'; valid: {', '.join(TABLES)}")
+        return value
+
+    @field_validator("methods", "backbones", "seeds")
+    @classmethod
+    def _not_empty(cls, value: list) -> list:
+        if not value:
+            raise ValueError("must not be empty")
+        return value
+
+    def config_path(self) -> Optional[Path]:
+        """The base config; a relative path is relative to the sweep file."""
+        if self.config is None:
+            return None
+        path = Path(self.config)
+        return path if path.is_absolute() else self.base_dir / path
+
+
+BUILTIN_DIR = Path(__file__).resolve().parents[2] / "sweeps"
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    path = Path(path)
+    if not path.is_file() and (BUILTIN_DIR / f"{path}.yaml").is_file():
+        path = BUILTIN_DIR / f"{path}.yaml"  # a shipped sweep by name
+    if not path.is_file():
+        raise ClprError(f"{path}: sweep file not found")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ClprError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ClprError(f"{path}: a sweep file must be a mapping")
+    try:
+        spec = SweepSpec.model_validate({**data, "base_dir": path.parent})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err["loc"])
+        raise ClprError(f"{path}: '{where}': {err['msg']}") from None
+    return spec

@@ -1,0 +1,95 @@
+"""clpr sweep end to end on the tiny benchmark: cells, shared step 1, tables, and continuing
+after the process was killed."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from clpr.errors import ClprError
+from clpr.sweep.cells import build_cells, state
+from clpr.sweep.runner import commands, run_sweep
+from clpr.sweep.spec import load_sweep
+
+SPEC = {
+    "name": "t",
+    "protocol": "synth-2step",
+    "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"],
+    "methods": [{"name": "finetune"}, {"name": "kdf", "label": "KDF"}],
+    "backbones": [{"name": "minkloc3d"}],
+    "seeds": [0],
+    "tables": ["methods", "generalization"],
+}
+
+
+def _file(tmp_path, prepared, **extra):
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump({**SPEC, "prepared": str(prepared), **extra}))
+    return path
+
+
+def test_sweep_file_errors_name_the_key(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({**SPEC, "tables": ["table9"]}))
+    with pytest.raises(ClprError, match="'tables': .*unknown table 'table9'"):
+        load_sweep(path)
+    path.write_text(yaml.safe_dump({**SPEC, "methodz": []}))
+    with pytest.raises(ClprError, match="'methodz': Extra inputs"):
+        load_sweep(path)
+    with pytest.raises(ClprError, match="sweep file not found"):
+        load_sweep(tmp_path / "none.yaml")
+
+
+def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    spec.methods.append(spec.methods[0].model_copy(update={"name": "ccl", "group": "contrastive"}))
+    cells = build_cells(spec, tmp_path / "out")
+    by = {c.method.name: c for c in cells}
+    assert by["finetune"].leader is None and by["kdf"].leader is by["finetune"]
+    assert by["ccl"].leader is None  # another place-recognition loss: its own step 1
+    lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
+    assert len(lines) == 3 and "# after" in lines[-1]
+
+
+def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
+    path = _file(tmp_path, tiny_prepared)
+    out = tmp_path / "out"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "clpr.cli", "sweep", str(path), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    spec = load_sweep(path)
+    leader, follower = build_cells(spec, out)
+    deadline = time.time() + 300
+    while state(leader, 2) != "done" and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)  # mid-sweep: the first cell finished, the second not
+    proc.wait()
+    assert state(leader, 2) == "done" and state(follower, 2) != "done"
+    stamp = (leader.folder / "recall_matrix.json").stat().st_mtime_ns
+    messages = []
+    rendered = run_sweep(spec, out, echo=messages.append)
+    assert any("finetune/seed0: finished earlier, skipped" in m for m in messages)
+    assert (leader.folder / "recall_matrix.json").stat().st_mtime_ns == stamp
+    assert state(follower, 2) == "done"
+    scalars = (follower.folder / "scalars.csv").read_text().splitlines()[1:]
+    assert scalars and all(line.startswith("2,") for line in scalars)  # step 1 shared
+    kdf = json.loads((follower.folder / "metrics.json").read_text())
+    table = rendered["methods"]
+    assert "| KDF |" in table and f"{kdf['mean_recall_at_1']:.2f}" in table
+    assert "unseen" in rendered["generalization"]
+    for name in (
+        "table-methods.md",
+        "table-methods.csv",
+        "table-generalization.csv",
+        "report/report.html",
+    ):
+        assert (out / name).is_file(), name
