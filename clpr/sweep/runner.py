@@ -49,7 +49,7 @@ def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:
             ): c
             for c in batch
         }
-        for future, cell in futures.items():
+        for cell in futures.values():
             echo(f"[sweep] {cell.name}: running in a worker")
         for future, cell in futures.items():
             future.result()
