@@ -20,8 +20,7 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/clpr synth --preset $(PRESET) --out $(DATA)/synth-$(PRESET)
 	$(BIN)/clpr prepare synth $(DATA)/synth-$(PRESET) --out $(DATA)/synth-$(PRESET)-prepared --reuse
-	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor random
-	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor ring_height
+	$(BIN)/clpr sweep sweeps/demo.yaml --out runs/demo --prepared $(DATA)/synth-$(PRESET)-prepared
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
@@ -29,6 +28,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/synth_speed.py
 	$(BIN)/python benchmarks/synth_difficulty.py
+	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor ring_height
 
 lint: $(STAMP)
 	$(BIN)/ruff check clpr tests benchmarks

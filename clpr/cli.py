@@ -187,24 +187,43 @@ def train(
     config: Optional[Path] = typer.Option(None, help="YAML config (partial is fine)"),
     protocol: Optional[str] = typer.Option(None, help="protocol name or YAML path"),
     prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: protocol's]"),
-    out: Path = typer.Option(..., help="run folder to create"),
+    out: Optional[Path] = typer.Option(None, help="run folder to create"),
     force: bool = typer.Option(False, help="replace an existing run folder"),
+    resume: Optional[Path] = typer.Option(
+        None, help="continue this interrupted run folder from its last checkpoint"
+    ),
 ) -> None:
     """Train a continual protocol and record the recall matrix.
 
     Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
     """
+    from clpr.engine.rundir import load_definition, summary_metrics
+
+    if resume is not None:
+        from clpr.engine.train import resume_protocol
+
+        if overrides or config or protocol or out or force:
+            raise ClprError("--resume continues a run with its own config: give only the folder")
+        matrix = resume_protocol(resume, prepared)
+        cfg, proto = load_definition(resume)
+        out = resume
+    else:
+        from clpr.config import load_config
+        from clpr.engine.train import run_protocol
+        from clpr.protocol import load_protocol
+
+        if out is None:
+            raise ClprError("train: --out RUN_DIR is required (or --resume RUN_DIR)")
+        cfg = load_config(config, list(overrides or []))
+        proto = load_protocol(protocol or cfg.protocol)
+        folder = prepared or Path(cfg.prepared or proto.prepared or "")
+        matrix = run_protocol(cfg, proto, folder, out, force=force)
+    _print_matrix(matrix, cfg, proto, out, summary_metrics)
+
+
+def _print_matrix(matrix, cfg, proto, out, summary_metrics) -> None:
     import numpy as np
 
-    from clpr.config import load_config
-    from clpr.engine.rundir import summary_metrics
-    from clpr.engine.train import run_protocol
-    from clpr.protocol import load_protocol
-
-    cfg = load_config(config, list(overrides or []))
-    proto = load_protocol(protocol or cfg.protocol)
-    folder = prepared or Path(cfg.prepared or proto.prepared or "")
-    matrix = run_protocol(cfg, proto, folder, out, force=force)
     table = Table(title=f"Recall@1 (%) — {proto.name}, {cfg.method.name}, {cfg.backbone.name}")
     table.add_column("step")
     names = proto.evaluated_environments()
@@ -253,12 +272,21 @@ def sweep(
     print_commands: bool = typer.Option(
         False, help="print one `clpr train` command per cell (for a scheduler) and exit"
     ),
+    backbone: Optional[list[str]] = typer.Option(None, help="run only these backbones"),
+    prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: the sweep's]"),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables."""
     from clpr.sweep.runner import commands, run_sweep, write_cell_configs
     from clpr.sweep.spec import load_sweep
 
     spec = load_sweep(sweep_file)
+    if backbone:
+        unknown = [b for b in backbone if b not in {e.name for e in spec.backbones}]
+        if unknown:
+            raise ClprError(f"--backbone {unknown[0]}: not in the sweep ({spec.name})")
+        spec.backbones = [e for e in spec.backbones if e.name in backbone]
+    if prepared is not None:
+        spec.prepared = str(prepared)
     folder = out or Path("runs") / "sweeps" / spec.name
     if print_commands:
         write_cell_configs(spec, folder)
@@ -269,7 +297,7 @@ def sweep(
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
         console.print(text, markup=False, highlight=False)
-    console.print(f"sweep -> {folder}")
+    console.print(f"sweep -> {folder}   report: {folder / 'report' / 'report.html'}")
 
 
 def main() -> None:

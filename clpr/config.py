@@ -71,6 +71,10 @@ class AugmentSection(_Section):
     flip_prob: float = Field(0.25, ge=0, le=1)
 
 
+class CheckpointConfig(_Section):
+    every_epochs: int = Field(1, ge=0)  # last.pt after every N epochs (0: only between steps)
+
+
 class EvalConfig(_Section):
     batch: int = Field(32, ge=1)
 
@@ -88,6 +92,7 @@ class RunConfig(_Section):
     loss: LossConfig = Field(default_factory=LossConfig)
     augment: AugmentSection = Field(default_factory=AugmentSection)
     eval: EvalConfig = Field(default_factory=EvalConfig)
+    checkpoint: CheckpointConfig = Field(default_factory=CheckpointConfig)
     # Start from the step-1 checkpoint of another run of the same protocol, backbone and seed
     # instead of training step 1 again (methods share their initial model, as in the paper).
     initial_from: Optional[str] = None

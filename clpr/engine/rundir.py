@@ -14,6 +14,7 @@ import torch
 import yaml
 
 import clpr
+from clpr.errors import ClprError
 from clpr.eval.continual import (
     forgetting,
     forgetting_per_env,
@@ -29,6 +30,19 @@ def create(run_dir: Path, config: dict, protocol: dict, force: bool) -> None:
     write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     write_text(run_dir / "protocol.yaml", yaml.safe_dump(protocol, sort_keys=False))
     write_json(run_dir / "versions.json", versions())
+
+
+def load_definition(run_dir: Path):
+    """(RunConfig, Protocol) recorded in a run folder."""
+    from clpr.config import load_config
+    from clpr.protocol import Protocol
+
+    for name in ("config.yaml", "protocol.yaml"):
+        if not (run_dir / name).is_file():
+            raise ClprError(f"{run_dir}: not a run folder ({name} missing)")
+    cfg = load_config(run_dir / "config.yaml")
+    protocol = Protocol.model_validate(yaml.safe_load((run_dir / "protocol.yaml").read_text()))
+    return cfg, protocol
 
 
 def versions() -> dict:
@@ -116,10 +130,21 @@ class ScalarLog:
     """Per-epoch scalars: a CSV (append-only, one flushed row per epoch) and TensorBoard events
     under ``<run>/tensorboard`` (``tensorboard --logdir <run>``)."""
 
-    def __init__(self, run_dir: Path) -> None:
+    def __init__(self, run_dir: Path, keep=None) -> None:
+        """``keep(step, epoch) -> bool``: continue an existing log, keeping only the rows of
+        epochs that the resumed checkpoint includes (later ones are trained again)."""
         from torch.utils.tensorboard import SummaryWriter
 
         self.path, self.header = run_dir / "scalars.csv", None
+        if keep is not None and self.path.is_file():
+            with self.path.open(newline="") as handle:
+                rows = list(csv.reader(handle))
+            if rows:
+                self.header = rows[0]
+                kept = [r for r in rows[1:] if keep(int(r[0]), int(r[1]))]
+                buf = io.StringIO()
+                csv.writer(buf).writerows([self.header, *kept])
+                write_text(self.path, buf.getvalue())
         self.writer = SummaryWriter(log_dir=str(run_dir / "tensorboard"))
 
     def write(self, row: dict, terms: dict[str, float], global_step: int) -> None:

@@ -1,7 +1,10 @@
 """run_protocol: train step by step, replay memory mixed in, evaluate, record the recall matrix.
 
-The loop is meant to be read top to bottom: the order of hooks, the single backward/step, batch
-expansion, memory update, evaluation and checkpointing are all here.
+``ContinualRun`` is meant to be read top to bottom: the order of hooks, the single backward/step,
+batch expansion, memory update, evaluation and checkpointing are all here. Checkpoints
+(``clpr.engine.checkpoint``) are written after every epoch (``checkpoint.every_epochs``) and every
+step, with everything needed to continue exactly: ``resume_protocol`` ends with the same recall
+matrix as an uninterrupted run.
 """
 
 from __future__ import annotations
@@ -14,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 from tqdm import tqdm
 
-from clpr.config import OptimConfig, RunConfig, resolve_device
+from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.mixing import mix
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
+from clpr.engine import checkpoint as ckpt
 from clpr.engine import rundir
 from clpr.errors import ClprError
 from clpr.eval.runner import describe_runs, score_environment
@@ -101,96 +104,250 @@ def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
     return batches
 
 
-def _rng_state(rng: np.random.Generator, generator: torch.Generator) -> dict:
-    return {
-        "numpy": rng.bit_generator.state,
-        "augment": generator.get_state(),
-        "torch": torch.get_rng_state(),
-    }
+class ContinualRun:
+    def __init__(
+        self,
+        cfg: RunConfig,
+        protocol: Protocol,
+        prepared: Path,
+        run_dir: Path,
+        progress: bool = True,
+    ) -> None:
+        self.cfg, self.protocol, self.run_dir, self.progress = cfg, protocol, run_dir, progress
+        self.root = Path(json.loads((prepared / "prepared.json").read_text())["root"])
+        torch.manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.device = resolve_device(cfg.device)
+        self.envs = _load_environments(protocol, prepared, self.root)
+        self.model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(self.device)
+        self.method = build_method(cfg.method.name, cfg.method.params)
+        # The memory is kept for every method (so runs can share step 1), mixed in only for
+        # those that use it.
+        self.memory = ReplayMemory(cfg.memory.pairs)
+        self.loss_fn = TripletLoss(cfg.loss.margin, cfg.loss.swap, cfg.loss.mining)
+        self.augment = AugmentConfig(**cfg.augment.model_dump())
+        self.names = protocol.evaluated_environments()
+        self.recall = np.full((len(protocol.steps), len(self.names)), np.nan)
+        self.recall_pct = self.recall.copy()
+        self.teacher = None
+        self.global_epoch = 0
+        self.log: rundir.ScalarLog | None = None
 
+    # -- the protocol ------------------------------------------------------------------------
+    def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
+        first_step, mid_step = 0, None
+        if resume is not None:
+            first_step, mid_step = self._restore(resume)
+        self.log = rundir.ScalarLog(self.run_dir, keep=ckpt.logged_rows(resume))
+        if resume is None:  # so that a run killed in its first epoch can be resumed too
+            ckpt.save_last(self.run_dir, self._state(0, 0, None, None, None))
+        try:
+            for t in range(first_step, len(self.protocol.steps)):
+                if t == 0 and initial is not None:
+                    self._take_initial(initial)
+                else:
+                    self._train_step(t, mid_step if t == first_step else None)
+                self._finish_step(t)
+        finally:
+            self.log.close()
+        return self.recall
 
-def _set_rng_state(state: dict, rng: np.random.Generator, generator: torch.Generator) -> None:
-    rng.bit_generator.state = state["numpy"]
-    generator.set_state(state["augment"])
-    torch.set_rng_state(state["torch"])
+    def _take_initial(self, initial: dict) -> None:
+        """Step 1 from another run: the same state after it as if trained here."""
+        self.model.load_state_dict(initial["model"])
+        self.memory.load_state_dict(initial["memory"])
+        self.method.load_state_dict(initial["method"])
+        ckpt.set_rng_state(initial["rng"], self.rng, self.generator)
+        self.recall[0] = np.array(initial["recall"][0], dtype=float)
+        pct = initial.get("recall_at_1pct") or [[np.nan] * len(self.names)]
+        self.recall_pct[0] = np.array(pct[0], dtype=float)
 
+    def _train_step(self, t: int, mid_step: dict | None) -> None:
+        cfg, step = self.cfg, self.protocol.steps[t]
+        if t > 0:  # the frozen previous model, in eval mode (InCloud left BN in train mode)
+            self.teacher = copy.deepcopy(self.model).eval().requires_grad_(False)
+            if mid_step is not None:
+                self.teacher.load_state_dict(mid_step["teacher"])
+        epochs, milestones = cfg.optim.schedule(t)
+        replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
+        data, clouds, _ = _step_data(self.envs, step.train, replayed)
+        n_new = sum(len(self.envs[n].train) for n in step.train)
+        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng)
+        extras = {
+            "memory_batches": _memory_batches(
+                self.envs, replayed, cfg.batch.initial, self.rng, self.device
+            ),
+            "place_loss": self.loss_fn,
+            "data": data,
+            "steps": len(self.protocol.steps),
+        }
 
-def _load_initial(cfg: RunConfig, method) -> dict:
-    """The step-1 checkpoint of ``cfg.initial_from``, checked to match this run's step 1."""
-    source = Path(cfg.initial_from)
-    path = source / "checkpoints" / "step_1.pt"
-    if not path.is_file():
-        raise ClprError(f"initial_from: {path} not found (is it a finished step 1 of a run?)")
-    other = yaml.safe_load((source / "config.yaml").read_text())
-    mine = cfg.model_dump()
-    for key in ("seed", "protocol", "backbone", "memory", "batch", "loss", "augment"):
-        if other.get(key) != mine[key]:
-            raise ClprError(
-                f"initial_from: {source} has a different '{key}' ({other.get(key)!r}); "
-                f"its step 1 is not this run's step 1"
+        def context(epoch: int) -> StepContext:
+            return StepContext(
+                t, tuple(step.train), self.model, self.teacher, self.device, epoch, epochs, **extras
             )
-    theirs = OptimConfig.model_validate(other["optim"])
-    for key in ("lr", "weight_decay", "gamma"):
-        if getattr(theirs, key) != getattr(cfg.optim, key):
-            raise ClprError(f"initial_from: {source} has a different 'optim.{key}'")
-    if theirs.schedule(0) != cfg.optim.schedule(0):
-        raise ClprError(f"initial_from: {source} trained step 1 for other epochs/milestones")
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    if state.get("place_kind", "triplet") != method.place_kind:
-        raise ClprError(
-            f"initial_from: {source} trained step 1 with the {state.get('place_kind')} loss, "
-            f"method '{cfg.method.name}' uses the {method.place_kind} loss"
+
+        self.method.before_step(context(0))  # may create modules the optimizer must see
+        params = list(self.model.parameters())
+        params += [p for m in self.method.trainable_modules() for p in m.parameters()]
+        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
+        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
+        first_epoch = 0
+        if mid_step is not None:  # continue after the last checkpointed epoch
+            optimizer.load_state_dict(mid_step["optimizer"])
+            scheduler.load_state_dict(mid_step["scheduler"])
+            sampler.batch_size = mid_step["batch_size"]
+            self.method.load_state_dict(mid_step["method"])
+            ckpt.set_rng_state(mid_step["rng"], self.rng, self.generator)
+            first_epoch = mid_step["epoch"]
+        for epoch in range(first_epoch, epochs):
+            ctx = context(epoch)
+            start = time.perf_counter()
+            lr = optimizer.param_groups[0]["lr"]  # the rate this epoch uses
+            terms, share = self._epoch(t, epoch, sampler, data, clouds, n_new, optimizer, ctx)
+            scheduler.step()
+            ckpt.check_weights(self.model, t, epoch, self.run_dir)
+            row = {
+                "step": t + 1,
+                "epoch": epoch + 1,
+                "batch_size": sampler.batch_size,
+                "lr": lr,
+                "non_zero_share": share,
+                "seconds": round(time.perf_counter() - start, 2),
+            }
+            self.log.write(row, terms, self.global_epoch)
+            self.global_epoch += 1
+            if share < cfg.batch.expansion_threshold:  # MinkLoc3D: easy batches -> bigger ones
+                sampler.batch_size = min(
+                    int(sampler.batch_size * cfg.batch.expansion_rate), cfg.batch.max
+                )
+            every = cfg.checkpoint.every_epochs
+            if every and (epoch + 1) % every == 0 and epoch + 1 < epochs:
+                ckpt.save_last(
+                    self.run_dir,
+                    self._state(t, epoch + 1, optimizer, scheduler, sampler.batch_size),
+                )
+        self.method.after_step(context(epochs - 1))
+        for name in step.train:
+            self.memory.update(name, self.envs[name].train, self.rng)
+        for name in step.evaluate:
+            k = self.names.index(name)
+            self.recall[t, k], self.recall_pct[t, k] = evaluate(
+                self.method,
+                self.model,
+                self.teacher,
+                self.envs[name],
+                self.root,
+                self.device,
+                cfg.eval.batch,
+            )
+
+    def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
+        """One pass over the step's data; returns (mean loss terms, mean non-zero share)."""
+        step = self.protocol.steps[t]
+        batches = sampler.epoch()
+        sums, shares = {}, []
+        bar = tqdm(
+            batches,
+            disable=not self.progress,
+            leave=False,
+            unit="batch",
+            desc=f"step {t + 1}/{len(self.protocol.steps)} {'+'.join(step.train)} "
+            f"epoch {epoch + 1}/{ctx.epochs} bs {sampler.batch_size}",
         )
-    return state
+        for ids in bar:
+            batch = make_batch(data, clouds, ids, self.augment, self.generator, memory_start=n_new)
+            batch = batch.to(self.device)
+            out = self.model(batch.clouds)
+            place, stats = self.method.place_loss(batch, out, ctx)
+            terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
+            ckpt.check_terms(terms, t, epoch, self.run_dir)
+            total = sum(terms.values())
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            optimizer.step()
+            self.method.after_update(ctx)
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + float(v.detach())
+            shares.append(stats["non_zero_share"])
+            bar.set_postfix(
+                loss=f"{float(total.detach()):.3f}", nz=f"{stats['non_zero_share']:.2f}"
+            )
+        means = {k: v / max(len(batches), 1) for k, v in sums.items()}
+        return means, float(np.mean(shares)) if shares else 0.0
 
+    def _finish_step(self, t: int) -> None:
+        """Record the step's recall row and checkpoint everything the next step needs."""
+        row = {
+            n: self.recall[t, k] for k, n in enumerate(self.names) if np.isfinite(self.recall[t, k])
+        }
+        self.log.recall(t + 1, row)
+        rundir.write_recall(
+            self.run_dir,
+            self.recall[: t + 1],
+            self.names,
+            [f"step {i + 1}" for i in range(t + 1)],
+            trained=[n for n in self.names if n in self.protocol.trained_environments()],
+            recall_at_1pct=self.recall_pct[: t + 1],
+        )
+        state = self._state(t + 1, 0, None, None, None)
+        rundir.save_checkpoint(
+            self.run_dir,
+            t,
+            {
+                **state,
+                "step": t,
+                "backbone": self.cfg.backbone.model_dump(),
+                "teacher": self.teacher.state_dict() if self.teacher is not None else None,
+                "place_kind": self.method.place_kind,
+                "recall": self.recall[: t + 1].tolist(),
+                "recall_at_1pct": self.recall_pct[: t + 1].tolist(),
+            },
+        )
+        if t + 1 < len(self.protocol.steps):
+            ckpt.save_last(self.run_dir, state)
+        else:
+            ckpt.remove_last(self.run_dir)  # finished: step_N.pt files are the record
 
-def _train_epoch(
-    cfg,
-    t,
-    step,
-    n_steps,
-    epoch,
-    sampler,
-    data,
-    clouds,
-    n_new,
-    model,
-    method,
-    loss_fn,
-    augment,
-    generator,
-    optimizer,
-    ctx,
-    progress,
-):
-    """One pass over the step's data; returns (mean loss terms, mean non-zero triplet share)."""
-    batches = sampler.epoch()
-    sums, shares = {}, []
-    bar = tqdm(
-        batches,
-        disable=not progress,
-        leave=False,
-        unit="batch",
-        desc=f"step {t + 1}/{n_steps} {'+'.join(step.train)} "
-        f"epoch {epoch + 1}/{ctx.epochs} bs {sampler.batch_size}",
-    )
-    for ids in bar:
-        batch = make_batch(data, clouds, ids, augment, generator, memory_start=n_new)
-        batch = batch.to(ctx.device)
-        out = model(batch.clouds)
-        place, stats = method.place_loss(batch, out, ctx)
-        terms = {"place": place, **method.loss_terms(batch, out, ctx)}
-        total = sum(terms.values())
-        optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        optimizer.step()
-        method.after_update(ctx)
-        for k, v in terms.items():
-            sums[k] = sums.get(k, 0.0) + float(v.detach())
-        shares.append(stats["non_zero_share"])
-        bar.set_postfix(loss=f"{float(total.detach()):.3f}", nz=f"{stats['non_zero_share']:.2f}")
-    means = {k: v / max(len(batches), 1) for k, v in sums.items()}
-    return means, float(np.mean(shares)) if shares else 0.0
+    # -- checkpoints -------------------------------------------------------------------------
+    def _state(self, step: int, epoch: int, optimizer, scheduler, batch_size) -> dict:
+        """``epoch`` == 0: the state at the start of step ``step``; otherwise after ``epoch``
+        epochs of it (then with optimizer, scheduler, batch size and the teacher)."""
+        return {
+            "format": ckpt.FORMAT,
+            "next_step": step,
+            "epoch": epoch,
+            "backbone_name": self.cfg.backbone.name,
+            "model": self.model.state_dict(),
+            "teacher": self.teacher.state_dict() if (epoch and self.teacher is not None) else None,
+            "method": self.method.state_dict(),
+            "memory": self.memory.state_dict(),
+            "rng": ckpt.rng_state(self.rng, self.generator),
+            "recall_all": self.recall.tolist(),
+            "recall_pct_all": self.recall_pct.tolist(),
+            "global_epoch": self.global_epoch,
+            "optimizer": optimizer.state_dict() if optimizer is not None else None,
+            "scheduler": scheduler.state_dict() if scheduler is not None else None,
+            "batch_size": batch_size,
+        }
+
+    def _restore(self, state: dict) -> tuple[int, dict | None]:
+        if state.get("backbone_name") != self.cfg.backbone.name:
+            raise ClprError(
+                f"{self.run_dir}: checkpoint of backbone '{state.get('backbone_name')}', "
+                f"config says '{self.cfg.backbone.name}'"
+            )
+        self.model.load_state_dict(state["model"])
+        self.memory.load_state_dict(state["memory"])
+        self.recall = np.array(state["recall_all"], dtype=float)
+        self.recall_pct = np.array(state["recall_pct_all"], dtype=float)
+        self.global_epoch = state["global_epoch"]
+        if state["epoch"] == 0:  # at a step boundary
+            self.method.load_state_dict(state["method"])
+            ckpt.set_rng_state(state["rng"], self.rng, self.generator)
+            return state["next_step"], None
+        return state["next_step"], state
 
 
 def run_protocol(
@@ -201,176 +358,30 @@ def run_protocol(
     force: bool = False,
     progress: bool = True,
 ) -> np.ndarray:
-    prepared = Path(prepared)
+    prepared, run_dir = Path(prepared), Path(run_dir)
     check_prepared(protocol, prepared)
     method = build_method(cfg.method.name, cfg.method.params)
-    initial = _load_initial(cfg, method) if cfg.initial_from else None
-    root = Path(json.loads((prepared / "prepared.json").read_text())["root"])
+    initial = ckpt.load_initial(cfg, method) if cfg.initial_from else None
+    cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
     rundir.create(run_dir, cfg.model_dump(), protocol.model_dump(), force)
-    torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
-    generator = torch.Generator().manual_seed(cfg.seed)
-    device = resolve_device(cfg.device)
-    envs = _load_environments(protocol, prepared, root)
-    model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(device)
-    # The memory is kept for every method (so runs can share step 1), mixed in only for those
-    # that use it.
-    memory = ReplayMemory(cfg.memory.pairs)
-    no_memory = ReplayMemory(0)
-    loss_fn = TripletLoss(cfg.loss.margin, cfg.loss.swap, cfg.loss.mining)
-    augment = AugmentConfig(**cfg.augment.model_dump())
-    names = protocol.evaluated_environments()
-    recall = np.full((len(protocol.steps), len(names)), np.nan)
-    recall_pct = recall.copy()
-    log = rundir.ScalarLog(run_dir)
-    teacher, global_epoch = None, 0
-    for t, step in enumerate(protocol.steps):
-        if t > 0:  # the frozen previous model, in eval mode (InCloud left BN in train mode)
-            teacher = copy.deepcopy(model).eval().requires_grad_(False)
-        if t == 0 and initial is not None:  # step 1 comes from another run: same state after it
-            model.load_state_dict(initial["model"])
-            memory.load_state_dict(initial["memory"])
-            method.load_state_dict(initial["method"])
-            _set_rng_state(initial["rng"], rng, generator)
-            recall[0] = np.array(initial["recall"][0], dtype=float)
-            recall_pct[0] = np.array(initial.get("recall_at_1pct", [[np.nan] * len(names)])[0])
-            _finish_step(
-                run_dir,
-                t,
-                cfg,
-                protocol,
-                recall,
-                recall_pct,
-                model,
-                None,
-                method,
-                memory,
-                rng,
-                generator,
-                log,
-            )
-            continue
-        epochs, milestones = cfg.optim.schedule(t)
-        replayed = memory if method.uses_memory() else no_memory
-        data, clouds, _ = _step_data(envs, step.train, replayed)
-        n_new = sum(len(envs[n].train) for n in step.train)
-        sampler = PairBatchSampler(data, cfg.batch.initial, rng)
-        extras = {
-            "memory_batches": _memory_batches(envs, replayed, cfg.batch.initial, rng, device),
-            "place_loss": loss_fn,
-            "data": data,
-            "steps": len(protocol.steps),
-        }
-        ctx = StepContext(t, tuple(step.train), model, teacher, device, 0, epochs, **extras)
-        method.before_step(ctx)  # may create modules the optimizer must see (projectors)
-        params = list(model.parameters())
-        params += [p for m in method.trainable_modules() for p in m.parameters()]
-        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
-        for epoch in range(epochs):
-            ctx = StepContext(t, tuple(step.train), model, teacher, device, epoch, epochs, **extras)
-            start = time.perf_counter()
-            lr = optimizer.param_groups[0]["lr"]  # the rate this epoch uses
-            terms, share = _train_epoch(
-                cfg,
-                t,
-                step,
-                len(protocol.steps),
-                epoch,
-                sampler,
-                data,
-                clouds,
-                n_new,
-                model,
-                method,
-                loss_fn,
-                augment,
-                generator,
-                optimizer,
-                ctx,
-                progress,
-            )
-            scheduler.step()
-            row = {
-                "step": t + 1,
-                "epoch": epoch + 1,
-                "batch_size": sampler.batch_size,
-                "lr": lr,
-                "non_zero_share": share,
-                "seconds": round(time.perf_counter() - start, 2),
-            }
-            log.write(row, terms, global_epoch)
-            global_epoch += 1
-            if share < cfg.batch.expansion_threshold:  # MinkLoc3D: easy batches -> bigger ones
-                sampler.batch_size = min(
-                    int(sampler.batch_size * cfg.batch.expansion_rate), cfg.batch.max
-                )
-        method.after_step(ctx)
-        for name in step.train:
-            memory.update(name, envs[name].train, rng)
-        for name in step.evaluate:
-            k = names.index(name)
-            recall[t, k], recall_pct[t, k] = evaluate(
-                method, model, teacher, envs[name], root, device, cfg.eval.batch
-            )
-        _finish_step(
-            run_dir,
-            t,
-            cfg,
-            protocol,
-            recall,
-            recall_pct,
-            model,
-            teacher,
-            method,
-            memory,
-            rng,
-            generator,
-            log,
+    return ContinualRun(cfg, protocol, prepared, run_dir, progress).run(initial=initial)
+
+
+def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):
+    """Continue an interrupted run from its last checkpoint, with its own config and protocol."""
+    run_dir = Path(run_dir)
+    cfg, protocol = rundir.load_definition(run_dir)
+    state = ckpt.load_last(run_dir)
+    if state is None:
+        raise ClprError(
+            f"{run_dir}: nothing to resume (finished, or no checkpoint yet: "
+            f"start it again with --force)"
         )
-    log.close()
-    return recall
-
-
-def _finish_step(
-    run_dir,
-    t,
-    cfg,
-    protocol,
-    recall,
-    recall_pct,
-    model,
-    teacher,
-    method,
-    memory,
-    rng,
-    generator,
-    log,
-):
-    """Record the step's recall row and checkpoint everything the next step needs."""
-    names = protocol.evaluated_environments()
-    log.recall(t + 1, {n: recall[t, k] for k, n in enumerate(names) if np.isfinite(recall[t, k])})
-    rundir.write_recall(
-        run_dir,
-        recall[: t + 1],
-        names,
-        [f"step {i + 1}" for i in range(t + 1)],
-        trained=[n for n in names if n in protocol.trained_environments()],
-        recall_at_1pct=recall_pct[: t + 1],
+    folder = Path(prepared or cfg.prepared or protocol.prepared or "")
+    check_prepared(protocol, folder)
+    initial = (
+        ckpt.load_initial(cfg, build_method(cfg.method.name, cfg.method.params))
+        if (cfg.initial_from and state["next_step"] == 0 and state["epoch"] == 0)
+        else None
     )
-    rundir.save_checkpoint(
-        run_dir,
-        t,
-        {
-            "step": t,
-            "backbone": cfg.backbone.model_dump(),
-            "model": model.state_dict(),
-            "teacher": teacher.state_dict() if teacher is not None else None,
-            "method": method.state_dict(),
-            "place_kind": method.place_kind,
-            "memory": memory.state_dict(),
-            "rng": _rng_state(rng, generator),
-            "recall": recall[: t + 1].tolist(),
-            "recall_at_1pct": recall_pct[: t + 1].tolist(),
-        },
-    )
+    return ContinualRun(cfg, protocol, folder, run_dir, progress).run(state, initial)

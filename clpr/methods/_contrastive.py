@@ -108,15 +108,33 @@ class ContrastivePlace:
                     k.copy_(q)
 
     def state_dict(self) -> dict:
-        return {"projector": self.projector.state_dict() if self.projector else None}
+        """Everything a resumed step needs: the projector, and mid-step the key encoder and
+        the bank (both are rebuilt at the start of a step)."""
+
+        def sd(module):
+            return module.state_dict() if module is not None else None
+
+        return {
+            "projector": sd(self.projector),
+            "key_model": sd(self.key_model),
+            "key_projector": sd(self.key_projector),
+            "bank": self.bank.clone() if self.bank is not None else None,
+            "filled": self.filled.clone() if self.filled is not None else None,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         if state.get("projector") is None:
             return
         if self.projector is None:
             self._pending = state["projector"]
-        else:
-            self.projector.load_state_dict(state["projector"])
+            return
+        self.projector.load_state_dict(state["projector"])
+        if self.key_model is not None and state.get("key_model") is not None:
+            self.key_model.load_state_dict(state["key_model"])
+            self.key_projector.load_state_dict(state["key_projector"])
+            if state.get("bank") is not None and len(state["bank"]) == len(self.bank):
+                self.bank.copy_(state["bank"])
+                self.filled.copy_(state["filled"])
 
 
 def non_negative_rows(data, ids: np.ndarray) -> torch.Tensor:

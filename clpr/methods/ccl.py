@@ -66,7 +66,13 @@ class CCL(Method):
         return {"distribution": self.params.weight * factor * kd}
 
     def state_dict(self) -> dict:
-        return {"contrastive": self.contrastive.state_dict()}
+        teacher = self.teacher_projector
+        return {
+            "contrastive": self.contrastive.state_dict(),
+            "teacher_projector": teacher.state_dict() if teacher is not None else None,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.contrastive.load_state_dict(state.get("contrastive", {}))
+        if self.teacher_projector is not None and state.get("teacher_projector") is not None:
+            self.teacher_projector.load_state_dict(state["teacher_projector"])

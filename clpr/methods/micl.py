@@ -101,12 +101,19 @@ class MICL(Method):
         return {k: self.params.weight * v for k, v in terms.items()}
 
     def state_dict(self) -> dict:
+        teacher = self.teacher_projector
+        out = {"teacher_projector": teacher.state_dict() if teacher is not None else None}
         if self.contrastive is not None:
-            return {"contrastive": self.contrastive.state_dict()}
-        return {"projector": self.projector.state_dict() if self.projector else None}
+            return {**out, "contrastive": self.contrastive.state_dict()}
+        return {**out, "projector": self.projector.state_dict() if self.projector else None}
 
     def load_state_dict(self, state: dict) -> None:
         if self.contrastive is not None:
             self.contrastive.load_state_dict(state.get("contrastive", {}))
         elif state.get("projector") is not None:
-            self._pending = state["projector"]
+            if self.projector is None:
+                self._pending = state["projector"]
+            else:
+                self.projector.load_state_dict(state["projector"])
+        if self.teacher_projector is not None and state.get("teacher_projector") is not None:
+            self.teacher_projector.load_state_dict(state["teacher_projector"])

@@ -64,18 +64,44 @@ def state(cell: Cell, total_steps: int) -> str:
     return "partial"
 
 
+RUN_FOLDER_ENTRIES = {
+    "config.yaml",
+    "protocol.yaml",
+    "versions.json",
+    "checkpoints",
+    "recall_matrix.json",
+    "recall_matrix.csv",
+    "metrics.json",
+    "scalars.csv",
+    "tensorboard",
+    "report",
+}
+
+
+def is_run_folder(folder: Path) -> bool:
+    """Everything in it is what a run writes (a run killed while being created included)."""
+    return all(p.name in RUN_FOLDER_ENTRIES or p.name.startswith(".") for p in folder.iterdir())
+
+
 def run_cell(config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool):
-    """One cell, from plain data (picklable for a worker process). A partial folder of an
-    interrupted cell is this sweep's own output: it is replaced."""
+    """One cell, from plain data (picklable for a worker process). An interrupted cell continues
+    from its last checkpoint (same result as uninterrupted); one killed before its first
+    checkpoint starts again."""
     import torch
 
-    from clpr.engine.train import run_protocol
+    from clpr.engine import checkpoint as ckpt
+    from clpr.engine.train import resume_protocol, run_protocol
     from clpr.protocol import load_protocol
 
     if threads > 0:
         torch.set_num_threads(threads)
+    folder = Path(folder)
+    resumable = (folder / "config.yaml").is_file() and (folder / "protocol.yaml").is_file()
+    if resumable and ckpt.last_path(folder).is_file():
+        resume_protocol(folder, Path(prepared), progress=progress)
+        return str(folder)
     cfg = RunConfig.model_validate(config)
     run_protocol(
-        cfg, load_protocol(protocol), Path(prepared), Path(folder), force=True, progress=progress
+        cfg, load_protocol(protocol), Path(prepared), folder, force=True, progress=progress
     )
-    return folder
+    return str(folder)

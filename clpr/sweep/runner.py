@@ -1,5 +1,6 @@
 """``run_sweep``: run the cells not finished yet, then render the tables. Re-running a sweep
-skips finished cells and restarts interrupted ones, so an interrupted sweep just continues."""
+skips finished cells and continues interrupted ones from their last checkpoint (the same result
+as an uninterrupted run), so an interrupted sweep just continues."""
 
 from __future__ import annotations
 
@@ -11,12 +12,13 @@ from typing import Callable
 
 import yaml
 
+from clpr.errors import ClprError
 from clpr.io.atomic import write_text
 from clpr.protocol import load_protocol
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
 from clpr.sweep import tables
-from clpr.sweep.cells import Cell, build_cells, run_cell, state
+from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
 from clpr.sweep.spec import SweepSpec
 
 
@@ -28,6 +30,9 @@ def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
 def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:
     if not batch:
         return
+    for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
+        if cell.folder.exists() and not is_run_folder(cell.folder):
+            raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
     if jobs <= 1:
         for cell in batch:
             echo(f"[sweep] {cell.name}: running")

@@ -1,0 +1,14 @@
+# `make demo`: configs/synth-small-minkloc3d.yaml with shorter schedules so that installing,
+# generating the benchmark and running fine-tuning and KDF side by side fit in 15 minutes on a
+# 2-core CPU (docs/benchmarks.md has the measured time). Step 1 is shared by the two methods.
+protocol: synth-4step
+backbone: {name: minkloc3d, params: {voxel_size: 0.02}}
+memory: {pairs: 64}
+optim:
+  lr: 0.001
+  epochs: 8
+  milestones: [5]
+  initial_epochs: 24
+  initial_milestones: [18]
+batch: {expansion_threshold: 0.3}
+loss: {mining: all}
