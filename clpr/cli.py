@@ -214,8 +214,10 @@ def train(
 
         if out is None:
             raise ClprError("train: --out RUN_DIR is required (or --resume RUN_DIR)")
-        cfg = load_config(config, list(overrides or []))
-        proto = load_protocol(protocol or cfg.protocol)
+        cfg = load_config(
+            config, list(overrides or []) + ([f"protocol={protocol}"] if protocol else [])
+        )
+        proto = load_protocol(cfg.protocol)
         folder = prepared or Path(cfg.prepared or proto.prepared or "")
         matrix = run_protocol(cfg, proto, folder, out, force=force)
     _print_matrix(matrix, cfg, proto, out, summary_metrics)

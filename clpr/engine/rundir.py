@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import platform
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -26,6 +27,8 @@ from clpr.io.atomic import atomic_write, refuse_existing, write_json, write_text
 
 def create(run_dir: Path, config: dict, protocol: dict, force: bool) -> None:
     refuse_existing(run_dir, force)
+    if run_dir.exists():  # --force: the old run goes, none of its checkpoints may linger
+        shutil.rmtree(run_dir) if run_dir.is_dir() else run_dir.unlink()
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
     write_text(run_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     write_text(run_dir / "protocol.yaml", yaml.safe_dump(protocol, sort_keys=False))

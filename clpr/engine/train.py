@@ -122,6 +122,11 @@ class ContinualRun:
         self.envs = _load_environments(protocol, prepared, self.root)
         self.model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
+        if self.method.requires_memory and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
+            raise ClprError(
+                f"config key 'memory.pairs': method '{cfg.method.name}' needs the replay memory "
+                f"(its continual terms are computed on it); got 0"
+            )
         # The memory is kept for every method (so runs can share step 1), mixed in only for
         # those that use it.
         self.memory = ReplayMemory(cfg.memory.pairs)
@@ -363,8 +368,11 @@ def run_protocol(
     method = build_method(cfg.method.name, cfg.method.params)
     initial = ckpt.load_initial(cfg, method) if cfg.initial_from else None
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
+    rundir.refuse_existing(run_dir, force)
+    # Load and check all data before the run folder exists: bad input leaves no partial output.
+    run = ContinualRun(cfg, protocol, prepared, run_dir, progress)
     rundir.create(run_dir, cfg.model_dump(), protocol.model_dump(), force)
-    return ContinualRun(cfg, protocol, prepared, run_dir, progress).run(initial=initial)
+    return run.run(initial=initial)
 
 
 def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):

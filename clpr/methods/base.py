@@ -49,6 +49,9 @@ class Method:
     # Which place-recognition loss step 1 trains with: runs may share a step 1 (``initial_from``)
     # only within one kind.
     place_kind = "triplet"
+    # Methods whose continual terms live on the replay memory (EWC's Fisher, CCL's KD, MICL's
+    # seen/current-past terms) refuse to run without one instead of silently doing nothing.
+    requires_memory = False
 
     @dataclass
     class Params:

@@ -19,6 +19,7 @@ from clpr.registry import register
 
 @register("methods", "ccl")
 class CCL(Method):
+    requires_memory = True
     place_kind = "contrastive"
 
     @dataclass

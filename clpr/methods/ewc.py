@@ -45,6 +45,8 @@ def ewc_penalty(model: torch.nn.Module, anchor: dict, fisher: dict) -> torch.Ten
 
 @register("methods", "ewc")
 class EWC(Method):
+    requires_memory = True
+
     @dataclass
     class Params:
         weight: float = 100.0

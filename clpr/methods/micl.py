@@ -27,6 +27,8 @@ from clpr.registry import register
 
 @register("methods", "micl")
 class MICL(Method):
+    requires_memory = True
+
     @dataclass
     class Params:
         place: str = "triplet"  # triplet (MICL-T) | contrastive (MICL-C)
