@@ -6,9 +6,9 @@ backbone: {name: minkloc3d, params: {voxel_size: 0.02}}
 memory: {pairs: 64}
 optim:
   lr: 0.001
-  epochs: 8
-  milestones: [5]
-  initial_epochs: 24
-  initial_milestones: [18]
+  epochs: 6
+  milestones: [4]
+  initial_epochs: 20
+  initial_milestones: [15]
 batch: {expansion_threshold: 0.3}
 loss: {mining: all}
