@@ -99,3 +99,24 @@ def test_initial_from_refuses_a_different_step_1(tiny_prepared, tmp_path):
     with pytest.raises(ClprError, match="step_1.pt not found"):
         _two_step(tiny_prepared, tmp_path / "c", f"initial_from={tmp_path / 'nothing'}")
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
+    tiny_prepared, tmp_path, monkeypatch
+):
+    from clpr.methods.finetune import FineTune
+
+    seen = []
+
+    def spy(self, batch, out, ctx):
+        if ctx.teacher is not None:
+            before = {k: v.clone() for k, v in ctx.teacher.state_dict().items()}
+            ctx.teacher(batch.clouds)  # a teacher forward must not touch BN statistics
+            unchanged = all(torch.equal(before[k], v) for k, v in ctx.teacher.state_dict().items())
+            grads = any(p.requires_grad for p in ctx.teacher.parameters())
+            seen.append((ctx.teacher.training, unchanged, grads, bool(batch.from_memory.any())))
+        return {}
+
+    monkeypatch.setattr(FineTune, "loss_terms", spy)
+    _two_step(tiny_prepared, tmp_path / "run")
+    assert seen and all(s == (False, True, False, False) for s in seen)

@@ -237,3 +237,38 @@ def test_ewc_uses_memory_of_past_environments_not_the_new_data():
     assert method.fisher["lin.weight"].abs().sum() > 0
     terms = method.loss_terms(None, None, ctx)
     assert terms["ewc"].item() > 0  # the new model differs from the anchor
+
+
+def test_kdf_fusion_reuses_last_steps_descriptors_for_the_teacher_half_exactly():
+    import copy
+
+    torch.manual_seed(0)
+    old_model = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(48, 5))
+
+    class Net(torch.nn.Module):
+        def __init__(self, inner):
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, clouds):
+            return ModelOutput(self.inner(clouds))
+
+    class Refuses(torch.nn.Module):  # a teacher that must not be run when the cache has it
+        def forward(self, clouds):
+            raise AssertionError("teacher recomputed")
+
+    kdf = build_method("kdf", {})
+    clouds = torch.randn(3, 16, 3)
+    model = Net(old_model)
+    kdf.before_step(_ctx())
+    step1 = kdf.describe(model, None, clouds)
+    teacher = copy.deepcopy(model)
+    model.inner[1].weight.data += 1.0  # step 2 trains the model
+    kdf.before_step(_ctx(teacher))
+    fused = kdf.describe(model, Refuses(), clouds)
+    torch.testing.assert_close(
+        fused, torch.cat([teacher(clouds).embedding, model(clouds).embedding], 1), rtol=0, atol=0
+    )
+    torch.testing.assert_close(fused[:, :5], step1, rtol=0, atol=0)
+    other = torch.randn(2, 16, 3)  # not seen last step: the teacher runs
+    torch.testing.assert_close(kdf.describe(model, teacher, other)[:, :5], teacher(other).embedding)

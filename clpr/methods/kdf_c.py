@@ -33,6 +33,7 @@ class KDFContrastive(KDF):
         )
 
     def before_step(self, ctx: StepContext) -> None:
+        super().before_step(ctx)
         self.contrastive.begin_step(ctx)
 
     def trainable_modules(self):
