@@ -94,6 +94,9 @@ def test_killed_run_resumes_to_the_same_matrix(
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (run / "checkpoints" / "step_2.pt").exists()
+    # What a kill in the middle of a checkpoint write leaves: the previous last.pt, and a partial
+    # temporary file beside it, which must be ignored.
+    (run / "checkpoints" / ".last.pt.k1ll3d.tmp").write_bytes(b"half a checkpoint")
     result = subprocess.run(
         [sys.executable, "-m", "clpr.cli", "train", "--resume", str(run)],
         env=ENV,
