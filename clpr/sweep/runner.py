@@ -17,6 +17,7 @@ from clpr.io.atomic import write_text
 from clpr.protocol import load_protocol
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
+from clpr.report.tables import to_markdown
 from clpr.sweep import tables
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
 from clpr.sweep.spec import SweepSpec
@@ -118,6 +119,7 @@ def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[st
         write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
         write_text(out / f"table-{name}.csv", csv_text)
         rendered[name] = md
-    if finished:
-        write_report(finished, out / "report", title=spec.name)
+    if finished:  # per-environment final recall of every finished cell, heat-maps, HTML
+        table, _ = write_report(finished, out / "report", title=spec.name)
+        rendered["final recall per environment"] = to_markdown(table)
     return rendered
