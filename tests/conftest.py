@@ -9,6 +9,10 @@ import pytest
 
 from clpr.data import pointnetvlad as pnv
 
+# The cheapest continual protocols, for tests that only need "a protocol with two steps".
+TINY_2STEP = str(Path(__file__).parent / "protocols" / "tiny-2step.yaml")
+TINY_JOINT = str(Path(__file__).parent / "protocols" / "tiny-joint.yaml")
+
 
 @pytest.fixture(scope="session")
 def tiny_root(tmp_path_factory) -> Path:

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import torch
+from conftest import TINY_2STEP
 
 from clpr.config import load_config
 from clpr.data.artifacts import load_training_set
@@ -72,7 +73,7 @@ def _two_step(tiny_prepared, run, *extra):
         None,
         ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64", *extra],
     )
-    return run_protocol(cfg, load_protocol("synth-2step"), tiny_prepared, run, progress=False)
+    return run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
 
 
 def test_a_run_started_from_another_runs_step_1_ends_bit_identical(tiny_prepared, tmp_path):

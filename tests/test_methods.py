@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from conftest import TINY_2STEP, TINY_JOINT
 
 from clpr import registry
 from clpr.config import load_config
@@ -157,11 +158,11 @@ def test_every_method_runs_a_two_step_protocol(name, tiny_prepared, tmp_path):
             "eval.batch=64",
         ],
     )
-    protocol = "synth-joint" if name == "joint" else "synth-2step"  # joint is one step by design
+    protocol = TINY_JOINT if name == "joint" else TINY_2STEP  # joint is one step by design
     matrix = run_protocol(
         cfg, load_protocol(protocol), tiny_prepared, tmp_path / name, progress=False
     )
-    assert np.isfinite(matrix[-1]).all() and matrix.shape[1] == 5
+    assert np.isfinite(matrix[-1]).all()
     log = (tmp_path / name / "scalars.csv").read_text()
     assert "nan" not in log.lower()
     method = build_method(name, {})

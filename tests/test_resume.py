@@ -10,19 +10,20 @@ import time
 
 import numpy as np
 import pytest
+from conftest import TINY_2STEP
 
 from clpr.engine import checkpoint as ckpt
 from clpr.errors import ClprError
 
 ARGS = [
     "--protocol",
-    "synth-2step",
+    TINY_2STEP,
     "optim.epochs=2",
     "batch.initial=8",
     "memory.pairs=8",
     "eval.batch=64",
 ]
-ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+ENV = {**os.environ, "OMP_NUM_THREADS": "2", "MKL_NUM_THREADS": "2"}  # fixed: exact results
 
 
 def _cmd(prepared, out, method, *extra):
@@ -143,7 +144,7 @@ def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
     cfg = load_config(None, ARGS[2:] + ["method.name=kdf"])
     run = tmp_path / "run"
     with pytest.raises(ClprError, match="step 2, epoch 1: loss term 'rkd' is nan"):
-        run_protocol(cfg, load_protocol("synth-2step"), tiny_prepared, run, progress=False)
+        run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
     state = ckpt.load_last(run)
     assert state["next_step"] == 1 and state["epoch"] == 0  # the start of step 2, intact
     assert (run / "checkpoints" / "step_1.pt").is_file()
@@ -161,10 +162,10 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
 
     cfg = load_config(None, ARGS[2:] + ["optim.epochs=1"])
     run = tmp_path / "run"
-    run_protocol(cfg, load_protocol("synth-2step"), tiny_prepared, run, progress=False)
+    run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
     with pytest.raises(ClprError, match="nothing to resume"):
         resume_protocol(run)
-    state = ContinualRun(cfg, load_protocol("synth-2step"), tiny_prepared, run)._state(
+    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, run)._state(
         1, 0, None, None, None
     )
     ckpt.save_last(run, {**state, "backbone_name": "pointnetvlad"})

@@ -10,6 +10,7 @@ import time
 
 import pytest
 import yaml
+from conftest import TINY_2STEP
 
 from clpr.errors import ClprError
 from clpr.sweep.cells import build_cells, state
@@ -18,7 +19,7 @@ from clpr.sweep.spec import load_sweep
 
 SPEC = {
     "name": "t",
-    "protocol": "synth-2step",
+    "protocol": TINY_2STEP,
     "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"],
     "methods": [{"name": "finetune"}, {"name": "kdf", "label": "KDF"}],
     "backbones": [{"name": "minkloc3d"}],
