@@ -14,6 +14,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from clpr.errors import ClprError
+from clpr.io.yamlfile import read_yaml_mapping
 
 
 class _Section(BaseModel):
@@ -150,14 +151,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     if path is not None:
         path = Path(path)
         source = str(path)
-        if not path.is_file():
-            raise ClprError(f"{path}: config file not found")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ClprError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-        if not isinstance(data, dict):
-            raise ClprError(f"{path}: a config file must be a mapping of sections")
+        data = read_yaml_mapping(path, "config file", "a mapping of sections")
     # Start from the defaults so that a partial section ("method.params.x=1") keeps the rest.
     data = _merged(RunConfig().model_dump(), data)
     for text in overrides or []:

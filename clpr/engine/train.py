@@ -27,7 +27,7 @@ from clpr.data.training import PairBatchSampler, load_training_clouds, make_batc
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import rundir
 from clpr.errors import ClprError
-from clpr.eval.runner import describe_runs, score_environment
+from clpr.eval.runner import evaluate_environment
 from clpr.losses.triplet import TripletLoss
 from clpr.memory import ReplayMemory
 from clpr.methods.base import StepContext, build_method
@@ -69,9 +69,7 @@ def evaluate(
 
     model.eval()
     with torch.no_grad():
-        results = [
-            score_environment(es, describe_runs(es, root, describe, batch)) for es in env.evals
-        ]
+        results = [evaluate_environment(es, root, describe, batch) for es in env.evals]
     model.train()
     return (
         float(np.mean([r.recall_at_1 for r in results])),

@@ -22,10 +22,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal, Optional
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from clpr.errors import ClprError
+from clpr.io.yamlfile import read_yaml_mapping
+from clpr.report.summary import label_of
 
 TABLES = ("methods", "generalization")
 
@@ -41,13 +42,7 @@ class MethodEntry(_Strict):
     group: Literal["triplet", "contrastive"] = "triplet"
 
     def title(self) -> str:
-        if self.label:
-            return self.label
-        if not self.params:
-            return self.name
-        return (
-            self.name + " (" + ", ".join(f"{k}={v}" for k, v in sorted(self.params.items())) + ")"
-        )
+        return self.label or label_of({"name": self.name, "params": self.params})
 
     def slug(self) -> str:
         text = self.title().lower()
@@ -102,14 +97,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     path = Path(path)
     if not path.is_file() and (BUILTIN_DIR / f"{path}.yaml").is_file():
         path = BUILTIN_DIR / f"{path}.yaml"  # a shipped sweep by name
-    if not path.is_file():
-        raise ClprError(f"{path}: sweep file not found")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ClprError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        raise ClprError(f"{path}: a sweep file must be a mapping")
+    data = read_yaml_mapping(path, "sweep file")
     try:
         spec = SweepSpec.model_validate({**data, "base_dir": path.parent})
     except ValidationError as exc:
