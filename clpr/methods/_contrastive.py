@@ -137,6 +137,24 @@ class ContrastivePlace:
                 self.filled.copy_(state["filled"])
 
 
+class ContrastiveHooks:
+    """Mixed into a method (before ``Method`` in the bases) whose ``self.contrastive`` is a
+    ``ContrastivePlace``: the place loss, the projector the optimizer updates and the momentum
+    update after each step all delegate to it."""
+
+    place_kind = "contrastive"
+    contrastive: ContrastivePlace
+
+    def trainable_modules(self):
+        return [self.contrastive.projector]
+
+    def place_loss(self, batch, out, ctx: StepContext):
+        return self.contrastive.loss(batch, out, ctx)
+
+    def after_update(self, ctx: StepContext) -> None:
+        self.contrastive.momentum_update()
+
+
 def non_negative_rows(data, ids: np.ndarray) -> torch.Tensor:
     """(len(ids), N) bool: element j is within the negative radius of ids[r] (or is ids[r])."""
     out = np.zeros((len(ids), len(data)), bool)

@@ -12,15 +12,14 @@ from dataclasses import dataclass
 import torch
 
 from clpr.losses.contrastive import similarity_distribution_kd
-from clpr.methods._contrastive import ContrastivePlace
+from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace
 from clpr.methods.base import Method, StepContext, relaxation
 from clpr.registry import register
 
 
 @register("methods", "ccl")
-class CCL(Method):
+class CCL(ContrastiveHooks, Method):
     requires_memory = True
-    place_kind = "contrastive"
 
     @dataclass
     class Params:
@@ -45,15 +44,6 @@ class CCL(Method):
         if ctx.teacher is not None:
             projector = copy.deepcopy(self.contrastive.projector)
             self.teacher_projector = projector.eval().requires_grad_(False)
-
-    def trainable_modules(self):
-        return [self.contrastive.projector]
-
-    def place_loss(self, batch, out, ctx: StepContext):
-        return self.contrastive.loss(batch, out, ctx)
-
-    def after_update(self, ctx: StepContext) -> None:
-        self.contrastive.momentum_update()
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         memory = batch.from_memory

@@ -6,16 +6,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from clpr.methods._contrastive import ContrastivePlace
+from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace
 from clpr.methods.base import StepContext
 from clpr.methods.kdf import KDF
 from clpr.registry import register
 
 
 @register("methods", "kdf-c")
-class KDFContrastive(KDF):
-    place_kind = "contrastive"
-
+class KDFContrastive(ContrastiveHooks, KDF):
     @dataclass
     class Params(KDF.Params):
         temperature_contrastive: float = 0.07
@@ -35,15 +33,6 @@ class KDFContrastive(KDF):
     def before_step(self, ctx: StepContext) -> None:
         super().before_step(ctx)
         self.contrastive.begin_step(ctx)
-
-    def trainable_modules(self):
-        return [self.contrastive.projector]
-
-    def place_loss(self, batch, out, ctx: StepContext):
-        return self.contrastive.loss(batch, out, ctx)
-
-    def after_update(self, ctx: StepContext) -> None:
-        self.contrastive.momentum_update()
 
     def state_dict(self) -> dict:
         return {"contrastive": self.contrastive.state_dict()}
