@@ -124,6 +124,34 @@ def test_quantize_unique_voxels_per_cloud():
     assert q.tensor.coords[:, 0].tolist().count(0) == 2
 
 
+def test_quantize_reuses_the_last_result_only_for_the_same_unchanged_tensor():
+    clouds = torch.rand(2, 64, 3) * 2 - 1
+    first = quantize(clouds, 0.1)
+    assert quantize(clouds, 0.1) is first  # student then teacher: one quantisation
+    assert quantize(clouds, 0.2) is not first  # another voxel size
+    again = quantize(clouds, 0.1)
+    assert quantize(clouds.clone(), 0.1) is not again  # equal values, another tensor
+    clouds.mul_(0.5)  # modified in place: recomputed, and from the new values
+    changed = quantize(clouds, 0.1)
+    assert changed is not again
+    assert torch.equal(changed.points[:, 1:], clouds.reshape(-1, 3) / 0.1)
+
+
+def test_teacher_and_student_sharing_coordinates_give_the_same_outputs():
+    from clpr.models.build import build_backbone
+    from clpr.models.sparse import coords
+
+    torch.manual_seed(0)
+    clouds = torch.rand(3, 256, 3) * 2 - 1
+    model = build_backbone("minkloc3d", voxel_size=0.05).eval()
+    with torch.no_grad():
+        model(clouds)
+        shared = model(clouds).embedding  # reuses the first call's coordinates and maps
+        coords._last_quantized = None
+        fresh = model(clouds).embedding
+    assert torch.equal(shared, fresh)
+
+
 def test_invalid_configurations_are_refused():
     with pytest.raises(ValueError, match="odd kernel"):
         SparseConv3d(1, 1, 2)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import torch
@@ -210,8 +211,27 @@ class Quantized:
     points: torch.Tensor  # (B * N, 4) [b, x, y, z] continuous coordinates in voxel units
 
 
+_last_quantized: tuple | None = None  # (weakref to clouds, version, voxel size, Quantized)
+
+
 def quantize(clouds: torch.Tensor, voxel_size: float) -> Quantized:
-    """(B, N, 3) clouds -> unique voxels per cloud (MinkowskiEngine's ``sparse_quantize``)."""
+    """(B, N, 3) clouds -> unique voxels per cloud (MinkowskiEngine's ``sparse_quantize``).
+
+    The last result is reused when the same, unmodified tensor comes again at the same voxel
+    size: a distilling method's student and frozen teacher describe one batch, and the teacher
+    then builds no coordinates or kernel maps of its own (about half its forward time).
+    """
+    global _last_quantized
+    if _last_quantized is not None:
+        ref, version, size, result = _last_quantized
+        if ref() is clouds and version == clouds._version and size == voxel_size:
+            return result
+    result = _quantize(clouds, voxel_size)
+    _last_quantized = (weakref.ref(clouds), clouds._version, voxel_size, result)
+    return result
+
+
+def _quantize(clouds: torch.Tensor, voxel_size: float) -> Quantized:
     b, n, _ = clouds.shape
     scaled = clouds.reshape(b * n, 3) / voxel_size
     batch = torch.arange(b, device=clouds.device).repeat_interleave(n)[:, None]
