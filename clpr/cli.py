@@ -81,29 +81,64 @@ def synth(
 def prepare(
     dataset: str = typer.Argument(..., help="dataset name (clpr list datasets)"),
     root: Path = typer.Argument(..., help="dataset root"),
+    values: Optional[list[str]] = typer.Argument(
+        None, help="more --seq / --env values", show_default=False
+    ),
     out: Optional[Path] = typer.Option(None, help="artifact folder [default: ROOT-prepared]"),
-    env: Optional[list[str]] = typer.Option(None, help="only these environments"),
-    force: bool = typer.Option(False, help="replace an existing artifact folder"),
+    env: Optional[list[str]] = typer.Option(
+        None, help="only these environments (MulRan: DCC, Riverside)"
+    ),
+    seq: Optional[list[str]] = typer.Option(None, help="KITTI sequences [default: 00 02 07 08]"),
+    add: bool = typer.Option(False, help="add the environments to an existing artifact folder"),
+    workers: int = typer.Option(2, min=1, help="processes converting raw scans (MulRan, KITTI)"),
+    force: bool = typer.Option(False, help="replace an existing artifact folder / environment"),
     reuse: bool = typer.Option(False, help="keep an existing folder whose artifacts are fresh"),
 ) -> None:
-    """Build training tuples and evaluation sets.  Example: clpr prepare synth data/synth-tiny"""
+    """Build training tuples and evaluation sets (docs/datasets.md).
+
+    Examples: clpr prepare synth data/synth-small;
+    clpr prepare mulran /data/MulRan --env DCC Riverside --out data/real-prepared --add;
+    clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add
+    """
     from clpr import registry
-    from clpr.data.prepare import is_fresh, write_prepared
+    from clpr.data.prepare import PrepareRequest, is_fresh, read_index, write_prepared
     from clpr.io.atomic import refuse_existing
 
-    preparer = registry.get("datasets", dataset)
+    env, seq = list(env or []), list(seq or [])
+    if values:  # "--seq 00 02 07 08": click gives --seq the first value, the rest arrive here
+        if not (seq or env):
+            raise ClprError(f"unexpected argument '{values[0]}' (after ROOT come options only)")
+        (seq if seq else env).extend(values)
+    preparer = registry.get("datasets", dataset)()
+    request = PrepareRequest(root, env or None, seq or None, workers, progress=True)
+    names = preparer.environments(request)
     out = out or root.with_name(root.name + "-prepared")
-    if reuse and out.exists() and is_fresh(out, root):
+    if reuse and out.exists() and is_fresh(out, root, names):
         console.print(f"{out}: artifacts are up to date with {root}; reusing them")
         return
-    refuse_existing(out, force or reuse)
-    results = preparer(root, list(env) if env else None)
-    write_prepared(out, root, dataset, results, force)
+    if add and out.exists():
+        have = read_index(out)["environments"]
+        clash = [n for n in names if n in have]
+        if clash and not force:
+            raise ClprError(
+                f"{out}: already has environment '{clash[0]}'; pass --force to replace it"
+            )
+    else:
+        refuse_existing(out, force or reuse)
+    index = write_prepared(
+        out, dataset, lambda scans_dir: preparer.prepare(request, scans_dir), force or reuse, add
+    )
     table = Table(title=f"clpr prepare {dataset} {root} -> {out}")
     for col in ("environment", "train scans", "eval style", "eval queries"):
         table.add_column(col)
-    for name, (train, (es, _, _)) in results.items():
-        table.add_row(name, str(len(train[0]) if train else 0), es.style, str(es.num_queries()))
+    for name in names:
+        entry = index["environments"][name]
+        table.add_row(
+            name,
+            str(entry.get("train_scans", 0)),
+            entry.get("eval_style", "-"),
+            str(entry.get("eval_queries", 0)),
+        )
     console.print(table)
 
 
@@ -126,7 +161,7 @@ def import_pickles(
         read_sequence_pickle,
         read_training_pickle,
     )
-    from clpr.data.prepare import write_prepared
+    from clpr.data.prepare import PreparedEnvironment, write_prepared
     from clpr.io.atomic import refuse_existing
 
     families = {
@@ -148,7 +183,8 @@ def import_pickles(
     )
     train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
     eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
-    write_prepared(out, root, f"pickles:{family}", {env: (train_entry, eval_entry)}, force)
+    prepared = PreparedEnvironment(train_entry, eval_entry, root)
+    write_prepared(out, f"pickles:{family}", lambda _: {env: prepared}, force)
     console.print(f"{out}: {len(ts) if ts else 0} training tuples, {es.num_queries()} queries")
 
 
@@ -300,6 +336,72 @@ def sweep(
         console.print(f"[bold]{spec.name}: {name}[/]")
         console.print(text, markup=False, highlight=False)
     console.print(f"sweep -> {folder}   report: {folder / 'report' / 'report.html'}")
+
+
+@app.command()
+def index(
+    run: Path = typer.Argument(..., help="a finished run folder"),
+    scans: list[Path] = typer.Argument(..., help="scan files or folders (.bin, .npy, .pcd)"),
+    out: Path = typer.Option(..., help="database file to write (.npz)"),
+    positions: Optional[Path] = typer.Option(
+        None, help="CSV: scan or timestamp column + northing,easting (or x,y)"
+    ),
+    step: Optional[int] = typer.Option(None, help="use the model after this step [last]"),
+    batch: int = typer.Option(32, min=1, help="clouds per forward pass"),
+    device: str = typer.Option("auto", help="auto | cpu | cuda | cuda:N"),
+    force: bool = typer.Option(False, help="replace an existing database file"),
+) -> None:
+    """Build a database of places.  Example: clpr index runs/kdf data/map/*.bin --out map.npz"""
+    import numpy as np
+    from tqdm import tqdm
+
+    from clpr.io.atomic import refuse_existing
+    from clpr.place import PlaceDatabase, PlaceRecognizer
+    from clpr.place.files import expand_scans, read_positions
+
+    refuse_existing(out, force)
+    files = expand_scans(scans)
+    where = read_positions(positions, files) if positions else None
+    recognizer = PlaceRecognizer.from_run(run, step, device)
+    parts = []
+    with tqdm(total=len(files), desc="describe", unit="scan") as bar:
+        for start in range(0, len(files), batch):
+            chunk = files[start : start + batch]
+            parts.append(recognizer.describe(chunk, batch))
+            bar.update(len(chunk))
+    db = PlaceDatabase(np.concatenate(parts), where, [str(f) for f in files], recognizer.meta)
+    db.save(out)
+    console.print(f"{out}: {len(db)} places, {db.dim}-d descriptors ({recognizer.meta['method']}, "
+                  f"{recognizer.meta['backbone']}, step {recognizer.meta['step']})")  # fmt: skip
+
+
+@app.command()
+def locate(
+    database: Path = typer.Argument(..., help="database file from clpr index"),
+    scans: list[Path] = typer.Argument(..., help="query scan files or folders"),
+    k: int = typer.Option(5, min=1, help="matches per query"),
+    device: str = typer.Option("auto", help="auto | cpu | cuda | cuda:N"),
+) -> None:
+    """Where am I?  Prints the k nearest database places of each scan with their distances."""
+    from clpr.place import PlaceDatabase, PlaceRecognizer
+    from clpr.place.files import expand_scans
+
+    db = PlaceDatabase.load(database)
+    if "run" not in db.meta:
+        raise ClprError(f"{database}: does not name the run that described it")
+    recognizer = PlaceRecognizer.from_run(db.meta["run"], db.meta.get("step"), device)
+    recognizer.use_database(db)
+    table = Table(title=f"clpr locate ({db.meta['run']}, step {db.meta.get('step')})")
+    for col in ("query", "rank", "place", "match", "distance", "position"):
+        table.add_column(col)
+    for path in expand_scans(scans):
+        for rank, m in enumerate(recognizer.query(path, k), start=1):
+            where = "-" if m.position is None else f"{m.position[0]:.2f}, {m.position[1]:.2f}"
+            query = path.name if rank == 1 else ""
+            table.add_row(
+                query, str(rank), str(m.index), Path(m.name).name, f"{m.distance:.4f}", where
+            )
+    console.print(table)
 
 
 def main() -> None:

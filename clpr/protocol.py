@@ -28,6 +28,8 @@ class EnvironmentEntry(BaseModel):
     time_window_s: Optional[float] = None
     # Prepared evaluation sets whose recalls are averaged (In-house = B.D., R.A., U.S.).
     eval_sets: Optional[list[str]] = None
+    # How to make this environment's artifacts, shown when they are missing.
+    prepare: Optional[str] = None
 
     def sets(self, name: str) -> list[str]:
         return self.eval_sets or [name]
@@ -113,32 +115,55 @@ def load_protocol(name_or_path: str | Path) -> Protocol:
         raise ClprError(f"{path}: {where}: {err['msg']}") from None
 
 
+def _missing(protocol: Protocol, env: str, what: str, prepared: Path) -> ClprError:
+    hint = protocol.environments[env].prepare
+    how = f"; make it with: {hint}" if hint else ""
+    return ClprError(f"{prepared}: protocol '{protocol.name}' needs {what}{how}")
+
+
 def check_prepared(protocol: Protocol, prepared: Path) -> None:
-    """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds."""
+    """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds,
+    and every environment's scan folder is where the index says; a missing piece is named with
+    the command that makes it (the protocol's ``prepare`` hint)."""
     index_path = Path(prepared) / "prepared.json"
     if not index_path.is_file():
+        hint = protocol.environments[protocol.steps[0].train[0]].prepare
         raise ClprError(
-            f"{index_path}: not found; expected <prepared>/prepared.json from "
-            f"`clpr prepare` (protocol '{protocol.name}')"
+            f"{index_path}: not found; expected the output folder of `clpr prepare` "
+            f"(protocol '{protocol.name}')" + (f"; make it with: {hint}" if hint else "")
         )
-    available = json.loads(index_path.read_text())["environments"]
+    index = json.loads(index_path.read_text())
+    available = index["environments"]
     trained = set(protocol.trained_environments())
-    for env in protocol.evaluated_environments() + sorted(trained):
+    for env in protocol.evaluated_environments():
         entry = protocol.environments[env]
         for name in entry.sets(env):
-            if name not in available:
-                raise ClprError(
-                    f"{prepared}: protocol '{protocol.name}' needs environment "
-                    f"'{name}', prepared has: {', '.join(sorted(available))}"
-                )
+            if "eval" not in available.get(name, {}):
+                have = ", ".join(sorted(available)) or "nothing"
+                raise _missing(
+                    protocol, env, f"environment '{name}' (evaluation set; prepared has {have})",
+                    Path(prepared),
+                )  # fmt: skip
             th = available[name]["thresholds"]
             if abs(th["test_m"] - entry.test_m) > 1e-9:
                 raise ClprError(
                     f"{prepared}: environment '{name}' was prepared with test radius "
                     f"{th['test_m']} m, protocol '{protocol.name}' says {entry.test_m}"
                 )
-        if env in trained and "train" not in available.get(env, {}):
+    for env in sorted(trained):
+        if "train" not in available.get(env, {}):
+            raise _missing(protocol, env, f"training tuples of '{env}' ({env}.train.npz)", prepared)
+    for entry in available.values():
+        for key in ("train", "eval"):
+            if key in entry and not (Path(prepared) / entry[key]).is_file():
+                raise ClprError(f"{Path(prepared) / entry[key]}: listed in {index_path}, not found")
+    needed = {
+        s for e in protocol.evaluated_environments() for s in protocol.environments[e].sets(e)
+    }
+    for name in sorted(needed | trained):
+        root = Path(available[name].get("root") or index["root"])
+        if not root.is_dir():
             raise ClprError(
-                f"{prepared}: protocol '{protocol.name}' trains on '{env}' but "
-                f"{env}.train.npz was not prepared"
+                f"{root}: scan folder of '{name}' not found (moved since `clpr prepare`?); "
+                "re-run clpr prepare"
             )

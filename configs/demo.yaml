@@ -1,4 +1,4 @@
-# `make demo`: configs/synth-small-minkloc3d.yaml with much shorter schedules (12 + 3 x 4 epochs) so that installing,
+# `make demo`: configs/synth-small-minkloc3d.yaml with much shorter schedules (10 + 3 x 3 epochs) so that installing,
 # generating the benchmark and running fine-tuning and KDF side by side fit in 15 minutes on a
 # 2-core CPU (docs/benchmarks.md has the measured time). Step 1 is shared by the two methods.
 protocol: synth-4step
@@ -6,9 +6,9 @@ backbone: {name: minkloc3d, params: {voxel_size: 0.02}}
 memory: {pairs: 64}
 optim:
   lr: 0.001
-  epochs: 4
-  milestones: [3]
-  initial_epochs: 12
-  initial_milestones: [9]
+  epochs: 3
+  milestones: [2]
+  initial_epochs: 10
+  initial_milestones: [8]
 batch: {expansion_threshold: 0.3}
 loss: {mining: all}

@@ -29,7 +29,7 @@ def tiny_prepared(tiny_root, tmp_path_factory) -> Path:
     from clpr.datasets.synth import prepare_synth
 
     out = tmp_path_factory.mktemp("prep") / "synth-tiny-prepared"
-    write_prepared(out, tiny_root, "synth", prepare_synth(tiny_root), force=False)
+    write_prepared(out, "synth", lambda _: prepare_synth(tiny_root))
     return out
 
 

@@ -120,6 +120,8 @@ def test_stale_prepared_artifact(tiny_root, tiny_prepared, tmp_path, monkeypatch
     shutil.copytree(tiny_prepared, prepared)
     index = json.loads((prepared / "prepared.json").read_text())
     index["root"] = str(root)
+    for entry in index["environments"].values():
+        entry["root"] = str(root)
     (prepared / "prepared.json").write_text(json.dumps(index))
     csv = next((root / "urban").glob("*/*.csv"))
     csv.write_text(csv.read_text() + "\n")  # the input changed after preparation

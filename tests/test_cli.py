@@ -30,7 +30,10 @@ def test_list_shows_registered_kinds():
     [
         (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, full"),
         (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
-        (("prepare", "oxfordx", "/nonexistent"), "unknown dataset 'oxfordx'; valid: synth"),
+        (
+            ("prepare", "oxfordx", "/nonexistent"),
+            "unknown dataset 'oxfordx'; valid: inhouse, kitti, mulran, oxford, synth",
+        ),
         (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
         (("list", "widgets"), "unknown kind 'widgets'"),
     ],

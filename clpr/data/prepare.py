@@ -1,12 +1,28 @@
-"""Turn a benchmark root into prepared artifacts: ``<out>/<env>.train.npz``, ``<env>.eval.npz``
-and ``<out>/prepared.json`` (the index a protocol points at). The whole folder is built under a
-temporary name and appears only when complete."""
+"""Turn a dataset into prepared artifacts: ``<out>/<env>.train.npz``, ``<env>.eval.npz`` and
+``<out>/prepared.json`` (the index a protocol points at).
+
+Datasets already in the PointNetVLAD format (the synthetic benchmark, Oxford, In-house) are read
+in place. Raw-sensor datasets (MulRan, KITTI) are converted: their preprocessed clouds are written
+under ``<out>/scans/<env>/``. Every environment records the root its scan paths resolve under, so
+one prepared folder can hold environments of several datasets (``clpr prepare ... --add``): the
+4-step protocol needs Oxford, MulRan and In-house side by side.
+
+A new folder is built under a temporary name and appears only when complete; ``--add`` builds the
+new environments in a hidden folder inside ``out`` and rewrites the index last, so a failure
+leaves the folder as it was.
+"""
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
+import os
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Callable, Iterable
+
+import numpy as np
 
 from clpr.data import pointnetvlad as pnv
 from clpr.data.artifacts import (
@@ -22,6 +38,29 @@ from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir, write_json
 
 INDEX_FILE = "prepared.json"
+SCANS_DIR = "scans"  # converted clouds of raw-sensor datasets, inside the prepared folder
+
+
+@dataclass(frozen=True)
+class PrepareRequest:
+    """What ``clpr prepare DATASET ROOT`` was asked for."""
+
+    root: Path
+    envs: list[str] | None = None  # --env (dataset-specific names)
+    sequences: list[str] | None = None  # --seq (KITTI)
+    workers: int = 2
+    progress: bool = True
+
+
+@dataclass(frozen=True)
+class PreparedEnvironment:
+    """One environment's sets, each ``(set, input CSVs, inputs hash)``, and where its scan paths
+    resolve (for converted datasets, a folder inside the staging area until the move)."""
+
+    train: tuple | None
+    evaluation: tuple | None
+    root: Path
+    source: Path | None = None  # the raw dataset a converted environment came from
 
 
 def _runs(root: Path, layout: EnvironmentLayout, runs, folder: str, csv: str):
@@ -30,60 +69,179 @@ def _runs(root: Path, layout: EnvironmentLayout, runs, folder: str, csv: str):
     return scans, csvs
 
 
-def prepare_environment(root: Path, layout: EnvironmentLayout):
-    """Pure-ish: reads the CSVs and lists scans, returns the sets and their input hashes."""
+def keep_scans(run: pnv.RunScans, keep: np.ndarray) -> pnv.RunScans:
+    """The scans of ``run`` where ``keep`` is true (e.g. outside the test regions)."""
+    idx = np.flatnonzero(keep)
+    return pnv.RunScans(
+        run.run, [run.rel_paths[i] for i in idx], run.timestamps[idx], run.positions[idx]
+    )
+
+
+def prepare_environment(
+    root: Path,
+    layout: EnvironmentLayout,
+    env: str | None = None,
+    train_keep: Callable[[np.ndarray], np.ndarray] | None = None,
+    query_keep: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> PreparedEnvironment:
+    """Reads the CSVs and lists scans of a PointNetVLAD-format environment; returns its sets.
+
+    ``train_keep(positions) -> bool mask`` drops training scans (Oxford: those inside the test
+    regions); ``query_keep`` marks which test scans are queries (all scans stay in the database,
+    as in PointNetVLAD's ``generate_test_sets.py``).
+    """
+    env = env or layout.name
     train = None
     if layout.train_runs:
         scans, csvs = _runs(root, layout, layout.train_runs, layout.train_folder, layout.train_csv)
-        ts = build_training_set(layout.name, scans, layout.thresholds)
+        if train_keep is not None:
+            scans = [keep_scans(r, train_keep(r.positions)) for r in scans]
+        ts = build_training_set(env, scans, layout.thresholds)
         train = (ts, csvs, inputs_hash(root, csvs, ts.rel_paths))
-    scans, csvs = _runs(root, layout, layout.test_runs, layout.test_folder, layout.test_csv)
-    es = build_eval_set(layout.name, layout.eval_style, scans, layout.thresholds)
-    rel = [p for r in es.runs for p in r.rel_paths]
-    return train, (es, csvs, inputs_hash(root, csvs, rel))
+    evaluation = None
+    if layout.test_runs:
+        scans, csvs = _runs(root, layout, layout.test_runs, layout.test_folder, layout.test_csv)
+        queries = [query_keep(r.positions) for r in scans] if query_keep else None
+        es = build_eval_set(env, layout.eval_style, scans, layout.thresholds, queries)
+        rel = [p for r in es.runs for p in r.rel_paths]
+        evaluation = (es, csvs, inputs_hash(root, csvs, rel))
+    return PreparedEnvironment(train, evaluation, Path(root))
 
 
-def write_prepared(out: Path, root: Path, dataset: str, results: dict, force: bool) -> Path:
-    """``results[env] = (train or None, eval)`` as returned by ``prepare_environment``."""
-    index = {
-        "schema": "clpr.prepared",
-        "version": 1,
-        "dataset": dataset,
-        "root": str(Path(root).resolve()),
-        "environments": {},
-    }
-    with staging_dir(out, force=force) as tmp:
-        for env, (train, evaluation) in results.items():
-            entry = {}
-            if train is not None:
-                ts, csvs, digest = train
-                save_training_set(tmp / f"{env}.train.npz", ts, csvs, digest)
-                entry["train"] = f"{env}.train.npz"
-                entry["train_scans"] = len(ts)
-            es, csvs, digest = evaluation
-            save_eval_set(tmp / f"{env}.eval.npz", es, csvs, digest)
-            entry.update(
-                eval=f"{env}.eval.npz",
-                eval_style=es.style,
-                eval_queries=es.num_queries(),
-                thresholds=asdict(es.thresholds),
-            )
-            index["environments"][env] = entry
-        write_json(tmp / INDEX_FILE, index)
-    return out
-
-
-def is_fresh(out: Path, root: Path) -> bool:
-    """True when every artifact in ``out`` loads and matches the current inputs under ``root``."""
-    index_path = Path(out) / INDEX_FILE
+# -- the index -----------------------------------------------------------------------------
+def read_index(prepared: Path) -> dict:
+    path = Path(prepared) / INDEX_FILE
+    if not path.is_file():
+        raise ClprError(f"{path}: not found; is {prepared} a clpr prepare output?")
     try:
-        index = json.loads(index_path.read_text())
-        if Path(index["root"]) != Path(root).resolve():
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ClprError(f"{path}: not valid JSON ({exc.msg}); re-run clpr prepare") from None
+
+
+def environment_root(index: dict, env: str) -> Path:
+    """Where the scans of ``env`` live (per environment; older indexes have one root)."""
+    entry = index["environments"][env]
+    return Path(entry.get("root") or index["root"])
+
+
+def _entry(tmp: Path, env: str, prepared: PreparedEnvironment, root: Path, dataset: str) -> dict:
+    entry: dict = {"dataset": dataset, "root": str(root)}
+    if prepared.source is not None:
+        entry["source"] = str(Path(prepared.source).resolve())
+    if prepared.train is not None:
+        ts, csvs, digest = prepared.train
+        save_training_set(tmp / f"{env}.train.npz", ts, csvs, digest)
+        entry.update(train=f"{env}.train.npz", train_scans=len(ts))
+        entry["thresholds"] = asdict(ts.thresholds)
+    if prepared.evaluation is not None:
+        es, csvs, digest = prepared.evaluation
+        save_eval_set(tmp / f"{env}.eval.npz", es, csvs, digest)
+        entry.update(
+            eval=f"{env}.eval.npz",
+            eval_style=es.style,
+            eval_queries=es.num_queries(),
+            thresholds=asdict(es.thresholds),
+        )
+    return entry
+
+
+def _final_root(root: Path, tmp: Path, out: Path) -> Path:
+    """A root inside the staging area maps to the same place inside the final folder."""
+    root, tmp = Path(root).resolve(), Path(tmp).resolve()
+    if root == tmp or tmp in root.parents:
+        return Path(out).resolve() / root.relative_to(tmp)
+    return root
+
+
+def _index(dataset: str, entries: dict) -> dict:
+    roots = {e["root"] for e in entries.values()}
+    index = {"schema": "clpr.prepared", "version": 2, "dataset": dataset}
+    if len(roots) == 1:
+        index["root"] = roots.pop()  # read by clpr < 0.2 tools; environments carry their own
+    index["environments"] = entries
+    return index
+
+
+def write_prepared(
+    out: Path,
+    dataset: str,
+    build: Callable[[Path], dict],
+    force: bool = False,
+    add: bool = False,
+) -> dict:
+    """Build the environments (``build(scans_dir) -> {env: PreparedEnvironment}``) and write
+    them to ``out``: a new folder, or, with ``add``, next to the environments already there.
+    Returns the index written."""
+    out = Path(out)
+    if add and (out / INDEX_FILE).is_file():
+        return _add_to(out, dataset, build, force)
+    with staging_dir(out, force=force) as tmp:
+        results = build(tmp / SCANS_DIR)
+        entries = {
+            env: _entry(tmp, env, p, _final_root(p.root, tmp, out), dataset)
+            for env, p in results.items()
+        }
+        index = _index(dataset, entries)
+        write_json(tmp / INDEX_FILE, index)
+    return index
+
+
+def _add_to(out: Path, dataset: str, build, force: bool) -> dict:
+    index = read_index(out)
+    tmp = Path(tempfile.mkdtemp(prefix=".add-", suffix=".partial", dir=out))
+    try:
+        results = build(tmp / SCANS_DIR)
+        clash = [env for env in results if env in index["environments"]]
+        if clash and not force:
+            raise ClprError(
+                f"{out}: already has environment '{clash[0]}'; pass --force to replace it"
+            )
+        entries = {
+            env: _entry(tmp, env, p, _final_root(p.root, tmp, out), dataset)
+            for env, p in results.items()
+        }
+        for env in results:
+            _move_into(tmp, out, env)
+        merged = {**index["environments"], **entries}
+        datasets = sorted({e.get("dataset", index.get("dataset", "")) for e in merged.values()})
+        index = _index("+".join(datasets), merged)
+        write_json(out / INDEX_FILE, index)  # last: until here the old index is intact
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return index
+
+
+def _move_into(tmp: Path, out: Path, env: str) -> None:
+    for name in (f"{env}.train.npz", f"{env}.eval.npz"):
+        if (tmp / name).is_file():
+            os.replace(tmp / name, out / name)
+    scans = tmp / SCANS_DIR / env
+    if scans.is_dir():
+        target = out / SCANS_DIR / env
+        target.parent.mkdir(exist_ok=True)
+        if target.exists():  # replacing (--force): the old clouds of this environment go
+            shutil.rmtree(target)
+        os.replace(scans, target)
+
+
+def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
+    """True when every artifact in ``out`` loads, matches its inputs, and was made from
+    ``root`` (read in place, or converted from it)."""
+    try:
+        index = read_index(out)
+        source = str(Path(root).resolve())
+        entries = index["environments"]
+        if envs is not None and not set(envs) <= set(entries):
             return False
-        for entry in index["environments"].values():
+        for env, entry in entries.items():
+            if entry.get("source", str(environment_root(index, env))) != source:
+                return False
+            env_root = environment_root(index, env)
             if "train" in entry:
-                load_training_set(Path(out) / entry["train"], root)
-            load_eval_set(Path(out) / entry["eval"], root)
-    except (OSError, KeyError, json.JSONDecodeError, ClprError):
+                load_training_set(Path(out) / entry["train"], env_root)
+            if "eval" in entry:
+                load_eval_set(Path(out) / entry["eval"], env_root)
+    except (OSError, KeyError, ClprError):
         return False
     return True

@@ -51,15 +51,27 @@ def build_training_set(env: str, runs: list[RunScans], thresholds: Thresholds) -
 
 
 def build_eval_set(
-    env: str, style: EvalStyle, runs: list[RunScans], thresholds: Thresholds
+    env: str,
+    style: EvalStyle,
+    runs: list[RunScans],
+    thresholds: Thresholds,
+    queries: list[np.ndarray] | None = None,
 ) -> EvalSet:
     """Database/query true matches for every ordered pair of runs (multi-session), or the bare
-    chronological runs (single-session revisits are derived at evaluation time)."""
+    chronological runs (single-session revisits are derived at evaluation time).
+
+    ``queries[k]`` (multi-session only) marks the scans of run k that are queries; the others stay
+    in the database but get no match list, so they are never evaluated (Oxford: only scans inside
+    the test regions are queries)."""
     eval_runs = [EvalRun(r.run, r.rel_paths, r.timestamps, r.positions) for r in runs]
     if any(len(r) == 0 for r in eval_runs):
         empty = next(r.name for r in eval_runs if len(r) == 0)
         raise ClprError(f"environment '{env}': test run '{empty}' has no scans")
     matches: dict[tuple[int, int], Neighbours] = {}
+    if queries is not None and style != "multi_session":
+        raise ValueError("query masks apply to multi-session evaluation only")
+    if queries is not None and not any(np.any(m) for m in queries):
+        raise ClprError(f"environment '{env}': no test scan lies inside the test regions")
     if style == "multi_session":
         if len(runs) < 2:
             raise ClprError(f"environment '{env}': multi-session evaluation needs >= 2 test runs")
@@ -67,5 +79,7 @@ def build_eval_set(
             for d, db in enumerate(eval_runs):
                 if q != d:
                     found = _within(db.positions, query.positions, thresholds.test_m)
+                    if queries is not None:
+                        found = [f if keep else [] for f, keep in zip(found, queries[q])]
                     matches[(q, d)] = Neighbours.from_lists(found)
     return EvalSet(env, style, thresholds, eval_runs, matches)

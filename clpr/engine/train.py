@@ -10,7 +10,6 @@ matrix as an uninterrupted run.
 from __future__ import annotations
 
 import copy
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.mixing import mix
+from clpr.data.prepare import environment_root, read_index
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import rundir
@@ -40,26 +40,31 @@ class Environment:
     name: str
     train: object  # TrainingSet or None
     clouds: np.ndarray | None
-    evals: list
+    evals: list  # [(EvalSet, root its scan paths resolve under)]
 
 
-def _load_environments(protocol: Protocol, prepared: Path, root: Path) -> dict[str, Environment]:
-    index = json.loads((prepared / "prepared.json").read_text())["environments"]
+def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environment]:
+    """Training sets (with their clouds in memory) and evaluation sets; each prepared
+    environment resolves its scans under its own root (datasets can be mixed)."""
+    index = read_index(prepared)
+    entries = index["environments"]
     trained = set(protocol.trained_environments())
     out = {}
     for name, entry in protocol.environments.items():
         ts = clouds = None
         if name in trained:
-            ts = load_training_set(prepared / index[name]["train"], root)
+            root = environment_root(index, name)
+            ts = load_training_set(prepared / entries[name]["train"], root)
             clouds = load_training_clouds(ts, root)
-        evals = [load_eval_set(prepared / index[s]["eval"], root) for s in entry.sets(name)]
+        evals = []
+        for s in entry.sets(name):
+            root = environment_root(index, s)
+            evals.append((load_eval_set(prepared / entries[s]["eval"], root), root))
         out[name] = Environment(name, ts, clouds, evals)
     return out
 
 
-def evaluate(
-    method, model, teacher, env: Environment, root: Path, device, batch: int
-) -> tuple[float, float]:
+def evaluate(method, model, teacher, env: Environment, device, batch: int) -> tuple[float, float]:
     """(Recall@1, Recall@1%) (%) of one environment: means over its evaluation sets (Recall@1%
     is NaN for single-session evaluation)."""
 
@@ -69,7 +74,7 @@ def evaluate(
 
     model.eval()
     with torch.no_grad():
-        results = [evaluate_environment(es, root, describe, batch) for es in env.evals]
+        results = [evaluate_environment(es, root, describe, batch) for es, root in env.evals]
     model.train()
     return (
         float(np.mean([r.recall_at_1 for r in results])),
@@ -112,12 +117,11 @@ class ContinualRun:
         progress: bool = True,
     ) -> None:
         self.cfg, self.protocol, self.run_dir, self.progress = cfg, protocol, run_dir, progress
-        self.root = Path(json.loads((prepared / "prepared.json").read_text())["root"])
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.device = resolve_device(cfg.device)
-        self.envs = _load_environments(protocol, prepared, self.root)
+        self.envs = _load_environments(protocol, prepared)
         self.model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
         if self.method.requires_memory and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
@@ -241,7 +245,6 @@ class ContinualRun:
                 self.model,
                 self.teacher,
                 self.envs[name],
-                self.root,
                 self.device,
                 cfg.eval.batch,
             )

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import zlib
 from pathlib import Path
 
 from clpr.data.artifacts import load_eval_set
-from clpr.data.prepare import INDEX_FILE
+from clpr.data.prepare import environment_root, read_index
 from clpr.errors import ClprError
 from clpr.eval.handcrafted import random_descriptors, ring_height
 from clpr.eval.runner import EnvironmentResult, evaluate_environment
@@ -50,21 +49,16 @@ def get_descriptor(name: str):
     return DESCRIPTORS[name]
 
 
-def read_index(prepared: Path) -> dict:
-    path = Path(prepared) / INDEX_FILE
-    if not path.is_file():
-        raise ClprError(f"{path}: not found; is {prepared} a clpr prepare output?")
-    return json.loads(path.read_text())
-
-
 def evaluate_baseline(
     prepared: Path, descriptor: str, root: Path | None = None
 ) -> list[EnvironmentResult]:
     describe = get_descriptor(descriptor)
     index = read_index(prepared)
-    root = Path(root or index["root"])
     results = []
-    for entry in index["environments"].values():
-        es = load_eval_set(Path(prepared) / entry["eval"], root)
-        results.append(evaluate_environment(es, root, describe, batch=16))
+    for env, entry in index["environments"].items():
+        if "eval" not in entry:  # a training-only environment (In-house)
+            continue
+        env_root = Path(root) if root else environment_root(index, env)
+        es = load_eval_set(Path(prepared) / entry["eval"], env_root)
+        results.append(evaluate_environment(es, env_root, describe, batch=16))
     return results

@@ -81,6 +81,14 @@ def build_environment(spec: EnvironmentSpec, preset: Preset, seed: int):
 
 def simulate_job(ctx: EnvContext, job: ScanJob, seed: int) -> np.ndarray:
     """One preprocessed (4096, 3) cloud."""
+    local, rng = raw_scan(ctx, job, seed)
+    spec = ctx.spec
+    return preprocess(local, spec.preprocess, rng, source=f"{spec.name}/{job.run}/{job.index}")
+
+
+def raw_scan(ctx: EnvContext, job: ScanJob, seed: int) -> tuple[np.ndarray, np.random.Generator]:
+    """The sensor-frame points of one scan before preprocessing, and the scan's random stream
+    (preprocessing continues it)."""
     spec, run = ctx.spec, ctx.runs[job.run_index]
     rng = _env_rng(seed, spec.name, job.run_index, 2, job.index, 0 if job.split == TRAIN else 1)
     reach = spec.preprocess.crop_radius_m + 2.0
@@ -93,7 +101,7 @@ def simulate_job(ctx: EnvContext, job: ScanJob, seed: int) -> np.ndarray:
     local = to_local(
         points, centre, ctx.sensor.height_m, yaw, rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt)
     )
-    return preprocess(local, spec.preprocess, rng, source=f"{spec.name}/{job.run}/{job.index}")
+    return local, rng
 
 
 _WORKER: dict = {}

@@ -1,0 +1,157 @@
+"""``clpr prepare mulran ROOT --env DCC --env Riverside``: raw MulRan, converted.
+
+Expected tree (the MulRan download; the run folder may be ``01``, ``DCC01`` or ``DCC_01``, the
+environment folder any case of ``DCC`` / ``Riverside`` — InCloud's scripts disagree on
+``RiverSide``)::
+
+    ROOT/DCC/DCC01/Ouster/<timestamp_ns>.bin     float32 (x, y, z, intensity) rows
+    ROOT/DCC/DCC01/scan_poses.csv                one row per scan: timestamp_ns + 3x4 pose
+      or ROOT/DCC/DCC01/global_pose.csv          MulRan's pose stream, interpolated at scans
+    ROOT/DCC/DCC02/...   ROOT/DCC/DCC03/...
+
+Each scan: range 0.1-80 m, RANSAC ground removal, crop to 25 m, voxel downsampling to <= 4096
+points and padding to exactly 4096, centred and divided by max |coordinate| into [-1, 1]
+(``clpr.data.preprocess``; InCloud's script divides by 1000 instead, anchors.md §2). Training
+tuples from run 01 (10 m / 20 m); single-session evaluation of runs 02 and 03 (10 m, 90 s).
+Positions: [northing, easting] = the pose's (x, y), as InCloud's ``pd_northing_easting.csv``.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from clpr.data.convert import (
+    CLOUD_FOLDER,
+    LOCATIONS_CSV,
+    RawScan,
+    convert_run,
+    read_number_table,
+)
+from clpr.data.layout import MULRAN_THRESHOLDS, EnvironmentLayout
+from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
+from clpr.data.preprocess import PreprocessConfig
+from clpr.errors import ClprError
+from clpr.registry import register
+
+ENVIRONMENTS = {"dcc": "DCC", "riverside": "Riverside"}
+TRAIN_RUN, TEST_RUNS = "01", ("02", "03")
+# InCloud's pre-process.py drops this scan (a corrupted DCC capture).
+KNOWN_BAD_SCANS = {"1567496784952532897"}
+PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
+EXPECTED = "ROOT/<DCC|Riverside>/<run 01..03>/Ouster/*.bin with scan_poses.csv or global_pose.csv"
+
+
+def _env_dir(root: Path, env: str) -> Path:
+    matches = [p for p in Path(root).iterdir() if p.is_dir() and p.name.lower() == env]
+    if not matches:
+        raise ClprError(f"{root}/{ENVIRONMENTS[env]}: not found; expected {EXPECTED}")
+    return matches[0]
+
+
+def _run_dir(env_dir: Path, run: str) -> Path:
+    found = [p for p in env_dir.iterdir() if p.is_dir() and re.fullmatch(rf"\D*_?{run}", p.name)]
+    if not found:
+        raise ClprError(f"{env_dir}: no folder for run {run} (e.g. {env_dir.name}{run}/Ouster/)")
+    return sorted(found)[0]
+
+
+def _poses(run_dir: Path, stamps_ns: np.ndarray) -> tuple[np.ndarray, str]:
+    """[x, y] of every scan: exact rows of scan_poses.csv, else global_pose.csv interpolated."""
+    exact = run_dir / "scan_poses.csv"
+    if exact.is_file():
+        times, pose = read_number_table(exact, 13, "timestamp + 3x4 pose", stamped=True)
+        row = {int(t): k for k, t in enumerate(times)}
+        missing = [t for t in stamps_ns if int(t) not in row]
+        if missing:
+            raise ClprError(
+                f"{exact}: no pose row for scan {missing[0]}.bin ({len(missing)} of "
+                f"{len(stamps_ns)} scans have none)"
+            )
+        if len(times) != len(stamps_ns):
+            raise ClprError(
+                f"{exact}: {len(times)} pose rows for {len(stamps_ns)} scans in "
+                f"{run_dir / 'Ouster'}; the pose file belongs to another scan list"
+            )
+        idx = np.array([row[int(t)] for t in stamps_ns])
+        return pose[idx][:, [3, 7]], "scan_poses.csv"
+    stream = run_dir / "global_pose.csv"
+    if not stream.is_file():
+        raise ClprError(
+            f"{run_dir}: neither scan_poses.csv nor global_pose.csv; expected {EXPECTED}"
+        )
+    times, pose = read_number_table(stream, 13, "timestamp + 3x4 pose", stamped=True)
+    if np.any(np.diff(times) <= 0):
+        raise ClprError(f"{stream}: timestamps are not strictly increasing")
+    t = (times - times[0]).astype(np.float64)
+    q = (stamps_ns - times[0]).astype(np.float64)
+    xy = np.stack([np.interp(q, t, pose[:, 3]), np.interp(q, t, pose[:, 7])], axis=1)
+    return xy, "global_pose.csv (interpolated)"
+
+
+def list_raw_run(run_dir: Path) -> tuple[list[RawScan], str]:
+    ouster = run_dir / "Ouster"
+    if not ouster.is_dir():
+        raise ClprError(f"{ouster}: not found; expected {EXPECTED}")
+    files = sorted(
+        (p for p in ouster.glob("*.bin") if p.stem not in KNOWN_BAD_SCANS), key=lambda p: p.stem
+    )
+    if not files:
+        raise ClprError(f"{ouster}: no .bin scans")
+    try:
+        stamps = np.array([int(p.stem) for p in files], dtype=np.int64)
+    except ValueError:
+        bad = next(p for p in files if not p.stem.isdigit())
+        raise ClprError(f"{bad}: scan name is not a nanosecond timestamp") from None
+    how = ""
+    if run_dir.joinpath("global_pose.csv").is_file() and not (run_dir / "scan_poses.csv").is_file():
+        times, _ = read_number_table(run_dir / "global_pose.csv", 13, "pose", stamped=True)
+        covered = (stamps >= times[0]) & (stamps <= times[-1])  # no extrapolation
+        if not covered.any():
+            raise ClprError(f"{run_dir / 'global_pose.csv'}: covers none of the scans' times")
+        if not covered.all():
+            how = f"; {int((~covered).sum())} scans outside the pose stream's time span dropped"
+        files, stamps = [f for f, c in zip(files, covered) if c], stamps[covered]
+    xy, source = _poses(run_dir, stamps)
+    scans = [
+        RawScan(f, int(t) // 1000, (float(p[0]), float(p[1]))) for f, t, p in zip(files, stamps, xy)
+    ]
+    return scans, source + how
+
+
+def _layout(env: str) -> EnvironmentLayout:
+    return EnvironmentLayout(
+        env, "single_session", MULRAN_THRESHOLDS, (f"run_{TRAIN_RUN}",),
+        tuple(f"run_{r}" for r in TEST_RUNS), CLOUD_FOLDER, LOCATIONS_CSV, CLOUD_FOLDER,
+        LOCATIONS_CSV,
+    )  # fmt: skip
+
+
+@register("datasets", "mulran")
+class MulRanDataset:
+    def environments(self, req: PrepareRequest) -> list[str]:
+        names = [e.lower() for e in req.envs] if req.envs else list(ENVIRONMENTS)
+        unknown = [e for e in names if e not in ENVIRONMENTS]
+        if unknown:
+            raise ClprError(f"unknown MulRan environment '{unknown[0]}'; valid: DCC, Riverside")
+        return names
+
+    def prepare(self, req: PrepareRequest, scans_dir: Path) -> dict[str, PreparedEnvironment]:
+        root = Path(req.root)
+        if not root.is_dir():
+            raise ClprError(f"{root}: dataset root not found; expected {EXPECTED}")
+        out = {}
+        for env in self.environments(req):
+            env_dir = _env_dir(root, env)
+            listed = {r: list_raw_run(_run_dir(env_dir, r)) for r in (TRAIN_RUN, *TEST_RUNS)}
+            for run, (scans, how) in listed.items():
+                if req.progress:
+                    print(f"{env} run {run}: {len(scans)} scans, poses from {how}")
+                convert_run(
+                    scans, scans_dir, env, f"run_{run}", PREPROCESS, 0, req.workers, req.progress
+                )
+            prepared = prepare_environment(scans_dir, _layout(env))
+            out[env] = PreparedEnvironment(prepared.train, prepared.evaluation, scans_dir, root)
+        return out

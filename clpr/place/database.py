@@ -1,0 +1,121 @@
+"""A database of places: descriptors, positions and names, with an exact faiss index, saved as
+one versioned ``.npz`` file (the faiss index serialised into it)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import faiss
+import numpy as np
+
+from clpr.errors import ClprError
+from clpr.io.atomic import atomic_write
+
+FORMAT = "clpr.place_database"
+VERSION = 1
+
+
+@dataclass(frozen=True)
+class Match:
+    index: int  # row in the database
+    distance: float  # Euclidean distance between descriptors
+    position: tuple[float, float] | None  # the database place's position, if known
+    name: str  # the database scan's name (its file, when built from files)
+
+
+class PlaceDatabase:
+    """Exact Euclidean nearest neighbours (faiss ``IndexFlatL2``) over place descriptors."""
+
+    def __init__(self, descriptors, positions=None, names=None, meta: dict | None = None):
+        self.descriptors = np.ascontiguousarray(descriptors, dtype=np.float32)
+        if self.descriptors.ndim != 2 or len(self.descriptors) == 0:
+            raise ClprError(
+                f"a place database needs (N, D) descriptors, got {self.descriptors.shape}"
+            )
+        n = len(self.descriptors)
+        self.positions = (
+            np.full((n, 2), np.nan) if positions is None else np.asarray(positions, np.float64)
+        )
+        if self.positions.shape != (n, 2):
+            raise ClprError(f"positions must be ({n}, 2), got {self.positions.shape}")
+        self.names = [str(i) for i in range(n)] if names is None else [str(x) for x in names]
+        if len(self.names) != n:
+            raise ClprError(f"{len(self.names)} names for {n} descriptors")
+        self.meta = dict(meta or {})
+        self.index = faiss.IndexFlatL2(self.descriptors.shape[1])
+        self.index.add(self.descriptors)
+
+    def __len__(self) -> int:
+        return len(self.descriptors)
+
+    @property
+    def dim(self) -> int:
+        return self.descriptors.shape[1]
+
+    def search(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """(distances, indices), each (Q, k), nearest first."""
+        queries = np.ascontiguousarray(np.atleast_2d(queries), dtype=np.float32)
+        if queries.shape[1] != self.dim:
+            raise ClprError(
+                f"query descriptors have {queries.shape[1]} dims, the database {self.dim}"
+            )
+        squared, idx = self.index.search(queries, min(k, len(self)))
+        return np.sqrt(np.maximum(squared, 0.0)), idx
+
+    def matches(self, query: np.ndarray, k: int = 1) -> list[Match]:
+        dist, idx = self.search(query, k)
+        out = []
+        for d, i in zip(dist[0], idx[0]):
+            p = self.positions[i]
+            pos = None if np.isnan(p).any() else (float(p[0]), float(p[1]))
+            out.append(Match(int(i), float(d), pos, self.names[i]))
+        return out
+
+    # -- one file ---------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        meta = {"format": FORMAT, "version": VERSION, **self.meta}
+        with atomic_write(path, "wb") as handle:
+            np.savez(
+                handle,
+                meta=np.array(json.dumps(meta)),
+                descriptors=self.descriptors,
+                positions=self.positions,
+                names=np.array(self.names),
+                faiss_index=faiss.serialize_index(self.index),
+            )
+        return path
+
+    @staticmethod
+    def load(path: str | Path) -> "PlaceDatabase":
+        path = Path(path)
+        if not path.is_file():
+            raise ClprError(f"{path}: place database not found")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                meta = json.loads(str(npz["meta"]))
+                arrays = {k: npz[k] for k in ("descriptors", "positions", "names", "faiss_index")}
+        except Exception as exc:  # zip, json or key errors all mean a damaged file
+            raise ClprError(
+                f"{path}: not a readable place database ({type(exc).__name__})"
+            ) from None
+        if meta.get("format") != FORMAT:
+            raise ClprError(f"{path}: not a clpr place database (format {meta.get('format')!r})")
+        if meta.get("version") != VERSION:
+            raise ClprError(
+                f"{path}: place database version {meta.get('version')}, this clpr reads {VERSION}"
+            )
+        db = PlaceDatabase.__new__(PlaceDatabase)
+        db.descriptors = arrays["descriptors"]
+        db.positions = arrays["positions"]
+        db.names = [str(x) for x in arrays["names"]]
+        db.meta = {k: v for k, v in meta.items() if k not in ("format", "version")}
+        db.index = faiss.deserialize_index(arrays["faiss_index"])
+        if db.index.ntotal != len(db.descriptors):
+            raise ClprError(
+                f"{path}: faiss index holds {db.index.ntotal} vectors, "
+                f"{len(db.descriptors)} descriptors"
+            )
+        return db

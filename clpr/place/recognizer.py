@@ -1,0 +1,114 @@
+"""``PlaceRecognizer``: a trained run's model as a place-recognition service.
+
+It describes clouds exactly as the run's evaluation did: the method's own ``describe`` with the
+final model and, for a fusing method (KDF), the frozen previous model, so a database built here
+reproduces the run's recall (tested).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from clpr.config import resolve_device
+from clpr.errors import ClprError
+from clpr.methods.base import build_method
+from clpr.models.build import build_backbone
+from clpr.place.database import Match, PlaceDatabase
+from clpr.place.scans import load_scan
+
+
+class PlaceRecognizer:
+    def __init__(self, method, model, teacher=None, device="cpu", meta: dict | None = None):
+        self.method, self.model, self.teacher = method, model.eval(), teacher
+        if teacher is not None:
+            teacher.eval()
+        self.device = torch.device(device)
+        self.meta = dict(meta or {})
+        self.database: PlaceDatabase | None = None
+
+    @classmethod
+    def from_run(cls, run_dir: str | Path, step: int | None = None, device: str = "auto"):
+        """The model after ``step`` (default: the last) of a finished run folder."""
+        from clpr.engine.rundir import load_definition
+
+        run_dir = Path(run_dir)
+        cfg, protocol = load_definition(run_dir)
+        steps = len(protocol.steps)
+        step = steps if step is None else step
+        if not 1 <= step <= steps:
+            raise ClprError(f"{run_dir}: step must be in 1..{steps}, got {step}")
+        path = run_dir / "checkpoints" / f"step_{step}.pt"
+        if not path.is_file():
+            raise ClprError(f"{path}: not found (is the run finished up to step {step}?)")
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        dev = resolve_device(device)
+        model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
+        model.load_state_dict(state["model"])
+        teacher = None
+        if state.get("teacher") is not None:
+            teacher = build_backbone(cfg.backbone.name, **cfg.backbone.params)
+            teacher.load_state_dict(state["teacher"])
+            teacher = teacher.to(dev).requires_grad_(False)
+        method = build_method(cfg.method.name, cfg.method.params)
+        meta = {
+            "run": str(run_dir.resolve()),
+            "step": step,
+            "method": cfg.method.name,
+            "backbone": cfg.backbone.name,
+        }
+        return cls(method, model.to(dev), teacher, dev, meta)
+
+    @torch.no_grad()
+    def describe(self, scans, batch: int = 32) -> np.ndarray:
+        """Scans -> (N, D) descriptors. ``scans``: (N, 4096, 3) model-input clouds, one (4096, 3)
+        cloud, or scan files (.bin / .npy / .pcd, see ``clpr.place.scans``)."""
+        clouds = _as_clouds(scans)
+        parts = []
+        for start in range(0, len(clouds), batch):
+            x = torch.from_numpy(clouds[start : start + batch]).to(self.device)
+            parts.append(self.method.describe(self.model, self.teacher, x).float().cpu().numpy())
+        return np.concatenate(parts)
+
+    def build_database(self, scans, positions=None, names=None) -> PlaceDatabase:
+        """Describe the scans of visited places and keep them as this recognizer's database."""
+        if names is None and _are_files(scans):
+            names = [str(p) for p in scans]
+        self.database = PlaceDatabase(self.describe(scans), positions, names, meta=self.meta)
+        return self.database
+
+    def use_database(self, database: PlaceDatabase) -> None:
+        """Query a saved database; refused when another model (run/step) described it."""
+        mine = (self.meta.get("run"), self.meta.get("step"))
+        theirs = (database.meta.get("run"), database.meta.get("step"))
+        if theirs != mine and theirs != (None, None):
+            raise ClprError(
+                f"the database was built with {theirs[0]} step {theirs[1]}; this recognizer is "
+                f"{mine[0]} step {mine[1]} (their descriptors are not comparable)"
+            )
+        self.database = database
+
+    def query(self, scan, k: int = 1) -> list[Match]:
+        """The k nearest database places to one scan (a cloud or a file), nearest first."""
+        if getattr(self, "database", None) is None:
+            raise ClprError("no database: call build_database or use_database first")
+        return self.database.matches(self.describe(scan)[0], k)
+
+
+def _are_files(scans) -> bool:
+    return isinstance(scans, (list, tuple)) and bool(scans) and isinstance(scans[0], (str, Path))
+
+
+def _as_clouds(scans) -> np.ndarray:
+    if isinstance(scans, (str, Path)):
+        scans = [scans]
+    if _are_files(scans):
+        return np.stack([load_scan(p) for p in scans])
+    clouds = np.asarray(scans, dtype=np.float32)
+    if clouds.ndim == 2:
+        clouds = clouds[None]
+    if clouds.ndim != 3 or clouds.shape[2] != 3:
+        raise ClprError(f"describe takes (N, num_points, 3) clouds, got {clouds.shape}")
+    return clouds

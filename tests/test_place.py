@@ -1,0 +1,191 @@
+"""Using a trained model: PlaceRecognizer, the place database file, scan readers (.bin, .npy,
+.pcd) and `clpr index` / `clpr locate`, end to end on the tiny benchmark."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+from conftest import TINY_2STEP
+
+from clpr.cli import main
+from clpr.data.artifacts import load_eval_set
+from clpr.data.prepare import environment_root, read_index
+from clpr.errors import ClprError
+from clpr.eval.runner import load_clouds, score_environment
+from clpr.place import PlaceDatabase, PlaceRecognizer, load_scan
+from clpr.place.pcd import read_pcd
+
+
+def _clpr(monkeypatch, capsys, argv) -> str:
+    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
+    try:
+        main()
+    except SystemExit as exc:
+        assert not exc.code, capsys.readouterr().err
+    return capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def kdf_run(tiny_prepared, tmp_path_factory):
+    run = tmp_path_factory.mktemp("place") / "kdf"
+    mp = pytest.MonkeyPatch()
+    mp.setattr("sys.argv", ["clpr", "train", "--protocol", TINY_2STEP, "--prepared",
+                            str(tiny_prepared), "--out", str(run), "method.name=kdf",
+                            "optim.epochs=1", "batch.initial=8", "memory.pairs=8"])  # fmt: skip
+    try:
+        main()
+    except SystemExit as exc:
+        assert not exc.code
+    mp.undo()
+    return run
+
+
+def _eval_set(prepared, env):
+    index = read_index(prepared)
+    root = environment_root(index, env)
+    return load_eval_set(prepared / index["environments"][env]["eval"], root), root
+
+
+def test_recognizer_reproduces_the_runs_recall_with_fusion(kdf_run, tiny_prepared):
+    recognizer = PlaceRecognizer.from_run(kdf_run, device="cpu")
+    assert recognizer.teacher is not None  # KDF fuses old and new descriptors
+    es, root = _eval_set(tiny_prepared, "campus")
+    embeddings = [recognizer.describe(load_clouds(root, run.rel_paths)) for run in es.runs]
+    assert embeddings[0].shape[1] == 2 * 256  # old (+) new
+    recall = score_environment(es, embeddings).recall_at_1
+    matrix = json.loads((kdf_run / "recall_matrix.json").read_text())
+    k = matrix["environments"].index("campus")
+    assert recall == pytest.approx(matrix["recall_at_1"][-1][k], abs=1e-3)
+
+
+def test_database_query_is_exact_nearest_neighbour_and_survives_save_load(
+    kdf_run, tiny_prepared, tmp_path
+):
+    recognizer = PlaceRecognizer.from_run(kdf_run, device="cpu")
+    es, root = _eval_set(tiny_prepared, "urban")
+    database_run, query_run = es.runs[0], es.runs[1]
+    db = recognizer.build_database(
+        load_clouds(root, database_run.rel_paths), database_run.positions, database_run.rel_paths
+    )
+    queries = load_clouds(root, query_run.rel_paths[:5])
+    q = recognizer.describe(queries)
+    brute = np.linalg.norm(q[:, None, :] - db.descriptors[None], axis=2)
+    for i, cloud in enumerate(queries):
+        matches = recognizer.query(cloud, k=3)
+        assert [m.index for m in matches] == np.argsort(brute[i])[:3].tolist()
+        assert matches[0].distance == pytest.approx(brute[i].min(), rel=1e-4, abs=1e-4)
+        assert matches[0].position == tuple(database_run.positions[matches[0].index])
+    path = db.save(tmp_path / "db.npz")
+    loaded = PlaceDatabase.load(path)
+    assert np.array_equal(loaded.descriptors, db.descriptors) and loaded.names == db.names
+    assert (
+        loaded.meta["step"] == 2 and loaded.search(q, 3)[1].tolist() == db.search(q, 3)[1].tolist()
+    )
+
+
+def test_database_file_errors(tmp_path):
+    db = PlaceDatabase(np.eye(4, dtype=np.float32), meta={"run": "r", "step": 1})
+    path = db.save(tmp_path / "db.npz")
+    raw = path.read_bytes()
+    path.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ClprError, match="not a readable place database"):
+        PlaceDatabase.load(path)
+    np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "x"})))
+    with pytest.raises(ClprError, match="not a readable place database|not a clpr place"):
+        PlaceDatabase.load(tmp_path / "other.npz")
+    with pytest.raises(ClprError, match="query descriptors have 3 dims, the database 4"):
+        db.search(np.zeros((1, 3)))
+
+
+def _write_pcd(path, points, kind="binary"):
+    header = (
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\n"
+        f"COUNT 1 1 1 1\nWIDTH {len(points)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
+        f"POINTS {len(points)}\nDATA {kind}\n"
+    )
+    data = np.column_stack([points, np.ones(len(points))]).astype("<f4")
+    if kind == "ascii":
+        body = "".join(" ".join(f"{v:.6f}" for v in row) + "\n" for row in data).encode()
+    elif kind == "binary":
+        body = data.tobytes()
+    else:  # binary_compressed with an all-literal LZF stream (valid LZF)
+        columns = data.T.copy().tobytes()
+        chunks = [columns[i : i + 32] for i in range(0, len(columns), 32)]
+        lzf = b"".join(bytes([len(c) - 1]) + c for c in chunks)
+        body = struct.pack("<II", len(lzf), len(columns)) + lzf
+    path.write_bytes(header.encode() + body)
+
+
+@pytest.mark.parametrize("kind", ["ascii", "binary", "binary_compressed"])
+def test_pcd_reader_variants(tmp_path, kind):
+    points = np.random.default_rng(0).uniform(-5, 5, (50, 3))
+    _write_pcd(tmp_path / "scan.pcd", points, kind)
+    assert np.allclose(read_pcd(tmp_path / "scan.pcd"), points.astype("<f4"), atol=1e-5)
+
+
+def test_lzf_back_references_decode():
+    from clpr.place.pcd import _lzf_decompress
+
+    # "abcabcabc": literal "abc" then a back reference of length 6 at distance 3
+    stream = bytes([2]) + b"abc" + bytes([(4 << 5) | 0, 2])
+    assert _lzf_decompress(stream, 9) == b"abcabcabc"
+
+
+def test_scan_formats_give_the_same_cloud(tmp_path):
+    from real_fixtures import raw_scan
+
+    raw = raw_scan((0, 0), seed=3)
+    raw.tofile(tmp_path / "scan.bin")  # KITTI / MulRan float32 x4
+    np.save(tmp_path / "scan.npy", raw)
+    _write_pcd(tmp_path / "scan.pcd", raw[:, :3].astype(np.float64))
+    clouds = [load_scan(tmp_path / f"scan.{ext}") for ext in ("bin", "npy", "pcd")]
+    assert clouds[0].shape == (4096, 3) and np.abs(clouds[0]).max() <= 1.0 + 1e-6
+    assert np.allclose(clouds[0], clouds[1]) and np.allclose(clouds[0], clouds[2], atol=1e-5)
+    pnv_cloud = clouds[0].astype("<f8")
+    pnv_cloud.tofile(tmp_path / "123.bin")  # PointNetVLAD: used as is
+    assert np.array_equal(load_scan(tmp_path / "123.bin"), clouds[0])
+    (tmp_path / "bad.bin").write_bytes(b"\0" * 10)
+    with pytest.raises(ClprError, match="bad.bin"):
+        load_scan(tmp_path / "bad.bin")
+    with pytest.raises(ClprError, match="unknown scan format '.ply'"):
+        load_scan(tmp_path / "x.ply")
+
+
+def test_index_and_locate_cli(kdf_run, tiny_prepared, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("COLUMNS", "250")  # rich tables: full names
+    es, root = _eval_set(tiny_prepared, "urban")
+    run0, run1 = es.runs[0], es.runs[1]
+    folder = root / run0.rel_paths[0].rsplit("/", 1)[0]
+    csv = folder.parent / "pointcloud_locations_20m.csv"  # PointNetVLAD CSV as positions
+    db = tmp_path / "map.npz"
+    out = _clpr(monkeypatch, capsys, ["index", kdf_run, folder, "--out", db, "--positions", csv,
+                                      "--device", "cpu"])  # fmt: skip
+    assert f"{len(run0)} places" in out
+    loaded = PlaceDatabase.load(db)
+    assert np.allclose(loaded.positions, run0.positions)
+    query = root / run1.rel_paths[0]
+    out = _clpr(monkeypatch, capsys, ["locate", db, query, "--k", "2", "--device", "cpu"])
+    recognizer = PlaceRecognizer.from_run(kdf_run, device="cpu")
+    recognizer.use_database(loaded)
+    best = recognizer.query(query, k=2)
+    assert query.name in out and Path_name(best[0].name) in out and f"{best[0].distance:.4f}" in out
+    monkeypatch.setattr("sys.argv", ["clpr", "index", str(kdf_run), str(folder), "--out", str(db)])
+    with pytest.raises(SystemExit):  # never overwritten without --force
+        main()
+    assert "already exists" in capsys.readouterr().err
+
+
+def Path_name(name: str) -> str:  # noqa: N802
+    return name.rsplit("/", 1)[-1]
+
+
+def test_a_database_of_another_model_is_refused(kdf_run):
+    recognizer = PlaceRecognizer.from_run(kdf_run, step=1, device="cpu")
+    other = PlaceDatabase(np.zeros((2, 256), np.float32), meta={"run": str(kdf_run), "step": 2})
+    with pytest.raises(ClprError, match="not comparable"):
+        recognizer.use_database(other)
+    with pytest.raises(ClprError, match="step must be in 1..2"):
+        PlaceRecognizer.from_run(kdf_run, step=3)
