@@ -10,6 +10,8 @@ matrix as an uninterrupted run.
 from __future__ import annotations
 
 import copy
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +27,7 @@ from clpr.data.mixing import mix
 from clpr.data.prepare import environment_root, read_index
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
+from clpr.engine import distributed as ddp
 from clpr.engine import rundir
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
@@ -120,9 +123,15 @@ class ContinualRun:
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.world = ddp.world_from_env()
         self.device = resolve_device(cfg.device)
+        if self.world.distributed and self.device.type == "cuda":  # one GPU per process
+            self.device = torch.device("cuda", self.world.local_rank)
+        ddp.setup(self.world, self.device)
         self.envs = _load_environments(protocol, prepared)
-        self.model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(self.device)
+        model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
+        self.model = ddp.convert_batch_norm(model).to(self.device)
+        self.train_model = ddp.wrap(self.model, self.world, self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
         if self.method.requires_memory and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
             raise ClprError(
@@ -265,13 +274,14 @@ class ContinualRun:
         for ids in bar:
             batch = make_batch(data, clouds, ids, self.augment, self.generator, memory_start=n_new)
             batch = batch.to(self.device)
-            out = self.model(batch.clouds)
+            out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
             place, stats = self.method.place_loss(batch, out, ctx)
             terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
             ckpt.check_terms(terms, t, epoch, self.run_dir)
             total = sum(terms.values())
             optimizer.zero_grad(set_to_none=True)
-            total.backward()
+            (total * self.world.size).backward()  # DDP averages; the global loss needs the sum
+            ddp.unscale_global_gradients(self.method.trainable_modules(), self.world)
             optimizer.step()
             self.method.after_update(ctx)
             for k, v in terms.items():
@@ -370,10 +380,21 @@ def run_protocol(
     initial = ckpt.load_initial(cfg, method) if cfg.initial_from else None
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
     rundir.refuse_existing(run_dir, force)
-    # Load and check all data before the run folder exists: bad input leaves no partial output.
-    run = ContinualRun(cfg, protocol, prepared, run_dir, progress)
-    rundir.create(run_dir, cfg.model_dump(), protocol.model_dump(), force)
-    return run.run(initial=initial)
+    world = ddp.world_from_env()
+    target = run_dir if world.main else _scratch(world)  # only rank 0 writes the run folder
+    try:
+        # Load and check all data before the run folder exists: bad input leaves no output.
+        run = ContinualRun(cfg, protocol, prepared, target, progress and world.main)
+        ddp.barrier(world)  # every rank checked run_dir before rank 0 creates it
+        rundir.create(target, cfg.model_dump(), protocol.model_dump(), force or not world.main)
+        return run.run(initial=initial)
+    finally:
+        if not world.main:
+            shutil.rmtree(target, ignore_errors=True)
+
+
+def _scratch(world: ddp.World) -> Path:
+    return Path(tempfile.mkdtemp(prefix=f"clpr-rank{world.rank}-"))
 
 
 def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):
@@ -393,4 +414,14 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
         if (cfg.initial_from and state["next_step"] == 0 and state["epoch"] == 0)
         else None
     )
-    return ContinualRun(cfg, protocol, folder, run_dir, progress).run(state, initial)
+    world = ddp.world_from_env()
+    target = run_dir if world.main else _scratch(world)
+    try:
+        if not world.main:
+            rundir.create(target, cfg.model_dump(), protocol.model_dump(), True)
+        return ContinualRun(cfg, protocol, folder, target, progress and world.main).run(
+            state, initial
+        )
+    finally:
+        if not world.main:
+            shutil.rmtree(target, ignore_errors=True)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from clpr.models.norm import DistBatchNorm1d
 from clpr.models.sparse.coords import SparseTensor
 
 
-class SparseBatchNorm(nn.BatchNorm1d):
+class SparseBatchNorm(DistBatchNorm1d):
     def forward(self, x: SparseTensor) -> SparseTensor:  # type: ignore[override]
         return x.with_feats(super().forward(x.feats))
 
