@@ -63,7 +63,9 @@ def query_rates(sizes, dim: int, batch: int = 256) -> list[tuple]:
         batch_qps = batch / (time.perf_counter() - start)
         assert (idx[:, 0] >= 0).all()
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        rows.append((size, build_s, one_qps, batch_qps, descriptors.nbytes / 2**20, (peak - before) / 1024))
+        rows.append(
+            (size, build_s, one_qps, batch_qps, descriptors.nbytes / 2**20, (peak - before) / 1024)
+        )
         del db, descriptors
     return rows
 
