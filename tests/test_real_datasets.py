@@ -356,3 +356,16 @@ def test_kitti_generalization_protocol_runs_end_to_end_on_the_fixtures(
     ]
     final = np.array(recall["recall_at_1"], dtype=float)[-1]
     assert np.isfinite(final).all() and ((final >= 0) & (final <= 100)).all()
+
+
+def test_mulran_pose_stream_never_extrapolates(mulran_root, tmp_path, monkeypatch, capsys):
+    root = _mulran_copy(mulran_root, tmp_path)
+    stream = root / "DCC/DCC03/global_pose.csv"
+    lines = stream.read_text().splitlines()
+    stream.write_text("\n".join(lines[:-2]) + "\n")  # ends half-way before the last scan
+    out = tmp_path / "out"
+    printed = _ok(monkeypatch, capsys, ["prepare", "mulran", root, "--env", "DCC", "--out", out])
+    assert "1 scans outside its time span dropped" in printed
+    _, es, _ = _sets(out, "dcc")
+    assert len(es.runs[1]) == len(MULRAN_TEST) - 1
+    assert np.allclose(es.runs[1].positions, MULRAN_TEST[:-1])

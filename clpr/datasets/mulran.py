@@ -58,40 +58,42 @@ def _run_dir(env_dir: Path, run: str) -> Path:
     return sorted(found)[0]
 
 
-def _poses(run_dir: Path, stamps_ns: np.ndarray) -> tuple[np.ndarray, str]:
-    """[x, y] of every scan: exact rows of scan_poses.csv, else global_pose.csv interpolated."""
-    exact = run_dir / "scan_poses.csv"
-    if exact.is_file():
-        times, pose = read_number_table(exact, 13, "timestamp + 3x4 pose", stamped=True)
-        row = {int(t): k for k, t in enumerate(times)}
-        missing = [t for t in stamps_ns if int(t) not in row]
-        if missing:
-            raise ClprError(
-                f"{exact}: no pose row for scan {missing[0]}.bin ({len(missing)} of "
-                f"{len(stamps_ns)} scans have none)"
-            )
-        if len(times) != len(stamps_ns):
-            raise ClprError(
-                f"{exact}: {len(times)} pose rows for {len(stamps_ns)} scans in "
-                f"{run_dir / 'Ouster'}; the pose file belongs to another scan list"
-            )
-        idx = np.array([row[int(t)] for t in stamps_ns])
-        return pose[idx][:, [3, 7]], "scan_poses.csv"
-    stream = run_dir / "global_pose.csv"
-    if not stream.is_file():
+def _scan_poses(path: Path, stamps_ns: np.ndarray) -> np.ndarray:
+    """[x, y] of every scan from one pose row per scan, matched by timestamp (InCloud assumes
+    row i = i-th sorted scan, which silently shifts every pose when a row is missing)."""
+    times, pose = read_number_table(path, 13, "timestamp + 3x4 pose", stamped=True)
+    row = {int(t): k for k, t in enumerate(times)}
+    missing = [t for t in stamps_ns if int(t) not in row]
+    if missing:
         raise ClprError(
-            f"{run_dir}: neither scan_poses.csv nor global_pose.csv; expected {EXPECTED}"
+            f"{path}: no pose row for scan {missing[0]}.bin ({len(missing)} of "
+            f"{len(stamps_ns)} scans have none)"
         )
-    times, pose = read_number_table(stream, 13, "timestamp + 3x4 pose", stamped=True)
+    if len(times) != len(stamps_ns):
+        raise ClprError(
+            f"{path}: {len(times)} pose rows for {len(stamps_ns)} scans in "
+            f"{path.parent / 'Ouster'}; the pose file belongs to another scan list"
+        )
+    return pose[[row[int(t)] for t in stamps_ns]][:, [3, 7]]
+
+
+def _stream_poses(path: Path, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """([x, y] interpolated at the scans, mask of scans inside the stream's time span: no
+    extrapolation)."""
+    times, pose = read_number_table(path, 13, "timestamp + 3x4 pose", stamped=True)
     if np.any(np.diff(times) <= 0):
-        raise ClprError(f"{stream}: timestamps are not strictly increasing")
+        raise ClprError(f"{path}: timestamps are not strictly increasing")
+    covered = (stamps_ns >= times[0]) & (stamps_ns <= times[-1])
+    if not covered.any():
+        raise ClprError(f"{path}: covers none of the scans' times")
     t = (times - times[0]).astype(np.float64)
     q = (stamps_ns - times[0]).astype(np.float64)
     xy = np.stack([np.interp(q, t, pose[:, 3]), np.interp(q, t, pose[:, 7])], axis=1)
-    return xy, "global_pose.csv (interpolated)"
+    return xy, covered
 
 
 def list_raw_run(run_dir: Path) -> tuple[list[RawScan], str]:
+    """The run's scans with positions, and a line saying where the poses came from."""
     ouster = run_dir / "Ouster"
     if not ouster.is_dir():
         raise ClprError(f"{ouster}: not found; expected {EXPECTED}")
@@ -105,20 +107,22 @@ def list_raw_run(run_dir: Path) -> tuple[list[RawScan], str]:
     except ValueError:
         bad = next(p for p in files if not p.stem.isdigit())
         raise ClprError(f"{bad}: scan name is not a nanosecond timestamp") from None
-    how = ""
-    if run_dir.joinpath("global_pose.csv").is_file() and not (run_dir / "scan_poses.csv").is_file():
-        times, _ = read_number_table(run_dir / "global_pose.csv", 13, "pose", stamped=True)
-        covered = (stamps >= times[0]) & (stamps <= times[-1])  # no extrapolation
-        if not covered.any():
-            raise ClprError(f"{run_dir / 'global_pose.csv'}: covers none of the scans' times")
+    if (run_dir / "scan_poses.csv").is_file():
+        xy, how = _scan_poses(run_dir / "scan_poses.csv", stamps), "scan_poses.csv"
+    elif (run_dir / "global_pose.csv").is_file():
+        xy, covered = _stream_poses(run_dir / "global_pose.csv", stamps)
+        how = "global_pose.csv (interpolated)"
         if not covered.all():
-            how = f"; {int((~covered).sum())} scans outside the pose stream's time span dropped"
-        files, stamps = [f for f, c in zip(files, covered) if c], stamps[covered]
-    xy, source = _poses(run_dir, stamps)
+            how += f"; {int((~covered).sum())} scans outside its time span dropped"
+        files, stamps, xy = [f for f, c in zip(files, covered) if c], stamps[covered], xy[covered]
+    else:
+        raise ClprError(
+            f"{run_dir}: neither scan_poses.csv nor global_pose.csv; expected {EXPECTED}"
+        )
     scans = [
         RawScan(f, int(t) // 1000, (float(p[0]), float(p[1]))) for f, t, p in zip(files, stamps, xy)
     ]
-    return scans, source + how
+    return scans, how
 
 
 def _layout(env: str) -> EnvironmentLayout:
