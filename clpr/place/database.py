@@ -4,8 +4,8 @@ one versioned ``.npz`` file (the faiss index serialised into it)."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import faiss
 import numpy as np
@@ -17,8 +17,9 @@ FORMAT = "clpr.place_database"
 VERSION = 1
 
 
-@dataclass(frozen=True)
-class Match:
+class Match(NamedTuple):
+    """One retrieved place; unpacks as ``index, distance, position, name``."""
+
     index: int  # row in the database
     distance: float  # Euclidean distance between descriptors
     position: tuple[float, float] | None  # the database place's position, if known
