@@ -1,0 +1,17 @@
+# The synthetic 4-step benchmark (preset small) with PointNetVLAD, on a CPU budget. PointNetVLAD
+# trains at ~4 clouds/s on the 2-core machine (docs/benchmarks.md#backbones), so the MinkLoc3D
+# schedule (40 + 3 x 12 epochs) would take ~8 h per method; this one (12 + 3 x 4) takes about
+# 20 min for the shared step 1 and 30-40 min per method for steps 2-4 (estimated from that rate and
+# 14 clouds/s inference, evaluation included): ~3.5 h for the six triplet methods. Not run yet.
+# Otherwise as configs/synth-small-minkloc3d.yaml (lr 1e-3, memory 64 pairs, batch-all).
+protocol: synth-4step
+backbone: {name: pointnetvlad}
+memory: {pairs: 64}
+optim:
+  lr: 0.001
+  epochs: 4
+  milestones: [3]
+  initial_epochs: 12
+  initial_milestones: [9]
+batch: {expansion_threshold: 0.3}
+loss: {mining: all}

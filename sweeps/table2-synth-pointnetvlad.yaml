@@ -1,0 +1,17 @@
+# Paper Table II, triplet group, PointNetVLAD column on the embedded benchmark with a CPU-sized
+# schedule (configs/synth-small-pointnetvlad.yaml): ~3.5 h on the 2-core machine (estimated).
+# `clpr sweep table2-synth-pointnetvlad --out runs/sweeps/t2-pnv`
+name: table2-synth-pointnetvlad
+protocol: synth-4step
+config: ../configs/synth-small-pointnetvlad.yaml
+methods:
+  - {name: finetune, label: Fine-tuning}
+  - {name: lwf, label: LwF}
+  - {name: ewc, label: EWC}
+  - {name: incloud, label: InCloud}
+  - {name: micl, label: MICL-T}
+  - {name: kdf, label: KDF}
+backbones:
+  - {name: pointnetvlad}
+seeds: [0]
+tables: [methods, generalization]
