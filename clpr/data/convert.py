@@ -12,18 +12,17 @@ output does not depend on the number of workers.
 from __future__ import annotations
 
 import csv
-import multiprocessing as mp
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from clpr.data import pointnetvlad as pnv
 from clpr.data.preprocess import PreprocessConfig, preprocess
 from clpr.errors import ClprError
+from clpr.io.workers import worker_results
 
 CLOUD_FOLDER = "pointcloud"
 LOCATIONS_CSV = "pointcloud_locations.csv"
@@ -59,7 +58,6 @@ _JOB: dict = {}
 
 
 def _init(cfg: PreprocessConfig, seed: int, env: str, run: str) -> None:
-    threadpool_limits(1)
     _JOB.update(cfg=cfg, seed=seed, env=env, run=run)
 
 
@@ -90,24 +88,13 @@ def convert_run(
     folder.mkdir(parents=True, exist_ok=True)
     items = list(enumerate(scans))
     bar = tqdm(total=len(items), desc=f"prepare {env}/{run}", unit="scan", disable=not progress)
-    if workers <= 1:
-        limiter = threadpool_limits(1)
-        _JOB.update(cfg=cfg, seed=seed, env=env, run=run)
-        pool, results = None, map(_convert, items)
-    else:
-        limiter = None
-        pool = mp.get_context("fork").Pool(workers, _init, (cfg, seed, env, run))
-        results = pool.imap_unordered(_convert, items, chunksize=8)
-    try:
-        for index, cloud in results:
-            pnv.write_cloud(folder / f"{scans[index].timestamp_us}.bin", cloud)
-            bar.update()
-    finally:
-        bar.close()
-        if pool is not None:
-            pool.terminate()
-        if limiter is not None:
-            limiter.restore_original_limits()
+    with worker_results(_convert, items, workers, _init, (cfg, seed, env, run), 8) as results:
+        try:
+            for index, cloud in results:
+                pnv.write_cloud(folder / f"{scans[index].timestamp_us}.bin", cloud)
+                bar.update()
+        finally:
+            bar.close()
     positions = np.array([s.position for s in scans], dtype=np.float64)
     pnv.write_locations(folder.parent / LOCATIONS_CSV, stamps, positions)
     with (folder.parent / SOURCES_CSV).open("w", newline="") as handle:

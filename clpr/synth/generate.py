@@ -10,12 +10,10 @@ the number of worker processes.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 import clpr
@@ -24,6 +22,7 @@ from clpr.data.layout import LAYOUT_FILE, EnvironmentLayout
 from clpr.data.preprocess import preprocess
 from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir, write_json
+from clpr.io.workers import worker_results
 from clpr.synth.environments import ENVIRONMENTS, EnvironmentSpec, get_environment
 from clpr.synth.plan import TEST, TRAIN, ScanJob, plan_environment
 from clpr.synth.presets import Preset, get_preset
@@ -108,9 +107,8 @@ _WORKER: dict = {}
 
 
 def _init_worker(contexts: dict, seed: int) -> None:
-    # The caster's matrices are small: BLAS threads only contend with the other workers
-    # (measured: 26 -> 56 scans/s with 2 workers on 2 cores).
-    threadpool_limits(1)
+    # One BLAS thread per process (clpr.io.workers): the caster's matrices are small, more
+    # threads only contend with the other workers (measured: 26 -> 56 scans/s on 2 cores).
     _WORKER.update(contexts=contexts, seed=seed)
 
 
@@ -209,34 +207,22 @@ def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> d
         dynamic_ncols=True,
         mininterval=0.5,
     )
-    limiter = None
-    if workers == 1:
-        limiter = threadpool_limits(1)
-        _WORKER.update(contexts=contexts, seed=seed)
-        results = map(_work, jobs)
-        pool = None
-    else:
-        pool = mp.get_context("fork").Pool(workers, _init_worker, (contexts, seed))
-        results = pool.imap_unordered(_work, jobs, chunksize=4)
-    try:
-        for job, cloud in results:
-            folder, _ = FOLDERS[job.split]
-            path = tmp / job.env / job.run / folder / f"{job.timestamp_us}.bin"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            pnv.write_cloud(path, cloud)
-            xy, _ = contexts[job.env].base.route.pose(
-                np.array([job.s]), contexts[job.env].runs[job.run_index].lane(np.array([job.s]))
-            )
-            rows.setdefault((job.env, job.run, job.split), []).append(
-                (job.index, job.timestamp_us, xy[0])
-            )
-            bar.update()
-    finally:
-        bar.close()
-        if pool is not None:
-            pool.terminate()
-        if limiter is not None:
-            limiter.restore_original_limits()
+    with worker_results(_work, jobs, workers, _init_worker, (contexts, seed), 4) as results:
+        try:
+            for job, cloud in results:
+                folder, _ = FOLDERS[job.split]
+                path = tmp / job.env / job.run / folder / f"{job.timestamp_us}.bin"
+                path.parent.mkdir(parents=True, exist_ok=True)
+                pnv.write_cloud(path, cloud)
+                ctx = contexts[job.env]
+                at = np.array([job.s])
+                xy, _ = ctx.base.route.pose(at, ctx.runs[job.run_index].lane(at))
+                rows.setdefault((job.env, job.run, job.split), []).append(
+                    (job.index, job.timestamp_us, xy[0])
+                )
+                bar.update()
+        finally:
+            bar.close()
     return rows
 
 
