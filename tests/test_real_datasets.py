@@ -39,6 +39,16 @@ def _clpr(monkeypatch, capsys, argv) -> tuple[int, str, str]:
     return code, out, err.strip()
 
 
+def _run_once(argv) -> None:
+    """A clpr command for a module-scoped fixture (no function-scoped monkeypatch there)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("sys.argv", ["clpr", *map(str, argv)])
+        try:
+            main()
+        except SystemExit as exc:
+            assert not exc.code
+
+
 def _ok(monkeypatch, capsys, argv) -> str:
     code, out, err = _clpr(monkeypatch, capsys, argv)
     assert code == 0, err
@@ -72,14 +82,7 @@ def mulran_root(tmp_path_factory):
 @pytest.fixture(scope="module")
 def mulran_prepared(mulran_root, tmp_path_factory):
     out = tmp_path_factory.mktemp("mulran-out") / "prepared"
-    mp = pytest.MonkeyPatch()
-    mp.setattr("sys.argv", ["clpr", "prepare", "mulran", str(mulran_root), "--env", "DCC",
-                            "Riverside", "--out", str(out), "--workers", "2"])  # fmt: skip
-    try:
-        main()
-    except SystemExit as exc:
-        assert not exc.code
-    mp.undo()
+    _run_once(["prepare", "mulran", mulran_root, "--env", "DCC", "Riverside", "--out", out])
     return out
 
 
@@ -288,18 +291,12 @@ def real_prepared(mulran_prepared, tmp_path_factory):
     base = tmp_path_factory.mktemp("real")
     out = base / "real-prepared"
     shutil.copytree(mulran_prepared, out)
-    mp = pytest.MonkeyPatch()
     for argv in (
         ["oxford", write_oxford(base / "bd")],
         ["inhouse", write_inhouse(base / "bd")],
         ["kitti", _kitti_sequences(base / "kitti"), "--seq", "00", "02", "07", "08"],
     ):
-        mp.setattr("sys.argv", ["clpr", "prepare", *map(str, argv), "--out", str(out), "--add"])
-        try:
-            main()
-        except SystemExit as exc:
-            assert not exc.code
-    mp.undo()
+        _run_once(["prepare", *argv, "--out", out, "--add"])
     return out
 
 
