@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from clpr.data import pointnetvlad as pnv
-from clpr.data.preprocess import PreprocessConfig, preprocess
+from clpr.data.preprocess import RAW_SCAN_PREPROCESS, PreprocessConfig, preprocess
 from clpr.errors import ClprError
 from clpr.io.workers import worker_results
 
@@ -73,7 +73,7 @@ def convert_run(
     out: Path,
     env: str,
     run: str,
-    cfg: PreprocessConfig,
+    cfg: PreprocessConfig = RAW_SCAN_PREPROCESS,
     seed: int = 0,
     workers: int = 2,
     progress: bool = True,

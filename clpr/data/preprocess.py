@@ -36,6 +36,11 @@ class PreprocessConfig:
     ransac_iterations: int = 64
 
 
+# Raw spinning-LiDAR scans (MulRan Ouster, KITTI Velodyne, the synthetic campus/riverside/unseen
+# sensors, user scans given to `clpr index`): InCloud's MulRan recipe.
+RAW_SCAN_PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
+
+
 def range_filter(points: np.ndarray, lo: float, hi: float) -> np.ndarray:
     r = np.linalg.norm(points[:, :3], axis=1)
     return points[(r > lo) & (r < hi)]

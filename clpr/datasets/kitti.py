@@ -30,12 +30,11 @@ from clpr.data.convert import (
 )
 from clpr.data.layout import KITTI_THRESHOLDS, EnvironmentLayout
 from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
-from clpr.data.preprocess import PreprocessConfig
+from clpr.data.preprocess import RAW_SCAN_PREPROCESS
 from clpr.errors import ClprError
 from clpr.registry import register
 
 DEFAULT_SEQUENCES = ("00", "02", "07", "08")  # the paper's Table III
-PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
 EXPECTED = (
     "ROOT/sequences/<seq>/velodyne/*.bin, ROOT/sequences/<seq>/times.txt, ROOT/poses/<seq>.txt"
 )
@@ -124,7 +123,14 @@ class KittiDataset:
             if req.progress:
                 print(f"{env}: {len(scans)} scans, positions from {how}")
             convert_run(
-                scans, scans_dir, env, f"seq_{seq}", PREPROCESS, 0, req.workers, req.progress
+                scans,
+                scans_dir,
+                env,
+                f"seq_{seq}",
+                RAW_SCAN_PREPROCESS,
+                0,
+                req.workers,
+                req.progress,
             )
             prepared = prepare_environment(scans_dir, _layout(env, seq))
             out[env] = PreparedEnvironment(None, prepared.evaluation, scans_dir, root)

@@ -32,7 +32,7 @@ from clpr.data.convert import (
 )
 from clpr.data.layout import MULRAN_THRESHOLDS, EnvironmentLayout
 from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
-from clpr.data.preprocess import PreprocessConfig
+from clpr.data.preprocess import RAW_SCAN_PREPROCESS
 from clpr.errors import ClprError
 from clpr.registry import register
 
@@ -40,7 +40,6 @@ ENVIRONMENTS = {"dcc": "DCC", "riverside": "Riverside"}
 TRAIN_RUN, TEST_RUNS = "01", ("02", "03")
 # InCloud's pre-process.py drops this scan (a corrupted DCC capture).
 KNOWN_BAD_SCANS = {"1567496784952532897"}
-PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
 EXPECTED = "ROOT/<DCC|Riverside>/<run 01..03>/Ouster/*.bin with scan_poses.csv or global_pose.csv"
 
 
@@ -154,7 +153,14 @@ class MulRanDataset:
                 if req.progress:
                     print(f"{env} run {run}: {len(scans)} scans, poses from {how}")
                 convert_run(
-                    scans, scans_dir, env, f"run_{run}", PREPROCESS, 0, req.workers, req.progress
+                    scans,
+                    scans_dir,
+                    env,
+                    f"run_{run}",
+                    RAW_SCAN_PREPROCESS,
+                    0,
+                    req.workers,
+                    req.progress,
                 )
             prepared = prepare_environment(scans_dir, _layout(env))
             out[env] = PreparedEnvironment(prepared.train, prepared.evaluation, scans_dir, root)

@@ -16,11 +16,10 @@ import numpy as np
 
 from clpr.data import pointnetvlad as pnv
 from clpr.data.convert import read_float32_xyzi
-from clpr.data.preprocess import PreprocessConfig, preprocess
+from clpr.data.preprocess import RAW_SCAN_PREPROCESS, PreprocessConfig, preprocess
 from clpr.errors import ClprError
 from clpr.place.pcd import read_pcd
 
-RAW_PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
 SUFFIXES = (".bin", ".npy", ".pcd")
 
 
@@ -57,7 +56,7 @@ def raw_points(path: Path) -> np.ndarray:
     raise ClprError(f"{path}: unknown scan format '{suffix}'; use {', '.join(SUFFIXES)}")
 
 
-def load_scan(path: str | Path, cfg: PreprocessConfig = RAW_PREPROCESS) -> np.ndarray:
+def load_scan(path: str | Path, cfg: PreprocessConfig = RAW_SCAN_PREPROCESS) -> np.ndarray:
     """A scan file -> float32 (4096, 3) model input (preprocessed when it is a raw scan).
     The preprocessing's random draws are seeded by the file stem: the same scan always gives
     the same cloud."""

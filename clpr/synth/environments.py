@@ -16,7 +16,7 @@ from clpr.data.layout import (
     EvalStyle,
     Thresholds,
 )
-from clpr.data.preprocess import PreprocessConfig
+from clpr.data.preprocess import RAW_SCAN_PREPROCESS, PreprocessConfig
 from clpr.errors import ClprError
 from clpr.synth.sensors import Pushbroom, Sensor, Spinning
 from clpr.synth.variation import RunVariation
@@ -56,7 +56,7 @@ LMS_151 = Pushbroom(
 
 # PointNetVLAD-style submaps are normalised by mean distance; MulRan/KITTI-style by max |coord|.
 PNV_PREPROCESS = PreprocessConfig(max_range_m=50.0, crop_radius_m=30.0, normalise="mean_distance")
-MULRAN_PREPROCESS = PreprocessConfig(max_range_m=80.0, crop_radius_m=25.0, normalise="max_abs")
+MULRAN_PREPROCESS = RAW_SCAN_PREPROCESS  # the same function and settings as real raw scans
 
 
 @dataclass(frozen=True)
