@@ -101,7 +101,13 @@ def prepare(
     clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add
     """
     from clpr import registry
-    from clpr.data.prepare import PrepareRequest, is_fresh, read_index, write_prepared
+    from clpr.data.prepare import (
+        PrepareRequest,
+        is_fresh,
+        read_index,
+        refuse_clashes,
+        write_prepared,
+    )
     from clpr.io.atomic import refuse_existing
 
     env, seq = list(env or []), list(seq or [])
@@ -116,13 +122,8 @@ def prepare(
     if reuse and out.exists() and is_fresh(out, root, names):
         console.print(f"{out}: artifacts are up to date with {root}; reusing them")
         return
-    if add and out.exists():
-        have = read_index(out)["environments"]
-        clash = [n for n in names if n in have]
-        if clash and not force:
-            raise ClprError(
-                f"{out}: already has environment '{clash[0]}'; pass --force to replace it"
-            )
+    if add and out.exists():  # refused before any work, not after converting every scan
+        refuse_clashes(read_index(out), names, out, force)
     else:
         refuse_existing(out, force or reuse)
     index = write_prepared(

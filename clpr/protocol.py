@@ -7,7 +7,6 @@ other YAML file of the same shape can be passed by path.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Literal, Optional
 
@@ -115,24 +114,28 @@ def load_protocol(name_or_path: str | Path) -> Protocol:
         raise ClprError(f"{path}: {where}: {err['msg']}") from None
 
 
-def _missing(protocol: Protocol, env: str, what: str, prepared: Path) -> ClprError:
+def _how(protocol: Protocol, env: str) -> str:
     hint = protocol.environments[env].prepare
-    how = f"; make it with: {hint}" if hint else ""
-    return ClprError(f"{prepared}: protocol '{protocol.name}' needs {what}{how}")
+    return f"; make it with: {hint}" if hint else ""
+
+
+def _missing(protocol: Protocol, env: str, what: str, prepared: Path) -> ClprError:
+    return ClprError(f"{prepared}: protocol '{protocol.name}' needs {what}{_how(protocol, env)}")
 
 
 def check_prepared(protocol: Protocol, prepared: Path) -> None:
     """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds,
     and every environment's scan folder is where the index says; a missing piece is named with
     the command that makes it (the protocol's ``prepare`` hint)."""
-    index_path = Path(prepared) / "prepared.json"
+    from clpr.data.prepare import INDEX_FILE, environment_root, read_index
+
+    index_path = Path(prepared) / INDEX_FILE
     if not index_path.is_file():
-        hint = protocol.environments[protocol.steps[0].train[0]].prepare
         raise ClprError(
             f"{index_path}: not found; expected the output folder of `clpr prepare` "
-            f"(protocol '{protocol.name}')" + (f"; make it with: {hint}" if hint else "")
+            f"(protocol '{protocol.name}')" + _how(protocol, protocol.steps[0].train[0])
         )
-    index = json.loads(index_path.read_text())
+    index = read_index(prepared)
     available = index["environments"]
     trained = set(protocol.trained_environments())
     for env in protocol.evaluated_environments():
@@ -161,7 +164,7 @@ def check_prepared(protocol: Protocol, prepared: Path) -> None:
         s for e in protocol.evaluated_environments() for s in protocol.environments[e].sets(e)
     }
     for name in sorted(needed | trained):
-        root = Path(available[name].get("root") or index["root"])
+        root = environment_root(index, name)
         if not root.is_dir():
             raise ClprError(
                 f"{root}: scan folder of '{name}' not found (moved since `clpr prepare`?); "

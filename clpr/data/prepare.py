@@ -146,6 +146,21 @@ def _entry(tmp: Path, env: str, prepared: PreparedEnvironment, root: Path, datas
     return entry
 
 
+def refuse_clashes(index: dict, envs, out: Path, force: bool) -> None:
+    """``--add`` never replaces an environment a folder already has unless asked (``force``)."""
+    clash = [env for env in envs if env in index["environments"]]
+    if clash and not force:
+        raise ClprError(f"{out}: already has environment '{clash[0]}'; pass --force to replace it")
+
+
+def _entries(tmp: Path, out: Path, dataset: str, results: dict) -> dict:
+    """Save every environment's sets into ``tmp``; their index entries, roots as final."""
+    return {
+        env: _entry(tmp, env, p, _final_root(p.root, tmp, out), dataset)
+        for env, p in results.items()
+    }
+
+
 def _final_root(root: Path, tmp: Path, out: Path) -> Path:
     """A root inside the staging area maps to the same place inside the final folder."""
     root, tmp = Path(root).resolve(), Path(tmp).resolve()
@@ -177,12 +192,7 @@ def write_prepared(
     if add and (out / INDEX_FILE).is_file():
         return _add_to(out, dataset, build, force)
     with staging_dir(out, force=force) as tmp:
-        results = build(tmp / SCANS_DIR)
-        entries = {
-            env: _entry(tmp, env, p, _final_root(p.root, tmp, out), dataset)
-            for env, p in results.items()
-        }
-        index = _index(dataset, entries)
+        index = _index(dataset, _entries(tmp, out, dataset, build(tmp / SCANS_DIR)))
         write_json(tmp / INDEX_FILE, index)
     return index
 
@@ -192,15 +202,8 @@ def _add_to(out: Path, dataset: str, build, force: bool) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix=".add-", suffix=".partial", dir=out))
     try:
         results = build(tmp / SCANS_DIR)
-        clash = [env for env in results if env in index["environments"]]
-        if clash and not force:
-            raise ClprError(
-                f"{out}: already has environment '{clash[0]}'; pass --force to replace it"
-            )
-        entries = {
-            env: _entry(tmp, env, p, _final_root(p.root, tmp, out), dataset)
-            for env, p in results.items()
-        }
+        refuse_clashes(index, results, out, force)
+        entries = _entries(tmp, out, dataset, results)
         for env in results:
             _move_into(tmp, out, env)
         merged = {**index["environments"], **entries}
@@ -235,9 +238,9 @@ def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
         if envs is not None and not set(envs) <= set(entries):
             return False
         for env, entry in entries.items():
-            if entry.get("source", str(environment_root(index, env))) != source:
-                return False
             env_root = environment_root(index, env)
+            if entry.get("source", str(env_root)) != source:
+                return False
             if "train" in entry:
                 load_training_set(Path(out) / entry["train"], env_root)
             if "eval" in entry:
