@@ -9,6 +9,7 @@ matrix as an uninterrupted run.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import shutil
 import tempfile
@@ -381,20 +382,26 @@ def run_protocol(
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
     rundir.refuse_existing(run_dir, force)
     world = ddp.world_from_env()
-    target = run_dir if world.main else _scratch(world)  # only rank 0 writes the run folder
-    try:
+    with _written_folder(run_dir, world) as target:
         # Load and check all data before the run folder exists: bad input leaves no output.
         run = ContinualRun(cfg, protocol, prepared, target, progress and world.main)
         ddp.barrier(world)  # every rank checked run_dir before rank 0 creates it
         rundir.create(target, cfg.model_dump(), protocol.model_dump(), force or not world.main)
         return run.run(initial=initial)
+
+
+@contextlib.contextmanager
+def _written_folder(run_dir: Path, world: ddp.World):
+    """The folder this process writes: the run folder on rank 0, a scratch folder (removed
+    afterwards) on the other ranks of a data-parallel run."""
+    if world.main:
+        yield run_dir
+        return
+    scratch = Path(tempfile.mkdtemp(prefix=f"clpr-rank{world.rank}-"))
+    try:
+        yield scratch
     finally:
-        if not world.main:
-            shutil.rmtree(target, ignore_errors=True)
-
-
-def _scratch(world: ddp.World) -> Path:
-    return Path(tempfile.mkdtemp(prefix=f"clpr-rank{world.rank}-"))
+        shutil.rmtree(scratch, ignore_errors=True)
 
 
 def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):
@@ -415,13 +422,9 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
         else None
     )
     world = ddp.world_from_env()
-    target = run_dir if world.main else _scratch(world)
-    try:
+    with _written_folder(run_dir, world) as target:
         if not world.main:
             rundir.create(target, cfg.model_dump(), protocol.model_dump(), True)
         return ContinualRun(cfg, protocol, folder, target, progress and world.main).run(
             state, initial
         )
-    finally:
-        if not world.main:
-            shutil.rmtree(target, ignore_errors=True)

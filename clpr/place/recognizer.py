@@ -92,7 +92,7 @@ class PlaceRecognizer:
 
     def query(self, scan, k: int = 1) -> list[Match]:
         """The k nearest database places to one scan (a cloud or a file), nearest first."""
-        if getattr(self, "database", None) is None:
+        if self.database is None:
             raise ClprError("no database: call build_database or use_database first")
         return self.database.matches(self.describe(scan)[0], k)
 
