@@ -13,5 +13,5 @@ optim:
   milestones: [3]
   initial_epochs: 12
   initial_milestones: [9]
-batch: {expansion_threshold: 0.3}
+batch: {expansion_threshold: 0.3, max: 113}
 loss: {mining: all}

@@ -108,7 +108,78 @@ def test_killed_run_resumes_to_the_same_matrix(
     np.testing.assert_array_equal(_matrix(run), references[method])
     epochs = [line.split(",")[:2] for line in (run / "scalars.csv").read_text().splitlines()[1:]]
     assert epochs == [["1", "1"], ["1", "2"], ["2", "1"], ["2", "2"]]  # no epoch twice
+    assert _board_steps(run / "tensorboard" / "train", "lr") == [0, 1, 2, 3]  # nor in TensorBoard
     assert not ckpt.last_path(run).exists()  # finished: nothing left to resume
+
+
+def _board_steps(folder, suffix):
+    """The steps TensorBoard shows for the tags ending in ``suffix`` (events it purged left out)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    board = EventAccumulator(str(folder))
+    board.Reload()
+    tags = [t for t in board.Tags()["scalars"] if t.endswith(suffix)]
+    return sorted(e.step for t in tags for e in board.Scalars(t))
+
+
+def _session_starts(folder):
+    """The purge steps that the event files of ``folder`` announce (SessionLog START events)."""
+    from tensorboard.backend.event_processing.event_file_loader import EventFileLoader
+    from tensorboard.compat.proto.event_pb2 import SessionLog
+
+    return [
+        event.step
+        for path in sorted(folder.iterdir())
+        for event in EventFileLoader(str(path)).Load()
+        if event.HasField("session_log") and event.session_log.status == SessionLog.START
+    ]
+
+
+def test_a_resumed_scalar_log_replaces_the_events_written_after_its_checkpoint(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from clpr.engine.rundir import ScalarLog
+
+    def epoch_row(step, epoch):
+        return {"step": step, "epoch": epoch, "batch_size": 8, "lr": 1e-3, "non_zero_share": 0.5}
+
+    log = ScalarLog(tmp_path)
+    for g, (step, epoch) in enumerate([(1, 1), (1, 2), (2, 1), (2, 2)]):
+        log.write(epoch_row(step, epoch), {"place": 10.0 + g}, g)
+    log.recall(1, {"a": 50.0})
+    log.recall(2, {"a": 40.0})  # written, but the run is killed before step 2's checkpoint
+    log.close()
+    # resumed from the checkpoint after step 1, epoch 2 (global epoch 2, one step recorded)
+    log = ScalarLog(
+        tmp_path, keep=ckpt.logged_rows({"next_step": 1, "epoch": 0}), resumed_at=(2, 1)
+    )
+    for g, (step, epoch) in [(2, (2, 1)), (3, (2, 2))]:
+        log.write(epoch_row(step, epoch), {"place": 20.0 + g}, g)
+    log.recall(2, {"a": 45.0})
+    log.close()
+
+    # the resumed session tells TensorBoard where it continues (its purge step) ...
+    assert _session_starts(tmp_path / "tensorboard" / "train") == [2]
+    assert _session_starts(tmp_path / "tensorboard" / "recall") == [2]
+    # ... and what TensorBoard shows is each epoch once, the retrained values
+    train = EventAccumulator(str(tmp_path / "tensorboard" / "train"))
+    train.Reload()
+    losses = {
+        e.step: e.value
+        for t in ("step_1/loss_place", "step_2/loss_place")
+        for e in train.Scalars(t)
+    }
+    assert _board_steps(tmp_path / "tensorboard" / "train", "loss_place") == [0, 1, 2, 3]
+    assert losses == {0: 10.0, 1: 11.0, 2: 22.0, 3: 23.0}
+    recall = EventAccumulator(str(tmp_path / "tensorboard" / "recall"))
+    recall.Reload()
+    assert [(e.step, e.value) for e in recall.Scalars("recall_at_1/a")] == [(1, 50.0), (2, 45.0)]
+    assert [r.split(",")[:2] for r in (tmp_path / "scalars.csv").read_text().splitlines()[1:]] == [
+        ["1", "1"],
+        ["1", "2"],
+        ["2", "1"],
+        ["2", "2"],
+    ]
 
 
 def test_a_corrupted_or_truncated_checkpoint_is_refused(tmp_path):
@@ -173,3 +244,38 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
         resume_protocol(run)
     config = yaml.safe_load((run / "config.yaml").read_text())
     assert config["prepared"] == str(tiny_prepared)  # recorded, so resume finds the data
+
+
+def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
+    tiny_prepared, tmp_path, monkeypatch
+):
+    """A run whose batch outgrew the memory is resumed with a smaller ``batch.max``."""
+    import yaml
+
+    from clpr.config import load_config
+    from clpr.engine.train import resume_protocol, run_protocol
+    from clpr.methods.finetune import FineTune
+    from clpr.protocol import load_protocol
+
+    class OutOfMemory(Exception):
+        pass
+
+    def killed_in_step_2_epoch_2(self, batch, out, ctx):
+        if (ctx.step, ctx.epoch) == (1, 1):
+            raise OutOfMemory
+        return {}
+
+    overrides = ["batch.initial=8", "batch.expansion_threshold=1.0"]  # grows after every epoch
+    cfg = load_config(None, ARGS[2:] + overrides + ["method.name=finetune"])
+    run = tmp_path / "run"
+    with monkeypatch.context() as patch:
+        patch.setattr(FineTune, "loss_terms", killed_in_step_2_epoch_2)
+        with pytest.raises(OutOfMemory):
+            run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
+    assert ckpt.load_last(run)["batch_size"] == 11  # 8 x 1.4 after step 2's first epoch
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    config["batch"]["max"] = 9
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    resume_protocol(run, progress=False)
+    sizes = [r.split(",")[2] for r in (run / "scalars.csv").read_text().splitlines()[1:]]
+    assert sizes == ["8", "11", "8", "9"]  # step 2, epoch 2 at the new cap

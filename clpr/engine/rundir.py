@@ -131,11 +131,14 @@ def summary_metrics(matrix: np.ndarray, envs: list[str], trained: list[str]) -> 
 
 class ScalarLog:
     """Per-epoch scalars: a CSV (append-only, one flushed row per epoch) and TensorBoard events
-    under ``<run>/tensorboard`` (``tensorboard --logdir <run>``)."""
+    under ``<run>/tensorboard`` (``tensorboard --logdir <run>``): losses per global epoch in
+    ``train``, Recall@1 per protocol step in ``recall``."""
 
-    def __init__(self, run_dir: Path, keep=None) -> None:
+    def __init__(self, run_dir: Path, keep=None, resumed_at: tuple[int, int] | None = None) -> None:
         """``keep(step, epoch) -> bool``: continue an existing log, keeping only the rows of
-        epochs that the resumed checkpoint includes (later ones are trained again)."""
+        epochs that the resumed checkpoint includes (later ones are trained again).
+        ``resumed_at = (global epoch, steps recorded)`` of that checkpoint: TensorBoard drops the
+        events written after it (its purge step), so a resumed run shows each epoch once."""
         from torch.utils.tensorboard import SummaryWriter
 
         self.path, self.header = run_dir / "scalars.csv", None
@@ -148,7 +151,10 @@ class ScalarLog:
                 buf = io.StringIO()
                 csv.writer(buf).writerows([self.header, *kept])
                 write_text(self.path, buf.getvalue())
-        self.writer = SummaryWriter(log_dir=str(run_dir / "tensorboard"))
+        epoch, steps = (None, None) if resumed_at is None else (resumed_at[0], resumed_at[1] + 1)
+        board = run_dir / "tensorboard"
+        self.writer = SummaryWriter(log_dir=str(board / "train"), purge_step=epoch)
+        self.recall_writer = SummaryWriter(log_dir=str(board / "recall"), purge_step=steps)
 
     def write(self, row: dict, terms: dict[str, float], global_step: int) -> None:
         row = {**row, "terms": json.dumps(terms)}
@@ -167,8 +173,9 @@ class ScalarLog:
 
     def recall(self, step: int, recalls: dict[str, float]) -> None:
         for env, value in recalls.items():
-            self.writer.add_scalar(f"recall_at_1/{env}", value, step)
-        self.writer.flush()
+            self.recall_writer.add_scalar(f"recall_at_1/{env}", value, step)
+        self.recall_writer.flush()
 
     def close(self) -> None:
         self.writer.close()
+        self.recall_writer.close()

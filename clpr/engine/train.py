@@ -156,7 +156,11 @@ class ContinualRun:
         first_step, mid_step = 0, None
         if resume is not None:
             first_step, mid_step = self._restore(resume)
-        self.log = rundir.ScalarLog(self.run_dir, keep=ckpt.logged_rows(resume))
+        self.log = rundir.ScalarLog(
+            self.run_dir,
+            keep=ckpt.logged_rows(resume),
+            resumed_at=None if resume is None else (self.global_epoch, first_step),
+        )
         if resume is None:  # so that a run killed in its first epoch can be resumed too
             ckpt.save_last(self.run_dir, self._state(0, 0, None, None, None))
         try:
@@ -214,7 +218,8 @@ class ContinualRun:
         if mid_step is not None:  # continue after the last checkpointed epoch
             optimizer.load_state_dict(mid_step["optimizer"])
             scheduler.load_state_dict(mid_step["scheduler"])
-            sampler.batch_size = mid_step["batch_size"]
+            # never above the cap (a run may be resumed with a lowered batch.max)
+            sampler.batch_size = min(mid_step["batch_size"], cfg.batch.max)
             self.method.load_state_dict(mid_step["method"])
             ckpt.set_rng_state(mid_step["rng"], self.rng, self.generator)
             first_epoch = mid_step["epoch"]
