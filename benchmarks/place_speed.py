@@ -1,7 +1,13 @@
-"""Place recognition speed: scans/s to describe, and exact faiss queries/s against databases of
-10k, 100k and 1M descriptors (random synthetic descriptors for the large ones), with memory.
+"""Place recognition speed: scans/s to describe, and faiss queries/s against databases of 10k,
+100k and 1M descriptors (synthetic descriptors for the large ones), with memory; exact search
+and, with ``--search exact hnsw``, the approximate HNSW index with its Recall@1 against exact.
 
 Usage: python benchmarks/place_speed.py [--dim 256] [--threads 2] [--run RUN_DIR]
+       [--sizes 10000 100000] [--search exact hnsw]
+
+Synthetic descriptors: unit vectors lifted from a 16-d (``--latent``) Gaussian latent (real place descriptors lie
+near a low-dimensional manifold; i.i.d. 256-d noise would be a worst case no map looks like).
+Queries are fresh samples of the same distribution, not database rows.
 
 ``--run``: describe real `small` test scans with that run's model (its fusion included); without
 it a fresh MinkLoc3D is timed (the same cost: weights do not change the speed).
@@ -40,18 +46,24 @@ def describe_rate(run: Path | None, batch: int = 32, n: int = 128) -> tuple[floa
     return n / (time.perf_counter() - start), out.shape[1]
 
 
-def query_rates(sizes, dim: int, batch: int = 256) -> list[tuple]:
+def synthetic_descriptors(rng, n: int, lift: np.ndarray) -> np.ndarray:
+    x = rng.standard_normal((n, lift.shape[0]), dtype=np.float32) @ lift
+    return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+
+def query_rates(sizes, dim: int, search: str, latent: int, batch: int = 256) -> list[tuple]:
     from clpr.place import PlaceDatabase
 
     rng = np.random.default_rng(0)
+    lift = rng.standard_normal((latent, dim), dtype=np.float32)
     rows = []
     for size in sizes:
-        descriptors = rng.standard_normal((size, dim), dtype=np.float32)
+        descriptors = synthetic_descriptors(rng, size, lift)
+        queries = synthetic_descriptors(rng, batch, lift)
         before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         start = time.perf_counter()
-        db = PlaceDatabase(descriptors)
+        db = PlaceDatabase(descriptors, search=search)
         build_s = time.perf_counter() - start
-        queries = descriptors[rng.integers(0, size, batch)] + 0.01
         db.search(queries[:1], 1)
         start, single = time.perf_counter(), 0
         while time.perf_counter() - start < 2.0:  # one query at a time (a robot's loop)
@@ -61,11 +73,11 @@ def query_rates(sizes, dim: int, batch: int = 256) -> list[tuple]:
         start = time.perf_counter()
         dist, idx = db.search(queries, 5)
         batch_qps = batch / (time.perf_counter() - start)
-        assert (idx[:, 0] >= 0).all()
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        rows.append(
-            (size, build_s, one_qps, batch_qps, descriptors.nbytes / 2**20, (peak - before) / 1024)
-        )
+        truth = idx if search == "exact" else PlaceDatabase(descriptors).search(queries, 1)[1]
+        recall = float((idx[:, 0] == truth[:, 0]).mean())
+        mb, rss = descriptors.nbytes / 2**20, (peak - before) / 1024
+        rows.append((search, size, build_s, one_qps, batch_qps, recall, mb, rss))
         del db, descriptors
     return rows
 
@@ -76,18 +88,26 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--run", type=Path, default=None)
     parser.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000, 1_000_000])
+    parser.add_argument("--search", nargs="*", default=["exact"], choices=["exact", "hnsw"])
+    parser.add_argument("--latent", type=int, default=16, help="intrinsic dimension")
+    parser.add_argument("--no-describe", action="store_true", help="only the database part")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     import faiss
 
     faiss.omp_set_num_threads(args.threads)
-    rate, dim = describe_rate(args.run)
-    print(f"describe: {rate:.1f} scans/s ({dim}-d descriptors, batch 32, {args.threads} threads)")
-    print("| database | build s | queries/s (one at a time, k=5) | queries/s (batch 256) "
-          "| descriptors MB | peak RSS growth MB |")  # fmt: skip
-    print("|---|---|---|---|---|---|")
-    for size, build_s, one, many, mb, rss in query_rates(args.sizes, args.dim):
-        print(f"| {size:,} | {build_s:.2f} | {one:,.0f} | {many:,.0f} | {mb:.0f} | {rss:.0f} |")
+    if not args.no_describe:
+        rate, dim = describe_rate(args.run)
+        print(f"describe: {rate:.1f} scans/s ({dim}-d, batch 32, {args.threads} threads)")
+    print("| search | database | build s | queries/s (one at a time, k=5) | queries/s (batch 256) "
+          "| R@1 vs exact | descriptors MB | peak RSS growth MB |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
+    for search in args.search:
+        for kind, size, build_s, one, many, recall, mb, rss in query_rates(
+            args.sizes, args.dim, search, args.latent
+        ):
+            print(f"| {kind} | {size:,} | {build_s:.2f} | {one:,.0f} | {many:,.0f} "
+                  f"| {recall:.3f} | {mb:.0f} | {rss:.0f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -350,6 +350,7 @@ def index(
     step: Optional[int] = typer.Option(None, help="use the model after this step [last]"),
     batch: int = typer.Option(32, min=1, help="clouds per forward pass"),
     device: str = typer.Option("auto", help="auto | cpu | cuda | cuda:N"),
+    search: str = typer.Option("exact", help="exact | hnsw (approximate, for large maps)"),
     force: bool = typer.Option(False, help="replace an existing database file"),
 ) -> None:
     """Build a database of places.  Example: clpr index runs/kdf data/map/*.bin --out map.npz"""
@@ -358,8 +359,11 @@ def index(
 
     from clpr.io.atomic import refuse_existing
     from clpr.place import PlaceDatabase, PlaceRecognizer
+    from clpr.place.database import SEARCHES
     from clpr.place.files import expand_scans, read_positions
 
+    if search not in SEARCHES:
+        raise ClprError(f"--search: unknown '{search}' (choose from {', '.join(SEARCHES)})")
     refuse_existing(out, force)
     files = expand_scans(scans)
     where = read_positions(positions, files) if positions else None
@@ -370,7 +374,8 @@ def index(
             chunk = files[start : start + batch]
             parts.append(recognizer.describe(chunk, batch))
             bar.update(len(chunk))
-    db = PlaceDatabase(np.concatenate(parts), where, [str(f) for f in files], recognizer.meta)
+    names = [str(f) for f in files]
+    db = PlaceDatabase(np.concatenate(parts), where, names, recognizer.meta, search)
     db.save(out)
     console.print(f"{out}: {len(db)} places, {db.dim}-d descriptors ({recognizer.meta['method']}, "
                   f"{recognizer.meta['backbone']}, step {recognizer.meta['step']})")  # fmt: skip
@@ -392,7 +397,8 @@ def locate(
         raise ClprError(f"{database}: does not name the run that described it")
     recognizer = PlaceRecognizer.from_run(db.meta["run"], db.meta.get("step"), device)
     recognizer.use_database(db)
-    table = Table(title=f"clpr locate ({db.meta['run']}, step {db.meta.get('step')})")
+    title = f"clpr locate ({db.meta['run']}, step {db.meta.get('step')}, {db.search_kind} search)"
+    table = Table(title=title)
     for col in ("query", "rank", "place", "match", "distance", "position"):
         table.add_column(col)
     for path in expand_scans(scans):

@@ -86,6 +86,30 @@ def test_database_query_is_exact_nearest_neighbour_and_survives_save_load(
     )
 
 
+def test_an_hnsw_database_finds_the_exact_nearest_place_almost_always_and_survives_save_load(
+    tmp_path,
+):
+    rng = np.random.default_rng(0)
+    lift = rng.standard_normal((8, 256))  # descriptors of places along a low-dimensional world
+
+    def descriptors(n):
+        x = rng.standard_normal((n, 8)) @ lift
+        return (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+
+    places, queries = descriptors(5000), descriptors(300)
+    exact = PlaceDatabase(places, meta={"run": "r", "step": 1})
+    hnsw = PlaceDatabase(places, meta={"run": "r", "step": 1}, search="hnsw")
+    _, truth = exact.search(queries, 1)
+    dist, found = hnsw.search(queries, 5)
+    assert (found[:, 0] == truth[:, 0]).mean() >= 0.95
+    assert np.all(np.diff(dist, axis=1) >= 0)  # nearest first
+    loaded = PlaceDatabase.load(hnsw.save(tmp_path / "hnsw.npz"))
+    assert loaded.search_kind == "hnsw" and exact.search_kind == "exact"
+    assert np.array_equal(loaded.search(queries, 5)[1], found)
+    with pytest.raises(ClprError, match="search: unknown 'ivf' \\(choose from exact, hnsw\\)"):
+        PlaceDatabase(places, search="ivf")
+
+
 def test_database_file_errors(tmp_path):
     db = PlaceDatabase(np.eye(4, dtype=np.float32), meta={"run": "r", "step": 1})
     path = db.save(tmp_path / "db.npz")
@@ -176,6 +200,17 @@ def test_index_and_locate_cli(kdf_run, tiny_prepared, tmp_path, monkeypatch, cap
     with pytest.raises(SystemExit):  # never overwritten without --force
         main()
     assert "already exists" in capsys.readouterr().err
+    graph = tmp_path / "map-hnsw.npz"
+    _clpr(monkeypatch, capsys, ["index", kdf_run, folder, "--out", graph, "--search", "hnsw",
+                                "--device", "cpu"])  # fmt: skip
+    out = _clpr(monkeypatch, capsys, ["locate", graph, query, "--k", "2", "--device", "cpu"])
+    assert "hnsw search" in out and f"{best[0].distance:.4f}" in out  # small map: exact answer
+    monkeypatch.setattr("sys.argv", ["clpr", "index", str(kdf_run), str(folder), "--out",
+                                     str(tmp_path / "x.npz"), "--search", "ivf"])  # fmt: skip
+    with pytest.raises(SystemExit):
+        main()
+    assert "--search: unknown 'ivf'" in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()
 
 
 def Path_name(name: str) -> str:  # noqa: N802

@@ -1,5 +1,10 @@
-"""A database of places: descriptors, positions and names, with an exact faiss index, saved as
-one versioned ``.npz`` file (the faiss index serialised into it)."""
+"""A database of places: descriptors, positions and names, with a faiss index, saved as one
+versioned ``.npz`` file (the faiss index serialised into it).
+
+Search is exact (``IndexFlatL2``, what the evaluation uses) or approximate (``hnsw``: faiss'
+``IndexHNSWFlat``, a graph index whose queries cost ~log N instead of N, for city-scale maps;
+it may miss the true nearest neighbour now and then — docs/benchmarks.md gives the measured recall
+against exact search)."""
 
 from __future__ import annotations
 
@@ -15,6 +20,9 @@ from clpr.io.atomic import atomic_write
 
 FORMAT = "clpr.place_database"
 VERSION = 1
+SEARCHES = ("exact", "hnsw")
+# HNSW graph degree and beam widths: faiss' usual choices for ~100-1000-d float descriptors.
+HNSW_NEIGHBOURS, HNSW_EF_CONSTRUCTION, HNSW_EF_SEARCH = 32, 80, 64
 
 
 class Match(NamedTuple):
@@ -26,10 +34,29 @@ class Match(NamedTuple):
     name: str  # the database scan's name (its file, when built from files)
 
 
-class PlaceDatabase:
-    """Exact Euclidean nearest neighbours (faiss ``IndexFlatL2``) over place descriptors."""
+def _faiss_index(dim: int, search: str):
+    if search not in SEARCHES:
+        raise ClprError(f"search: unknown '{search}' (choose from {', '.join(SEARCHES)})")
+    if search == "exact":
+        return faiss.IndexFlatL2(dim)
+    index = faiss.IndexHNSWFlat(dim, HNSW_NEIGHBOURS)
+    index.hnsw.efConstruction = HNSW_EF_CONSTRUCTION
+    index.hnsw.efSearch = HNSW_EF_SEARCH
+    return index
 
-    def __init__(self, descriptors, positions=None, names=None, meta: dict | None = None):
+
+class PlaceDatabase:
+    """Euclidean nearest neighbours over place descriptors: exact (faiss ``IndexFlatL2``) or
+    approximate (``search="hnsw"``)."""
+
+    def __init__(
+        self,
+        descriptors,
+        positions=None,
+        names=None,
+        meta: dict | None = None,
+        search: str = "exact",
+    ):
         self.descriptors = np.ascontiguousarray(descriptors, dtype=np.float32)
         if self.descriptors.ndim != 2 or len(self.descriptors) == 0:
             raise ClprError(
@@ -44,8 +71,8 @@ class PlaceDatabase:
         self.names = [str(i) for i in range(n)] if names is None else [str(x) for x in names]
         if len(self.names) != n:
             raise ClprError(f"{len(self.names)} names for {n} descriptors")
-        self.meta = dict(meta or {})
-        self.index = faiss.IndexFlatL2(self.descriptors.shape[1])
+        self.meta = {**(meta or {}), "search": search}
+        self.index = _faiss_index(self.descriptors.shape[1], search)
         self.index.add(self.descriptors)
 
     def __len__(self) -> int:
@@ -54,6 +81,10 @@ class PlaceDatabase:
     @property
     def dim(self) -> int:
         return self.descriptors.shape[1]
+
+    @property
+    def search_kind(self) -> str:
+        return self.meta.get("search", "exact")  # files written before HNSW existed: exact
 
     def search(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """(distances, indices), each (Q, k), nearest first."""
@@ -113,6 +144,8 @@ class PlaceDatabase:
         db.positions = arrays["positions"]
         db.names = [str(x) for x in arrays["names"]]
         db.meta = {k: v for k, v in meta.items() if k not in ("format", "version")}
+        if db.search_kind not in SEARCHES:
+            raise ClprError(f"{path}: unknown search '{db.search_kind}' in the place database")
         db.index = faiss.deserialize_index(arrays["faiss_index"])
         if db.index.ntotal != len(db.descriptors):
             raise ClprError(

@@ -72,11 +72,15 @@ class PlaceRecognizer:
             parts.append(self.method.describe(self.model, self.teacher, x).float().cpu().numpy())
         return np.concatenate(parts)
 
-    def build_database(self, scans, positions=None, names=None) -> PlaceDatabase:
-        """Describe the scans of visited places and keep them as this recognizer's database."""
+    def build_database(
+        self, scans, positions=None, names=None, search: str = "exact"
+    ) -> PlaceDatabase:
+        """Describe the scans of visited places and keep them as this recognizer's database
+        (``search``: ``exact`` or ``hnsw``, see ``clpr.place.database``)."""
         if names is None and _are_files(scans):
             names = [str(p) for p in scans]
-        self.database = PlaceDatabase(self.describe(scans), positions, names, meta=self.meta)
+        descriptors = self.describe(scans)
+        self.database = PlaceDatabase(descriptors, positions, names, self.meta, search)
         return self.database
 
     def use_database(self, database: PlaceDatabase) -> None:
