@@ -5,8 +5,9 @@ and, with ``--search exact hnsw``, the approximate HNSW index with its Recall@1 
 Usage: python benchmarks/place_speed.py [--dim 256] [--threads 2] [--run RUN_DIR]
        [--sizes 10000 100000] [--search exact hnsw]
 
-Synthetic descriptors: unit vectors lifted from a 16-d (``--latent``) Gaussian latent (real place descriptors lie
-near a low-dimensional manifold; i.i.d. 256-d noise would be a worst case no map looks like).
+Synthetic descriptors: unit vectors lifted from a 16-d (``--latent``) Gaussian latent (real place
+descriptors lie near a low-dimensional manifold; i.i.d. 256-d noise would be a worst case no map
+looks like).
 Queries are fresh samples of the same distribution, not database rows.
 
 ``--run``: describe real `small` test scans with that run's model (its fusion included); without

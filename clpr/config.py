@@ -53,6 +53,9 @@ class BatchConfig(_Section):
     max: int = Field(256, ge=2)
     expansion_rate: float = Field(1.4, ge=1.0)
     expansion_threshold: float = Field(0.7, ge=0, le=1)  # grow when non-zero triplets < this
+    # Clouds per backbone pass in training (0: the whole batch). Bounds the activation memory
+    # (clpr.engine.split); batch norm then normalises each chunk on its own.
+    split: int = Field(0, ge=0)
 
 
 class LossConfig(_Section):

@@ -105,15 +105,16 @@ def load_initial(cfg: RunConfig, method) -> dict:
     path = source / "checkpoints" / "step_1.pt"
     if not path.is_file():
         raise ClprError(f"initial_from: {path} not found (is it a finished step 1 of a run?)")
-    other = yaml.safe_load((source / "config.yaml").read_text())
-    mine = cfg.model_dump()
+    raw = yaml.safe_load((source / "config.yaml").read_text())
+    # validated: keys added to clpr since that run was made compare as their defaults
+    other, mine = RunConfig.model_validate(raw).model_dump(), cfg.model_dump()
     for key in ("seed", "protocol", "backbone", "memory", "batch", "loss", "augment"):
         if other.get(key) != mine[key]:
             raise ClprError(
                 f"initial_from: {source} has a different '{key}' ({other.get(key)!r}); "
                 f"its step 1 is not this run's step 1"
             )
-    theirs = OptimConfig.model_validate(other["optim"])
+    theirs = OptimConfig.model_validate(raw["optim"])
     for key in ("lr", "weight_decay", "gamma"):
         if getattr(theirs, key) != getattr(cfg.optim, key):
             raise ClprError(f"initial_from: {source} has a different 'optim.{key}'")

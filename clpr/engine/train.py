@@ -30,6 +30,7 @@ from clpr.data.training import PairBatchSampler, load_training_clouds, make_batc
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import distributed as ddp
 from clpr.engine import rundir
+from clpr.engine import split as split_pass
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
 from clpr.losses.triplet import TripletLoss
@@ -128,6 +129,11 @@ class ContinualRun:
         self.device = resolve_device(cfg.device)
         if self.world.distributed and self.device.type == "cuda":  # one GPU per process
             self.device = torch.device("cuda", self.world.local_rank)
+        if self.world.distributed and cfg.batch.split:
+            raise ClprError(
+                "config key 'batch.split': chunked backbone passes are not supported with "
+                "data-parallel training (each rank already holds only its shard); set it to 0"
+            )
         ddp.setup(self.world, self.device)
         self.envs = _load_environments(protocol, prepared)
         model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
@@ -280,13 +286,19 @@ class ContinualRun:
         for ids in bar:
             batch = make_batch(data, clouds, ids, self.augment, self.generator, memory_start=n_new)
             batch = batch.to(self.device)
-            out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
+            chunked = None
+            if 0 < self.cfg.batch.split < len(batch.clouds):  # bounded memory, see split.py
+                out, chunked = split_pass.forward(self.model, batch.clouds, self.cfg.batch.split)
+            else:
+                out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
             place, stats = self.method.place_loss(batch, out, ctx)
             terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
             ckpt.check_terms(terms, t, epoch, self.run_dir)
             total = sum(terms.values())
             optimizer.zero_grad(set_to_none=True)
             (total * self.world.size).backward()  # DDP averages; the global loss needs the sum
+            if chunked is not None:
+                split_pass.backward(chunked)  # the embeddings' gradient through the backbone
             ddp.unscale_global_gradients(self.method.trainable_modules(), self.world)
             optimizer.step()
             self.method.after_update(ctx)
