@@ -100,6 +100,21 @@ def test_initial_from_refuses_a_different_step_1(tiny_prepared, tmp_path):
     with pytest.raises(ClprError, match="step_1.pt not found"):
         _two_step(tiny_prepared, tmp_path / "c", f"initial_from={tmp_path / 'nothing'}")
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    # a step 1 made before a config key existed compares as that key's default
+    import yaml
+
+    from clpr.engine.checkpoint import load_initial
+    from clpr.methods.base import build_method
+
+    raw = yaml.safe_load((source / "config.yaml").read_text())
+    del raw["batch"]["split"]
+    (source / "config.yaml").write_text(yaml.safe_dump(raw))
+    args = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
+    cfg = load_config(None, [*args, f"initial_from={source}"])
+    assert load_initial(cfg, build_method("finetune", {}))["next_step"] == 1
+    chunked = load_config(None, [*args, "batch.split=2", f"initial_from={source}"])
+    with pytest.raises(ClprError, match="different 'batch'"):
+        load_initial(chunked, build_method("finetune", {}))
 
 
 def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
