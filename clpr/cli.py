@@ -359,11 +359,10 @@ def index(
 
     from clpr.io.atomic import refuse_existing
     from clpr.place import PlaceDatabase, PlaceRecognizer
-    from clpr.place.database import SEARCHES
+    from clpr.place.database import check_search
     from clpr.place.files import expand_scans, read_positions
 
-    if search not in SEARCHES:
-        raise ClprError(f"--search: unknown '{search}' (choose from {', '.join(SEARCHES)})")
+    check_search(search, "--search")  # before describing every scan
     refuse_existing(out, force)
     files = expand_scans(scans)
     where = read_positions(positions, files) if positions else None

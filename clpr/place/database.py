@@ -34,10 +34,14 @@ class Match(NamedTuple):
     name: str  # the database scan's name (its file, when built from files)
 
 
-def _faiss_index(dim: int, search: str):
+def check_search(search: str, key: str = "search") -> str:
     if search not in SEARCHES:
-        raise ClprError(f"search: unknown '{search}' (choose from {', '.join(SEARCHES)})")
-    if search == "exact":
+        raise ClprError(f"{key}: unknown '{search}' (choose from {', '.join(SEARCHES)})")
+    return search
+
+
+def _faiss_index(dim: int, search: str):
+    if check_search(search) == "exact":
         return faiss.IndexFlatL2(dim)
     index = faiss.IndexHNSWFlat(dim, HNSW_NEIGHBOURS)
     index.hnsw.efConstruction = HNSW_EF_CONSTRUCTION
