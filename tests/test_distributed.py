@@ -181,3 +181,40 @@ def test_data_parallel_gradient_equals_one_process_in_float64(tmp_path):
     for rank in range(2):  # DDP leaves every rank with the same, complete gradient
         for got, want in zip(torch.load(tmp_path / f"grads{rank}.pt"), expected):
             assert torch.allclose(got, want, rtol=1e-9, atol=1e-12)
+
+
+def _rows_worker(rank, world_size, port, out_dir):
+    import torch.distributed as dist
+
+    from clpr.engine.distributed import sharded_rows
+
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    dist.init_process_group("gloo", rank=rank, world_size=world_size)
+    world = World(rank, world_size)
+    model, _, clouds = _fixture()
+    model.eval()
+    seen = []
+
+    def describe(part):
+        seen.append(len(part))
+        with torch.no_grad():
+            return model(part).embedding
+
+    out = {n: sharded_rows(describe, clouds[:n], world) for n in (5, 1)}
+    torch.save({"out": out, "seen": seen}, os.path.join(out_dir, f"rows{rank}.pt"))
+    dist.destroy_process_group()
+
+
+def test_evaluation_descriptors_are_computed_in_shards_and_shared(tmp_path):
+    import torch.multiprocessing as mp
+
+    mp.spawn(_rows_worker, args=(2, _free_port(), str(tmp_path)), nprocs=2)
+    model, _, clouds = _fixture()
+    model.eval()
+    with torch.no_grad():
+        expected = model(clouds).embedding
+    for rank in range(2):
+        got = torch.load(tmp_path / f"rows{rank}.pt")
+        assert got["seen"] == [[3, 1], [2, 1]][rank]  # its shard of 5; a batch of 1: everyone
+        torch.testing.assert_close(got["out"][5], expected, rtol=1e-9, atol=1e-12)
+        torch.testing.assert_close(got["out"][1], expected[:1], rtol=1e-9, atol=1e-12)

@@ -87,6 +87,15 @@ def gather_rows(local: torch.Tensor, n: int, world: World) -> torch.Tensor:
     return torch.cat(rows)
 
 
+def sharded_rows(fn, x: torch.Tensor, world: World) -> torch.Tensor:
+    """``fn(x)`` for a row-wise ``fn`` (no gradient: descriptors of frozen or eval-mode models),
+    each rank computing its shard; batches smaller than the world are computed by every rank."""
+    if not world.distributed or len(x) < world.size:
+        return fn(x)
+    start, stop = shard(len(x), world)
+    return gather_rows(fn(x[start:stop]), len(x), world)
+
+
 def convert_batch_norm(module: nn.Module) -> nn.Module:
     """Plain ``nn.BatchNorm1d`` layers -> ``DistBatchNorm1d`` with the same state (in place)."""
     for name, child in module.named_children():

@@ -69,13 +69,17 @@ def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environm
     return out
 
 
-def evaluate(method, model, teacher, env: Environment, device, batch: int) -> tuple[float, float]:
+def evaluate(
+    method, model, teacher, env: Environment, device, batch: int, world=ddp.World()
+) -> tuple[float, float]:
     """(Recall@1, Recall@1%) (%) of one environment: means over its evaluation sets (Recall@1%
-    is NaN for single-session evaluation)."""
+    is NaN for single-session evaluation). Data parallel: each rank describes its shard of every
+    batch, all ranks get every descriptor."""
 
     def describe(clouds: np.ndarray) -> np.ndarray:
         x = torch.from_numpy(clouds).to(device)
-        return method.describe(model, teacher, x).float().cpu().numpy()
+        own = ddp.sharded_rows(lambda part: method.describe(model, teacher, part), x, world)
+        return own.float().cpu().numpy()
 
     model.eval()
     with torch.no_grad():
@@ -268,6 +272,7 @@ class ContinualRun:
                 self.envs[name],
                 self.device,
                 cfg.eval.batch,
+                self.world,
             )
 
     def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
