@@ -94,3 +94,11 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
         "report/report.html",
     ):
         assert (out / name).is_file(), name
+
+
+def test_tables_of_a_sweep_with_no_finished_cell_are_well_formed(tmp_path, tiny_prepared):
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    rendered = run_sweep(spec, tmp_path / "out", render_only=True, echo=lambda _: None)
+    lines = rendered["generalization"].strip().splitlines()
+    assert lines[0] == "| method | minkloc3d unseen R@1 |"  # from the protocol
+    assert all(line.count("|") == 3 for line in lines)

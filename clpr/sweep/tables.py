@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from clpr.protocol import load_protocol
 from clpr.report.summary import RunSummary
 from clpr.sweep.spec import SweepSpec
 
@@ -84,7 +85,12 @@ def methods_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]
 def generalization_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]):
     backbones = [b.name for b in spec.backbones]
     some = next((runs[0] for runs in done.values() if runs), None)
-    targets = [e for e in (some.environments if some else []) if e not in some.trained]
+    if some is not None:
+        targets = [e for e in some.environments if e not in some.trained]
+    else:  # no cell finished yet: the protocol names the unseen environments
+        protocol = load_protocol(spec.protocol)
+        trained = protocol.trained_environments()
+        targets = [e for e in protocol.environments if e not in trained]
     columns = [(b, e) for b in backbones for e in targets]
     header = ["method"] + [f"{b} {e} R@1" for b, e in columns]
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -99,7 +105,7 @@ def generalization_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSu
                 values.append(
                     _mean([float(r.recall_at_1[-1, r.environments.index(e)]) for r in runs])
                 )
-            md.append(f"| {m.title()} | " + " | ".join(_fmt(v) for v in values) + " |")
+            md.append("| " + " | ".join([m.title(), *(_fmt(v) for v in values)]) + " |")
             writer.writerow(
                 [m.title()] + ["" if not math.isfinite(v) else round(v, 4) for v in values]
             )
