@@ -48,7 +48,8 @@ def test_finetune_runs_the_4step_protocol_and_writes_a_self_describing_run(tiny_
     assert ckpt["backbone"]["name"] == "minkloc3d" and ckpt["teacher"] is not None
     assert {e for e, _, _ in ckpt["memory"]["pairs"]} == {"urban", "campus", "riverside", "suburb"}
     assert len((run / "scalars.csv").read_text().splitlines()) == 1 + 4
-    assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert list((run / "tensorboard" / "train").glob("events.out.tfevents.*"))
+    assert list((run / "tensorboard" / "recall").glob("events.out.tfevents.*"))
 
 
 def test_memory_items_are_positive_only_to_their_partner(tiny_prepared, tiny_root):
