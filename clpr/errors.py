@@ -10,3 +10,8 @@ class ClprError(Exception):
 
     def __init__(self, message: str) -> None:
         super().__init__(" ".join(str(message).split()))  # always one line
+
+
+class ClprWarning(UserWarning):
+    """A one-line warning about a setting that will likely fail later (the CLI prints it as
+    ``warning: ...``)."""

@@ -29,7 +29,7 @@ from clpr.data.prepare import environment_root, read_index
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import distributed as ddp
-from clpr.engine import rundir
+from clpr.engine import footprint, rundir
 from clpr.engine import split as split_pass
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
@@ -160,6 +160,7 @@ class ContinualRun:
         self.teacher = None
         self.global_epoch = 0
         self.log: rundir.ScalarLog | None = None
+        self.footprint_checked = False
 
     # -- the protocol ------------------------------------------------------------------------
     def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
@@ -204,6 +205,8 @@ class ContinualRun:
         replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
         data, clouds, _ = _step_data(self.envs, step.train, replayed)
         n_new = sum(len(self.envs[n].train) for n in step.train)
+        if not self.footprint_checked:  # before hours of training, not when batch.max is hit
+            self._check_footprint(clouds)
         sampler = PairBatchSampler(data, cfg.batch.initial, self.rng)
         extras = {
             "memory_batches": _memory_batches(
@@ -274,6 +277,17 @@ class ContinualRun:
                 cfg.eval.batch,
                 self.world,
             )
+
+    def _check_footprint(self, clouds: np.ndarray) -> None:
+        """Warn if batch expansion up to ``batch.max`` cannot fit in memory (every rank
+        measures: synchronised batch norm needs them all; the main one warns)."""
+        probe = torch.from_numpy(clouds[: footprint.PROBE_CLOUDS]).to(self.device)
+        per_cloud = footprint.saved_bytes_per_cloud(self.model, probe)
+        if self.world.main:
+            footprint.warn_if_cannot_fit(
+                per_cloud, self.cfg.batch.max, self.cfg.batch.split, self.world.size, self.device
+            )
+        self.footprint_checked = True
 
     def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
         """One pass over the step's data; returns (mean loss terms, mean non-zero share)."""
