@@ -88,7 +88,9 @@ def test_a_run_warns_before_training_when_batch_max_cannot_fit(
     monkeypatch.setattr(footprint, "available_bytes", lambda device: 1000)
     with pytest.warns(ClprWarning, match="batch.max") as caught:
         run_protocol(cfg, protocol, tiny_prepared, tmp_path / "small", progress=False)
-    assert len([w for w in caught if w.category is ClprWarning]) == 1  # once per run
+    messages = [str(w.message) for w in caught if w.category is ClprWarning]
+    steps = [f"step {t + 1} ({'+'.join(s.train)})" for t, s in enumerate(protocol.steps)]
+    assert [m.split(":")[0] for m in messages] == steps  # each step, on its own clouds
 
 
 def test_the_cli_prints_a_clpr_warning_as_one_line(capsys):

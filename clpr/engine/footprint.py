@@ -3,12 +3,12 @@
 Batch expansion grows the batch up to ``batch.max`` during training, and a backbone keeps its
 activations for every cloud of a batch until the backward pass (PointNetVLAD: 103 MiB saved
 per 4096-point cloud, ~136 MB of peak memory, so 256 clouds need ~35 GB). A run that passes the
-machine's memory is killed hours in, so the engine measures the per-cloud footprint once, on two
-clouds, before training and warns if ``batch.max`` cannot fit. The measurement counts the
-tensors autograd saves for the backward pass (``torch.autograd.graph.saved_tensors_hooks``),
-each storage once, without the model's own parameters and buffers: exact, on any device, with
-no allocator statistics needed; the peak of a training step is that times a measured factor
-(``PEAK_OVER_SAVED``).
+machine's memory is killed hours in, so before each step's training the engine measures the
+per-cloud footprint on two of the step's clouds and warns if ``batch.max`` cannot fit. The
+measurement counts the tensors autograd saves for the backward pass
+(``torch.autograd.graph.saved_tensors_hooks``), each storage once, without the model's own
+parameters and buffers: exact, on any device, with no allocator statistics needed; the peak of
+a training step is that times a measured factor (``PEAK_OVER_SAVED``).
 """
 
 from __future__ import annotations
@@ -101,9 +101,10 @@ def batch_memory_warning(
 
 
 def warn_if_cannot_fit(
-    per_cloud: int, batch_max: int, split: int, world_size: int, device: torch.device
+    where: str, per_cloud: int, batch_max: int, split: int, world_size: int, device: torch.device
 ) -> None:
-    """``batch_memory_warning`` against the free memory of ``device``, as a ``ClprWarning``."""
+    """``batch_memory_warning`` against the free memory of ``device``, as a ``ClprWarning``
+    that starts with ``where`` (e.g. the protocol step)."""
     message = batch_memory_warning(per_cloud, batch_max, split, world_size, available_bytes(device))
     if message:
-        warnings.warn(message, ClprWarning, stacklevel=3)
+        warnings.warn(f"{where}: {message}", ClprWarning, stacklevel=3)

@@ -160,7 +160,6 @@ class ContinualRun:
         self.teacher = None
         self.global_epoch = 0
         self.log: rundir.ScalarLog | None = None
-        self.footprint_checked = False
 
     # -- the protocol ------------------------------------------------------------------------
     def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
@@ -205,8 +204,7 @@ class ContinualRun:
         replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
         data, clouds, _ = _step_data(self.envs, step.train, replayed)
         n_new = sum(len(self.envs[n].train) for n in step.train)
-        if not self.footprint_checked:  # before hours of training, not when batch.max is hit
-            self._check_footprint(clouds)
+        self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
         sampler = PairBatchSampler(data, cfg.batch.initial, self.rng)
         extras = {
             "memory_batches": _memory_batches(
@@ -278,16 +276,22 @@ class ContinualRun:
                 self.world,
             )
 
-    def _check_footprint(self, clouds: np.ndarray) -> None:
-        """Warn if batch expansion up to ``batch.max`` cannot fit in memory (every rank
-        measures: synchronised batch norm needs them all; the main one warns)."""
+    def _check_footprint(self, t: int, clouds: np.ndarray) -> None:
+        """Warn if batch expansion up to ``batch.max`` cannot fit in memory, measured on the
+        step's own clouds (sparse backbones keep more for denser scans). Every rank measures
+        (synchronised batch norm needs them all); the main one warns."""
         probe = torch.from_numpy(clouds[: footprint.PROBE_CLOUDS]).to(self.device)
         per_cloud = footprint.saved_bytes_per_cloud(self.model, probe)
         if self.world.main:
+            step = f"step {t + 1} ({'+'.join(self.protocol.steps[t].train)})"
             footprint.warn_if_cannot_fit(
-                per_cloud, self.cfg.batch.max, self.cfg.batch.split, self.world.size, self.device
+                step,
+                per_cloud,
+                self.cfg.batch.max,
+                self.cfg.batch.split,
+                self.world.size,
+                self.device,
             )
-        self.footprint_checked = True
 
     def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
         """One pass over the step's data; returns (mean loss terms, mean non-zero share)."""
