@@ -67,6 +67,28 @@ def test_the_warning_names_the_key_and_what_would_fit():
     assert footprint.batch_memory_warning(100 * mib, 256, 0, 1, None) is None  # unknown: quiet
 
 
+def test_a_container_or_batch_job_memory_limit_is_what_is_free(tmp_path):
+    v2 = tmp_path / "v2"
+    v2.mkdir()
+    (v2 / "memory.max").write_text("8589934592\n")  # 8 GiB
+    (v2 / "memory.current").write_text(str(5 * 2**30))
+    (v2 / "memory.stat").write_text(f"anon 123\ninactive_file {2**30}\nactive_file 7\n")
+    assert footprint.cgroup_available(v2) == 4 * 2**30  # 8 - 5 + 1 reclaimable
+    (v2 / "memory.max").write_text("max\n")
+    assert footprint.cgroup_available(v2) is None
+    v1 = tmp_path / "v1" / "memory"
+    v1.mkdir(parents=True)
+    (v1 / "memory.limit_in_bytes").write_text("9223372036854771712\n")  # v1's "unlimited"
+    (v1 / "memory.usage_in_bytes").write_text("100\n")
+    (v1 / "memory.stat").write_text("total_inactive_file 0\n")
+    assert footprint.cgroup_available(tmp_path / "v1") is None
+    (v1 / "memory.limit_in_bytes").write_text(str(2**30))
+    assert footprint.cgroup_available(tmp_path / "v1") == 2**30 - 100
+    (v1 / "memory.usage_in_bytes").write_text("garbage")
+    assert footprint.cgroup_available(tmp_path / "v1") is None  # unreadable: not a guess
+    assert footprint.cgroup_available(tmp_path / "none") is None
+
+
 def test_available_memory_is_read_on_this_machine():
     free = footprint.available_bytes(torch.device("cpu"))
     assert free is not None and free > 2**20

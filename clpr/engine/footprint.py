@@ -61,18 +61,57 @@ def saved_bytes_per_cloud(model: nn.Module, clouds: torch.Tensor) -> int:
 
 
 def available_bytes(device: torch.device) -> int | None:
-    """Memory free for this process on ``device`` (None where it cannot be read)."""
+    """Memory free for this process on ``device`` (None where it cannot be read): on the CPU
+    the machine's, or its container's / batch job's (cgroup) if that is less."""
     if device.type == "cuda":
         return int(torch.cuda.mem_get_info(device)[0])
-    meminfo = Path("/proc/meminfo")
-    if meminfo.exists():  # MemAvailable counts reclaimable caches, unlike SC_AVPHYS_PAGES
+    known = [b for b in (_meminfo_available(), cgroup_available()) if b is not None]
+    return min(known) if known else None
+
+
+def _meminfo_available(meminfo: Path = Path("/proc/meminfo")) -> int | None:
+    try:  # MemAvailable counts reclaimable caches, unlike SC_AVPHYS_PAGES
         for line in meminfo.read_text().splitlines():
             if line.startswith("MemAvailable:"):
                 return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
     try:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+# (limit, usage, stat, reclaimable-cache key) of cgroup v2 and v1, as Docker counts free memory
+_CGROUPS = (
+    ("memory.max", "memory.current", "memory.stat", "inactive_file"),
+    (
+        "memory/memory.limit_in_bytes",
+        "memory/memory.usage_in_bytes",
+        "memory/memory.stat",
+        "total_inactive_file",
+    ),
+)
+
+
+def cgroup_available(root: Path = Path("/sys/fs/cgroup")) -> int | None:
+    """Limit minus usage (without reclaimable page cache) of this process's memory cgroup, the
+    limit a container or a SLURM ``--mem`` job kills at; None when unlimited or unreadable."""
+    for limit_name, usage_name, stat_name, cache_key in _CGROUPS:
+        if not (root / limit_name).is_file():
+            continue
+        try:
+            limit = (root / limit_name).read_text().strip()
+            if limit == "max" or int(limit) >= 2**60:  # v1 writes "unlimited" as ~2^63
+                return None
+            usage = int((root / usage_name).read_text())
+            stat = dict(
+                line.split()[:2] for line in (root / stat_name).read_text().splitlines() if line
+            )
+            return max(int(limit) - usage + int(stat.get(cache_key, 0)), 0)
+        except (OSError, ValueError):
+            return None
+    return None
 
 
 def clouds_per_pass(batch_max: int, split: int, world_size: int) -> int:
