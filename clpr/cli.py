@@ -387,17 +387,25 @@ def locate(
     scans: list[Path] = typer.Argument(..., help="query scan files or folders"),
     k: int = typer.Option(5, min=1, help="matches per query"),
     device: str = typer.Option("auto", help="auto | cpu | cuda | cuda:N"),
+    ef_search: Optional[int] = typer.Option(
+        None, "--ef-search", min=1, help="hnsw databases: query beam width (default: the file's)"
+    ),
 ) -> None:
     """Where am I?  Prints the k nearest database places of each scan with their distances."""
     from clpr.place import PlaceDatabase, PlaceRecognizer
     from clpr.place.files import expand_scans
 
     db = PlaceDatabase.load(database)
+    if ef_search is not None:
+        db.ef_search = ef_search
     if "run" not in db.meta:
         raise ClprError(f"{database}: does not name the run that described it")
     recognizer = PlaceRecognizer.from_run(db.meta["run"], db.meta.get("step"), device)
     recognizer.use_database(db)
-    title = f"clpr locate ({db.meta['run']}, step {db.meta.get('step')}, {db.search_kind} search)"
+    beam = "" if db.ef_search is None else f", efSearch {db.ef_search}"
+    title = (
+        f"clpr locate ({db.meta['run']}, step {db.meta.get('step')}, {db.search_kind} search{beam})"
+    )
     table = Table(title=title)
     for col in ("query", "rank", "place", "match", "distance", "position"):
         table.add_column(col)

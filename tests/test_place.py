@@ -110,6 +110,29 @@ def test_an_hnsw_database_finds_the_exact_nearest_place_almost_always_and_surviv
         PlaceDatabase(places, search="ivf")
 
 
+def test_the_hnsw_beam_trades_recall_for_speed_and_is_saved_with_the_file(tmp_path):
+    rng = np.random.default_rng(0)
+    lift = rng.standard_normal((8, 256))
+    x = rng.standard_normal((5300, 8)) @ lift
+    x = (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+    places, queries = x[:5000], x[5000:]
+    truth = PlaceDatabase(places).search(queries, 1)[1][:, 0]
+    hnsw = PlaceDatabase(places, search="hnsw")
+    assert hnsw.ef_search == 64  # the default beam
+    recall = {}
+    for ef in (1, 256):
+        hnsw.ef_search = ef
+        recall[ef] = (hnsw.search(queries, 1)[1][:, 0] == truth).mean()
+    assert recall[1] < 0.9 <= 0.99 <= recall[256]  # a greedy walk misses; a wide beam does not
+    assert PlaceDatabase.load(hnsw.save(tmp_path / "wide.npz")).ef_search == 256
+    with pytest.raises(ClprError, match="ef_search: must be >= 1"):
+        hnsw.ef_search = 0
+    exact = PlaceDatabase(places)
+    assert exact.ef_search is None
+    with pytest.raises(ClprError, match="ef_search: only an hnsw place database"):
+        exact.ef_search = 32
+
+
 def test_database_file_errors(tmp_path):
     db = PlaceDatabase(np.eye(4, dtype=np.float32), meta={"run": "r", "step": 1})
     path = db.save(tmp_path / "db.npz")
@@ -204,7 +227,15 @@ def test_index_and_locate_cli(kdf_run, tiny_prepared, tmp_path, monkeypatch, cap
     _clpr(monkeypatch, capsys, ["index", kdf_run, folder, "--out", graph, "--search", "hnsw",
                                 "--device", "cpu"])  # fmt: skip
     out = _clpr(monkeypatch, capsys, ["locate", graph, query, "--k", "2", "--device", "cpu"])
-    assert "hnsw search" in out and f"{best[0].distance:.4f}" in out  # small map: exact answer
+    title = " ".join(out.split())  # rich may wrap the title
+    assert "hnsw search, efSearch 64" in title and f"{best[0].distance:.4f}" in out  # exact here
+    out = _clpr(monkeypatch, capsys, ["locate", graph, query, "--ef-search", "8",
+                                      "--device", "cpu"])  # fmt: skip
+    assert "efSearch 8" in " ".join(out.split()) and f"{best[0].distance:.4f}" in out
+    monkeypatch.setattr("sys.argv", ["clpr", "locate", str(db), str(query), "--ef-search", "8"])
+    with pytest.raises(SystemExit):
+        main()
+    assert "ef_search: only an hnsw place database" in capsys.readouterr().err
     monkeypatch.setattr("sys.argv", ["clpr", "index", str(kdf_run), str(folder), "--out",
                                      str(tmp_path / "x.npz"), "--search", "ivf"])  # fmt: skip
     with pytest.raises(SystemExit):

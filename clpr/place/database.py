@@ -90,6 +90,21 @@ class PlaceDatabase:
     def search_kind(self) -> str:
         return self.meta.get("search", "exact")  # files written before HNSW existed: exact
 
+    @property
+    def ef_search(self) -> int | None:
+        """HNSW's query beam width (None for exact search): wider finds the true nearest place
+        more often and costs more per query (docs/benchmarks.md#place-recognition). Saved
+        with the file."""
+        return int(self.index.hnsw.efSearch) if self.search_kind == "hnsw" else None
+
+    @ef_search.setter
+    def ef_search(self, value: int) -> None:
+        if self.search_kind != "hnsw":
+            raise ClprError("ef_search: only an hnsw place database has a beam (this one is exact)")
+        if int(value) < 1:
+            raise ClprError(f"ef_search: must be >= 1, got {value}")
+        self.index.hnsw.efSearch = int(value)
+
     def search(self, queries: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """(distances, indices), each (Q, k), nearest first."""
         queries = np.ascontiguousarray(np.atleast_2d(queries), dtype=np.float32)
