@@ -1,8 +1,8 @@
 # The synthetic 4-step benchmark (preset small) with PointNetVLAD, on a CPU budget. PointNetVLAD
 # trains at ~4 clouds/s on the 2-core machine (docs/benchmarks.md#backbones), so the MinkLoc3D
-# schedule (40 + 3 x 12 epochs) would take ~8 h per method; this one (12 + 3 x 4) takes about
-# 20 min for the shared step 1 and 30-40 min per method for steps 2-4 (estimated from that rate and
-# 14 clouds/s inference, evaluation included): ~3.5 h for the six triplet methods.
+# schedule (40 + 3 x 12 epochs) would take ~8 h per method; this one (12 + 3 x 4) took 28.6 min of
+# epochs for the shared step 1 and 26-42 min per method for steps 2-4 (measured 2026-12-13): ~4.1 h
+# for the six triplet methods.
 # batch.max 113 (the 7th expansion from 16, not 256): PointNetVLAD keeps ~136 MB of activations per
 # 4096-point cloud for the backward pass, measured peak RSS 16.9 GB at batch 113; batch 158 went past
 # 19 GB and 256 would need ~36 GB, more than the 24 GB machine has.
