@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -11,7 +10,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from clpr.errors import ClprError, ClprWarning
+from clpr.errors import ClprError, print_warnings_as_lines
 
 app = typer.Typer(
     add_completion=False,
@@ -419,18 +418,8 @@ def locate(
     console.print(table)
 
 
-_python_show_warning = warnings.showwarning
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    if issubclass(category, ClprWarning):  # one line, like errors; not clpr's source line
-        print(f"warning: {message}", file=sys.stderr)
-    else:
-        _python_show_warning(message, category, filename, lineno, file, line)
-
-
 def main() -> None:
-    warnings.showwarning = _show_warning
+    print_warnings_as_lines()
     try:
         app()
     except ClprError as exc:

@@ -116,7 +116,13 @@ def test_a_run_warns_before_training_when_batch_max_cannot_fit(
 
 
 def test_the_cli_prints_a_clpr_warning_as_one_line(capsys):
-    from clpr import cli
+    import warnings
 
-    cli._show_warning(ClprWarning("config key 'batch.max': too big"), ClprWarning, "x.py", 1)
+    from clpr.errors import print_warnings_as_lines
+
+    with warnings.catch_warnings():  # restores the hook afterwards
+        print_warnings_as_lines()
+        print_warnings_as_lines()  # idempotent: one line, not two
+        warnings.simplefilter("always")
+        warnings.warn("config key 'batch.max': too big", ClprWarning, stacklevel=1)
     assert capsys.readouterr().err == "warning: config key 'batch.max': too big\n"

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Optional
 
 from clpr.config import ComponentConfig, RunConfig, load_config
+from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.sweep.spec import BackboneEntry, MethodEntry, SweepSpec
 
@@ -95,6 +96,7 @@ def run_cell(config: dict, protocol: str, prepared: str, folder: str, threads: i
 
     if threads > 0:
         torch.set_num_threads(threads)
+    print_warnings_as_lines()  # a worker process did not go through the CLI's main
     folder = Path(folder)
     resumable = (folder / "config.yaml").is_file() and (folder / "protocol.yaml").is_file()
     if resumable and ckpt.last_path(folder).is_file():
