@@ -36,9 +36,10 @@ def main() -> None:
         torch.manual_seed(0)
         model = build_backbone(name)
         start = time.perf_counter()
+        step = footprint.PROBE_CLOUDS  # as many clouds per probe as the engine uses
         sizes = [
-            footprint.saved_bytes_per_cloud(model, clouds[i : i + 2]) / 2**20
-            for i in range(0, len(clouds), 2)
+            footprint.saved_bytes_per_cloud(model, clouds[i : i + step]) / 2**20
+            for i in range(0, len(clouds), step)
         ]
         seconds = (time.perf_counter() - start) / len(sizes)
         fits = int(args.memory_gib * 1024 / (footprint.PEAK_OVER_SAVED * max(sizes)))
