@@ -28,6 +28,15 @@ class ComponentConfig(_Section):
 
 class MemoryConfig(_Section):
     pairs: int = Field(256, ge=0)  # anchor-positive pairs (InCloud / KDF: 256)
+    # Share of each batch's pairs drawn from the memory (at least 2 pairs); null: the method's
+    # own default (CCL, MICL: 0.5 as their code; others: none, memory items are ordinary items).
+    share: Optional[float] = Field(None, gt=0, lt=1)
+
+
+class TeacherConfig(_Section):
+    # eval: the frozen previous model normalises with its running statistics (clpr's default);
+    # train: with each batch's statistics, as InCloud, CCL and MICL's code leave it.
+    mode: Literal["eval", "train"] = "eval"
 
 
 class OptimConfig(_Section):
@@ -91,6 +100,7 @@ class RunConfig(_Section):
     backbone: ComponentConfig = Field(default_factory=lambda: ComponentConfig(name="minkloc3d"))
     method: ComponentConfig = Field(default_factory=lambda: ComponentConfig(name="finetune"))
     memory: MemoryConfig = Field(default_factory=MemoryConfig)
+    teacher: TeacherConfig = Field(default_factory=TeacherConfig)
     optim: OptimConfig = Field(default_factory=OptimConfig)
     batch: BatchConfig = Field(default_factory=BatchConfig)
     loss: LossConfig = Field(default_factory=LossConfig)

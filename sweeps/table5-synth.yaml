@@ -9,6 +9,8 @@ methods:
   - {name: kdf, params: {rkd: false, fusion: false}, label: Base + DKD}
   - {name: kdf, params: {fusion: false}, label: Base + RKD + DKD}
   - {name: kdf, params: {rkd: false, dkd: false}, label: Base + fusion}
+  - {name: kdf, params: {dkd: false}, label: Base + RKD + fusion}
+  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
   - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}

@@ -1,11 +1,13 @@
 """The contrastive lineage (CCL, MICL, KDF-C): loss functions against hand computations, the
 momentum key encoder, and the methods' terms on a mixed new + memory batch."""
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
 import pytest
 import torch
+import torch.nn.functional as F
 
 from clpr.losses.contrastive import (
     asymmetric_contrastive_loss,
@@ -194,3 +196,69 @@ def test_ccl_distills_only_with_memory_in_the_batch():
     out = model(batch.clouds)
     method.place_loss(batch, out, ctx)
     assert method.loss_terms(batch, out, ctx) == {}
+
+
+class _BNNet(torch.nn.Module):
+    """A backbone whose embeddings are far from zero mean / unit variance (as real ones)."""
+
+    def __init__(self):
+        super().__init__()
+        self.lin = torch.nn.Linear(3, 6)
+        self.bn = torch.nn.BatchNorm1d(6)
+
+    def forward(self, clouds):
+        return ModelOutput(5.0 + 3.0 * self.bn(self.lin(clouds.mean(dim=1))))
+
+
+@pytest.mark.parametrize("mode", ["eval", "train"])
+def test_micl_teacher_and_student_projections_agree_at_the_first_batch_of_step_2(mode):
+    import copy
+
+    from clpr.methods.base import freeze_as_teacher
+
+    torch.manual_seed(0)
+    model = _BNNet()
+    batches = [_batch(n=16, memory=8) for _ in range(4)]
+    with torch.no_grad():  # step 1 "trains" the model: BN running statistics of its data
+        for b in batches * 5:
+            model(b.clouds)
+    teacher = freeze_as_teacher(copy.deepcopy(model), mode)
+    method = build_method("micl", {})
+    ctx = _ctx(model, teacher, n=16)
+    ctx = dataclasses.replace(ctx, past_batches=lambda: iter(batches), teacher_mode=mode)
+    method.before_step(ctx)
+    assert method.projector is not None  # created at the first continual step
+    batch = batches[0]
+    memory = batch.from_memory
+    new = method.projector(model(batch.clouds).embedding)[memory]  # student, train mode
+    with torch.no_grad():
+        old = method.teacher_projector(teacher(batch.clouds).embedding)[memory]
+    cosine = F.cosine_similarity(new, old, dim=1)
+    if mode == "train":  # the baselines' code: exactly the same projections
+        torch.testing.assert_close(new, old, atol=1e-5, rtol=1e-5)
+    else:  # running statistics of the previous model's embeddings vs the batch's own
+        assert cosine.mean() > 0.9
+    # what clpr did before: an untrained projector with default BN statistics in eval mode
+    raw = copy.deepcopy(method.projector)
+    raw.net[1].reset_running_stats()
+    with torch.no_grad():
+        stale = raw.eval()(teacher(batch.clouds).embedding)[memory]
+    assert F.cosine_similarity(new, stale, dim=1).mean() < cosine.mean() - 0.2
+
+
+def test_a_train_mode_teacher_normalises_with_batch_statistics_and_keeps_its_running_ones():
+    import copy
+
+    from clpr.methods.base import freeze_as_teacher
+
+    torch.manual_seed(0)
+    model = _BNNet()
+    teacher = freeze_as_teacher(copy.deepcopy(model), "train")
+    before = teacher.bn.running_mean.clone()
+    x = torch.randn(8, 16, 3) * 4 + 2
+    with torch.no_grad():
+        out = teacher(x).embedding
+    torch.testing.assert_close(out, model.train()(x).embedding)  # batch statistics
+    torch.testing.assert_close(teacher.bn.running_mean, before)  # unchanged
+    assert not any(p.requires_grad for p in teacher.parameters())
+    assert freeze_as_teacher(copy.deepcopy(model), "eval").training is False

@@ -2,7 +2,6 @@
 contract: every registered method runs a 2-step protocol on the tiny benchmark."""
 
 import itertools
-import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -17,7 +16,6 @@ from clpr.engine.train import run_protocol
 from clpr.errors import ClprError
 from clpr.methods.base import StepContext, build_method, relaxation
 from clpr.methods.incloud import angles, structure_aware_loss
-from clpr.methods.kdf import distribution_kd_loss, ranking_kd_loss, soft_ranks
 from clpr.methods.lwf import lwf_loss
 from clpr.models.output import ModelOutput
 from clpr.protocol import load_protocol
@@ -35,6 +33,10 @@ def test_lwf_is_kl_over_embedding_dimensions():
     expected = float((q * (q.log() - p.log())).sum())
     assert lwf_loss(new, old, 2.0).item() == pytest.approx(expected)
     assert lwf_loss(old, old, 2.0).item() == pytest.approx(0.0, abs=1e-7)
+    # relative to the teacher's spread: the same value for both embeddings scaled by 1/100
+    scaled = lwf_loss(new / 100, old / 100, 2.0, "embedding").item()
+    assert scaled == pytest.approx(lwf_loss(new, old, 2.0, "embedding").item(), rel=1e-5)
+    assert scaled > 1e-3 > lwf_loss(new / 100, old / 100, 2.0).item()
 
 
 def test_angles_match_a_naive_loop():
@@ -51,54 +53,6 @@ def test_structure_loss_is_zero_for_a_rotated_scaled_copy_and_positive_otherwise
     q, _ = torch.linalg.qr(torch.randn(4, 4, dtype=torch.float64))
     assert structure_aware_loss(3 * e @ q + 1, e).item() == pytest.approx(0.0, abs=1e-12)
     assert structure_aware_loss(torch.randn(6, 4, dtype=torch.float64), e).item() > 0
-
-
-def _naive_ranks(emb, tau):
-    n = len(emb)
-    s = -torch.cdist(emb, emb)
-    r = torch.ones(n, n, dtype=emb.dtype)
-    for q in range(n):
-        for i in range(n):
-            if i == q:
-                continue
-            total = 1.0
-            for j in range(n):
-                if j not in (i, q):
-                    total = total + torch.sigmoid((s[q, j] - s[q, i]) / tau)
-            r[q, i] = total
-    return r
-
-
-def test_soft_ranks_and_ranking_kd_match_naive_loops_with_gradients():
-    torch.manual_seed(0)
-    new = torch.randn(7, 3, dtype=torch.float64, requires_grad=True)
-    old = torch.randn(7, 3, dtype=torch.float64)
-    torch.testing.assert_close(soft_ranks(new, 0.3, chunk=3), _naive_ranks(new, 0.3))
-    loss = ranking_kd_loss(new, old, 0.3)
-    naive = (_naive_ranks(new, 0.3) - _naive_ranks(old, 0.3)).abs().sum() / 7**3
-    assert loss.item() == pytest.approx(naive.item())
-    (g1,) = torch.autograd.grad(loss, new)
-    (g2,) = torch.autograd.grad(naive, new)
-    torch.testing.assert_close(g1, g2)
-
-
-def test_soft_ranks_approach_hard_ranks_at_low_temperature():
-    emb = torch.tensor([[0.0], [1.0], [3.0], [7.0]])
-    r = soft_ranks(emb, 1e-3)
-    # from query 0: point 1 is nearest (rank 1), then 2 (rank 2), then 3 (rank 3)
-    assert r[0, 1:].round().tolist() == [1.0, 2.0, 3.0]
-
-
-def test_distribution_kd_divergences():
-    a, b = torch.tensor([[1.0, 0.0, -1.0]]), torch.tensor([[0.0, 0.5, 0.0]])
-    kl_ab = lwf_loss(a, b, 2.0).item()  # KL(softmax(b/2) || softmax(a/2))
-    assert distribution_kd_loss(a, b, 2.0, "kl").item() == pytest.approx(kl_ab)
-    skl = distribution_kd_loss(a, b, 2.0, "skl").item()
-    assert skl == pytest.approx(distribution_kd_loss(b, a, 2.0, "skl").item())
-    assert skl == pytest.approx(kl_ab + lwf_loss(b, a, 2.0).item())
-    js = distribution_kd_loss(a, b, 2.0, "js").item()
-    assert 0 < js < math.log(2)
-    assert distribution_kd_loss(a, a, 2.0, "skl").item() == pytest.approx(0.0, abs=1e-7)
 
 
 class _Teacher(torch.nn.Module):
@@ -142,7 +96,7 @@ def test_unknown_method_and_parameter():
         build_method("kdff", {})
     with pytest.raises(ClprError, match="unknown parameter\\(s\\) lamda"):
         build_method("kdf", {"lamda": 1})
-    with pytest.raises(ClprError, match="divergence must be skl, kl or js"):
+    with pytest.raises(ClprError, match="divergence must be skl or kl or js"):
         build_method("kdf", {"divergence": "hellinger"})
 
 
@@ -203,8 +157,8 @@ def test_ewc_penalty_by_hand_and_fisher_on_the_given_past_batches():
     assert net.lin.weight.grad is None  # the real model is untouched
 
 
-def test_ewc_uses_memory_of_past_environments_not_the_new_data():
-    from clpr.methods.ewc import EWC
+def test_ewc_fisher_is_on_the_past_steps_own_data_never_new_data_or_memory_one_per_step():
+    from clpr.methods.ewc import EWC, diagonal_fisher, ewc_penalty
 
     class Lin(torch.nn.Module):
         def __init__(self):
@@ -215,29 +169,44 @@ def test_ewc_uses_memory_of_past_environments_not_the_new_data():
             return ModelOutput(self.lin(clouds.mean(dim=1)))
 
     seen = []
+    past_clouds = torch.randn(4, 8, 3, generator=torch.Generator().manual_seed(1))
 
-    def memory_batches():
-        seen.append("memory")
-        yield SimpleNamespace(clouds=torch.randn(4, 8, 3), positives=None, negatives=None)
+    def source(name, clouds):
+        def batches():
+            seen.append(name)
+            yield SimpleNamespace(clouds=clouds, positives=None, negatives=None)
 
-    teacher = Lin()
-    ctx = StepContext(
-        1,
-        ("b",),
-        Lin(),
-        teacher,
-        torch.device("cpu"),
-        0,
-        1,
-        memory_batches=memory_batches,
-        place_loss=lambda e, p, n: ((e**2).sum(), {}),
-    )
+        return batches
+
+    loss = lambda e, p, n: ((e**2).sum(), {})  # noqa: E731
+    teachers = [Lin(), Lin()]
+    model = Lin()
     method = EWC(EWC.Params())
-    method.before_step(ctx)
-    assert seen == ["memory"] and set(method.fisher) == {"lin.weight", "lin.bias"}
-    assert method.fisher["lin.weight"].abs().sum() > 0
+    for step, teacher in enumerate(teachers, start=1):
+        ctx = StepContext(
+            step,
+            ("b",),
+            model,
+            teacher,
+            torch.device("cpu"),
+            0,
+            1,
+            memory_batches=source("memory", torch.randn(4, 8, 3)),
+            past_batches=source("past", past_clouds),
+            place_loss=loss,
+        )
+        method.before_step(ctx)
+    assert seen == ["past", "past"] and len(method.penalties) == 2  # one penalty per past step
+    first = method.penalties[0]
+    expected = diagonal_fisher(teachers[0], source("check", past_clouds)(), loss)
+    torch.testing.assert_close(first["fisher"]["lin.weight"], expected["lin.weight"])
+    torch.testing.assert_close(first["anchor"]["lin.bias"], teachers[0].lin.bias.detach())
     terms = method.loss_terms(None, None, ctx)
-    assert terms["ewc"].item() > 0  # the new model differs from the anchor
+    total = sum(ewc_penalty(model, p["anchor"], p["fisher"]) for p in method.penalties)
+    assert terms["ewc"].item() == pytest.approx(100.0 * total.item()) and total.item() > 0
+    restored = EWC(EWC.Params())
+    restored.load_state_dict(method.state_dict())
+    assert restored.loss_terms(None, None, ctx)["ewc"].item() == pytest.approx(terms["ewc"].item())
 
 
 def test_kdf_fusion_reuses_last_steps_descriptors_for_the_teacher_half_exactly():
@@ -273,3 +242,38 @@ def test_kdf_fusion_reuses_last_steps_descriptors_for_the_teacher_half_exactly()
     torch.testing.assert_close(fused[:, :5], step1, rtol=0, atol=0)
     other = torch.randn(2, 16, 3)  # not seen last step: the teacher runs
     torch.testing.assert_close(kdf.describe(model, teacher, other)[:, :5], teacher(other).embedding)
+
+
+MEMORY_TERMS = {"ccl": ["distribution"], "micl": ["mi_seen", "mi_cp"]}
+
+
+@pytest.mark.parametrize(
+    "name, params",
+    [("ccl", "{}"), ("micl", "{}"), ("micl", "{place: contrastive}")],
+)
+def test_memory_terms_fire_on_at_least_95_percent_of_step_2_batches(
+    name, params, tiny_prepared, tmp_path
+):
+    import csv
+    import json
+
+    cfg = load_config(
+        None,
+        [
+            "optim.epochs=2",
+            "batch.initial=16",
+            "memory.pairs=8",
+            f"method.name={name}",
+            f"method.params={params}",
+            "eval.batch=64",
+        ],
+    )
+    run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, tmp_path / "r", progress=False)
+    with (tmp_path / "r" / "scalars.csv").open(newline="") as handle:
+        rows = [r for r in csv.DictReader(handle) if r["step"] == "2"]
+    assert len(rows) == 2
+    for row in rows:
+        fired = json.loads(row["terms_nonzero"])
+        for term in MEMORY_TERMS[name]:
+            assert fired.get(term, 0.0) >= 0.95, (term, fired)
+            assert json.loads(row["terms"])[term] > 0

@@ -91,3 +91,36 @@ def test_masks_follow_the_thresholds():
     ]
     assert batch.negatives[0].tolist() == [False, False, True, True]
     assert not batch.negatives.diagonal().any()
+
+
+def test_sampler_with_a_memory_share_puts_memory_pairs_in_every_batch():
+    from clpr.data.mixing import mix
+    from clpr.memory import MemoryPair
+
+    new = _training_set()
+    old = _training_set()
+    clouds = np.zeros((len(new), 4, 3), np.float32)
+    stored = [(MemoryPair("e", 0, 1), old, clouds[0], clouds[1])]
+    stored += [(MemoryPair("e", 3, 4), old, clouds[3], clouds[4])]
+    stored += [(MemoryPair("e", 2, 1), old, clouds[2], clouds[1])]
+    data, _, _ = mix([(new, clouds)], stored)
+    start = len(new)
+    sampler = PairBatchSampler(data, 8, np.random.default_rng(0), start, 0.5)
+    assert sampler.memory_pairs_per_batch() == 2
+    for _ in range(3):
+        batches = sampler.epoch()
+        assert batches
+        for ids in batches:
+            memory = ids[ids >= start]
+            assert len(memory) == 4 and len(set(memory.tolist())) == 4  # 2 distinct pairs
+            assert all(memory[0::2] % 2 == start % 2) and all(memory[1::2] == memory[0::2] + 1)
+            pos, _ = masks(data, ids)
+            assert pos.any(dim=1).all()
+        new_items = np.concatenate([ids[ids < start] for ids in batches])
+        assert set(new_items.tolist()) <= set(range(5))  # every new pair once per epoch
+    # without a share memory items are ordinary items (InCloud): each at most once an epoch
+    plain = PairBatchSampler(data, 4, np.random.default_rng(0), start, None)
+    assert plain.memory_pairs_per_batch() == 0
+    drawn = np.concatenate(plain.epoch())
+    _, counts = np.unique(drawn[drawn >= start], return_counts=True)
+    assert counts.max() == 1

@@ -77,21 +77,57 @@ def make_batch(
 
 class PairBatchSampler:
     """MinkLoc3D's sampler: each batch is made of (anchor, positive) pairs, so every element has
-    at least one positive in its batch. Scans without positives are never anchors."""
+    at least one positive in its batch. Scans without positives are never anchors.
 
-    def __init__(self, ts: TrainingSet, batch_size: int, rng: np.random.Generator) -> None:
+    With ``memory_start`` and ``memory_share`` (a batch composition with a memory quota, as CCL
+    and MICL draw theirs): items from ``memory_start`` on are replay-memory pairs laid out
+    [a0, p0, a1, p1, ...]; every batch then holds max(2, round(share x pairs per batch)) memory
+    pairs (two at least: in-memory negatives need two places), drawn cyclically from a fresh
+    permutation of the memory, and the epoch is one pass over the new data. Without a share,
+    memory items are ordinary items (InCloud: no quota, ~8 % of a batch)."""
+
+    def __init__(
+        self,
+        ts: TrainingSet,
+        batch_size: int,
+        rng: np.random.Generator,
+        memory_start: int | None = None,
+        memory_share: float | None = None,
+    ) -> None:
         if batch_size < 2:
             raise ClprError(f"batch_size must be >= 2, got {batch_size}")
         self.ts, self.batch_size, self.rng = ts, batch_size, rng
         self.anchors = np.flatnonzero(ts.positives.counts() > 0)
         if len(self.anchors) == 0:
             raise ClprError(f"environment '{ts.env}' has no scan with a positive")
+        self.memory_pairs = np.zeros(0, dtype=np.int64)
+        self.memory_share = memory_share
+        if memory_share and memory_start is not None and memory_start < len(ts):
+            self.memory_pairs = np.arange(memory_start, len(ts), 2)
+            self.anchors = self.anchors[self.anchors < memory_start]
+            if len(self.anchors) == 0:
+                raise ClprError(f"environment '{ts.env}' has no new scan with a positive")
+
+    def memory_pairs_per_batch(self) -> int:
+        if len(self.memory_pairs) == 0:
+            return 0
+        wanted = max(2, round(self.memory_share * self.batch_size / 2))
+        # no pair twice in a batch; one new pair at least
+        return min(wanted, len(self.memory_pairs), max(self.batch_size // 2 - 1, 1))
 
     def epoch(self) -> list[np.ndarray]:
         """One pass: pairs drawn without reusing elements where possible."""
+        quota = self.memory_pairs_per_batch()
+        new_size = self.batch_size - 2 * quota
+        memory = self._memory_stream()
         unused = set(self.anchors.tolist())
         order = self.rng.permutation(self.anchors)
         batches, current = [], []
+
+        def flush():
+            starts = [next(memory) for _ in range(quota)]
+            batches.append(np.array(current + [x for m in starts for x in (m, m + 1)]))
+
         for a in order:
             if a not in unused:
                 continue
@@ -101,9 +137,14 @@ class PairBatchSampler:
             p = int(self.rng.choice(fresh if fresh else cands))
             unused.discard(p)
             current += [int(a), p]
-            if len(current) >= self.batch_size:
-                batches.append(np.array(current))
+            if len(current) >= new_size:
+                flush()
                 current = []
-        if len(current) >= 4:  # a last partial batch still has pairs and negatives
-            batches.append(np.array(current))
+        if current and len(current) + 2 * quota >= 4:  # a last partial batch: pairs, negatives
+            flush()
         return batches
+
+    def _memory_stream(self):
+        """Memory pair starts, each permutation of the memory used up before the next."""
+        while len(self.memory_pairs):
+            yield from (int(m) for m in self.rng.permutation(self.memory_pairs))

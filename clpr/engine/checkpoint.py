@@ -108,6 +108,8 @@ def load_initial(cfg: RunConfig, method) -> dict:
     raw = yaml.safe_load((source / "config.yaml").read_text())
     # validated: keys added to clpr since that run was made compare as their defaults
     other, mine = RunConfig.model_validate(raw).model_dump(), cfg.model_dump()
+    # memory.share only shapes the batches of later steps
+    other["memory"].pop("share", None), mine["memory"].pop("share", None)
     for key in ("seed", "protocol", "backbone", "memory", "batch", "loss", "augment"):
         if other.get(key) != mine[key]:
             raise ClprError(

@@ -156,8 +156,18 @@ class ScalarLog:
         self.writer = SummaryWriter(log_dir=str(board / "train"), purge_step=epoch)
         self.recall_writer = SummaryWriter(log_dir=str(board / "recall"), purge_step=steps)
 
-    def write(self, row: dict, terms: dict[str, float], global_step: int) -> None:
-        row = {**row, "terms": json.dumps(terms)}
+    def write(
+        self,
+        row: dict,
+        terms: dict[str, float],
+        global_step: int,
+        fired: dict[str, float] | None = None,
+    ) -> None:
+        """``terms``: each loss term's mean over the epoch's batches; ``fired``: the share of
+        the batches on which it was non-zero (a term that never fires is a bug until shown
+        otherwise)."""
+        fired = fired or {}
+        row = {**row, "terms": json.dumps(terms), "terms_nonzero": json.dumps(fired)}
         if self.header is None:
             self.header = list(row)
             with self.path.open("w", newline="") as handle:
@@ -167,6 +177,8 @@ class ScalarLog:
         prefix = f"step_{row['step']}"
         for name, value in terms.items():
             self.writer.add_scalar(f"{prefix}/loss_{name}", value, global_step)
+        for name, value in fired.items():
+            self.writer.add_scalar(f"{prefix}/nonzero_{name}", value, global_step)
         for name in ("non_zero_share", "batch_size", "lr"):
             self.writer.add_scalar(f"{prefix}/{name}", float(row[name]), global_step)
         self.writer.flush()

@@ -35,7 +35,7 @@ from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
 from clpr.losses.triplet import TripletLoss
 from clpr.memory import ReplayMemory
-from clpr.methods.base import StepContext, build_method
+from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
 from clpr.protocol import Protocol, check_prepared
 
@@ -81,10 +81,15 @@ def evaluate(
         own = ddp.sharded_rows(lambda part: method.describe(model, teacher, part), x, world)
         return own.float().cpu().numpy()
 
+    teacher_was_training = teacher is not None and teacher.training
     model.eval()
+    if teacher is not None:
+        teacher.eval()  # fusion describes with the previous model's running statistics
     with torch.no_grad():
         results = [evaluate_environment(es, root, describe, batch) for es, root in env.evals]
     model.train()
+    if teacher_was_training:
+        teacher.train()
     return (
         float(np.mean([r.recall_at_1 for r in results])),
         float(np.mean([r.recall_at_1pct for r in results])),
@@ -101,6 +106,17 @@ def _stored(envs: dict[str, Environment], memory: ReplayMemory) -> list:
 
 def _step_data(envs: dict[str, Environment], names, memory: ReplayMemory):
     return mix([(envs[n].train, envs[n].clouds) for n in names], _stored(envs, memory))
+
+
+def _own_batches(envs, names, batch_size: int, rng, device):
+    """Batches of the given environments' own training data (no memory, no augmentation)."""
+
+    def batches():
+        data, clouds, _ = mix([(envs[n].train, envs[n].clouds) for n in names], [])
+        for ids in PairBatchSampler(data, batch_size, rng).epoch():
+            yield make_batch(data, clouds, ids).to(device)
+
+    return batches
 
 
 def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
@@ -196,16 +212,19 @@ class ContinualRun:
 
     def _train_step(self, t: int, mid_step: dict | None) -> None:
         cfg, step = self.cfg, self.protocol.steps[t]
-        if t > 0:  # the frozen previous model, in eval mode (InCloud left BN in train mode)
-            self.teacher = copy.deepcopy(self.model).eval().requires_grad_(False)
+        if t > 0:  # the frozen previous model (eval mode unless teacher.mode says train)
+            self.teacher = copy.deepcopy(self.model)
             if mid_step is not None:
                 self.teacher.load_state_dict(mid_step["teacher"])
+            freeze_as_teacher(self.teacher, cfg.teacher.mode)
         epochs, milestones = cfg.optim.schedule(t)
         replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
         data, clouds, _ = _step_data(self.envs, step.train, replayed)
         n_new = sum(len(self.envs[n].train) for n in step.train)
         self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
-        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng)
+        share = cfg.memory.share if cfg.memory.share is not None else self.method.memory_share
+        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng, n_new, share)
+        past = self.protocol.steps[t - 1].train if t > 0 else []
         extras = {
             "memory_batches": _memory_batches(
                 self.envs, replayed, cfg.batch.initial, self.rng, self.device
@@ -213,6 +232,8 @@ class ContinualRun:
             "place_loss": self.loss_fn,
             "data": data,
             "steps": len(self.protocol.steps),
+            "past_batches": _own_batches(self.envs, past, cfg.batch.initial, self.rng, self.device),
+            "teacher_mode": cfg.teacher.mode,
         }
 
         def context(epoch: int) -> StepContext:
@@ -238,7 +259,9 @@ class ContinualRun:
             ctx = context(epoch)
             start = time.perf_counter()
             lr = optimizer.param_groups[0]["lr"]  # the rate this epoch uses
-            terms, share = self._epoch(t, epoch, sampler, data, clouds, n_new, optimizer, ctx)
+            terms, fired, share = self._epoch(
+                t, epoch, sampler, data, clouds, n_new, optimizer, ctx
+            )
             scheduler.step()
             ckpt.check_weights(self.model, t, epoch, self.run_dir)
             row = {
@@ -249,7 +272,7 @@ class ContinualRun:
                 "non_zero_share": share,
                 "seconds": round(time.perf_counter() - start, 2),
             }
-            self.log.write(row, terms, self.global_epoch)
+            self.log.write(row, terms, self.global_epoch, fired)
             self.global_epoch += 1
             if share < cfg.batch.expansion_threshold:  # MinkLoc3D: easy batches -> bigger ones
                 sampler.batch_size = min(
@@ -294,10 +317,11 @@ class ContinualRun:
             )
 
     def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
-        """One pass over the step's data; returns (mean loss terms, mean non-zero share)."""
+        """One pass over the step's data; returns (mean loss terms, share of the batches on which
+        each term was non-zero, mean non-zero share of the triplets)."""
         step = self.protocol.steps[t]
         batches = sampler.epoch()
-        sums, shares = {}, []
+        sums, nonzero, shares = {}, {}, []
         bar = tqdm(
             batches,
             disable=not self.progress,
@@ -326,13 +350,17 @@ class ContinualRun:
             optimizer.step()
             self.method.after_update(ctx)
             for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v.detach())
+                value = float(v.detach())
+                sums[k] = sums.get(k, 0.0) + value
+                nonzero[k] = nonzero.get(k, 0) + (value != 0.0)
             shares.append(stats["non_zero_share"])
             bar.set_postfix(
                 loss=f"{float(total.detach()):.3f}", nz=f"{stats['non_zero_share']:.2f}"
             )
-        means = {k: v / max(len(batches), 1) for k, v in sums.items()}
-        return means, float(np.mean(shares)) if shares else 0.0
+        count = max(len(batches), 1)
+        means = {k: v / count for k, v in sums.items()}
+        fired = {k: v / count for k, v in nonzero.items()}
+        return means, fired, float(np.mean(shares)) if shares else 0.0
 
     def _finish_step(self, t: int) -> None:
         """Record the step's recall row and checkpoint everything the next step needs."""

@@ -1,6 +1,8 @@
 """The method interface: a few hooks the engine calls by name; methods never step the optimizer.
 
-* ``uses_memory()`` — whether the replay memory is mixed into this method's batches;
+* ``uses_memory()`` — whether the replay memory is mixed into this method's batches, and
+  ``memory_share`` — the share of each batch's pairs drawn from it (None: memory items are
+  ordinary items of the step's data, InCloud's rule; ``memory.share`` in the config overrides);
 * ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters, build a
   projector); ``trainable_modules()`` — modules besides the backbone that the optimizer updates;
 * ``place_loss(batch, out, ctx)`` — the place-recognition loss (default: the engine's triplet
@@ -33,7 +35,7 @@ class StepContext:
     step: int  # 0-based protocol step
     envs: tuple[str, ...]  # environments trained at this step
     model: nn.Module
-    teacher: Optional[nn.Module]  # frozen copy of the previous step's model, in eval mode
+    teacher: Optional[nn.Module]  # frozen copy of the previous step's model (teacher_mode)
     device: torch.device
     epoch: int = 0  # 0-based, for loss_terms
     epochs: int = 1
@@ -43,6 +45,12 @@ class StepContext:
     place_loss: Optional[Callable] = None
     data: Any = None  # the step's mixed TrainingSet (batch ids index it)
     steps: int = 1  # number of steps of the protocol
+    # Batches (no augmentation, no memory) of the environments the previous step trained: that
+    # step's own data, e.g. for EWC's Fisher at the weights it ended with.
+    past_batches: Optional[Callable[[], Iterable[Any]]] = None
+    # "eval" (clpr's default: running BN statistics) or "train" (InCloud / CCL / MICL's code:
+    # batch statistics, running statistics left unchanged); see ``freeze_as_teacher``.
+    teacher_mode: str = "eval"
 
 
 class Method:
@@ -52,6 +60,7 @@ class Method:
     # Methods whose continual terms live on the replay memory (EWC's Fisher, CCL's KD, MICL's
     # seen/current-past terms) refuse to run without one instead of silently doing nothing.
     requires_memory = False
+    memory_share: Optional[float] = None
 
     @dataclass
     class Params:
@@ -120,3 +129,17 @@ def teacher_embedding(ctx: StepContext, batch) -> torch.Tensor:
     """The frozen previous model's embedding of the batch (no gradient, eval mode)."""
     with torch.no_grad():
         return ctx.teacher(batch.clouds).embedding
+
+
+def freeze_as_teacher(module: nn.Module, mode: str = "eval") -> nn.Module:
+    """Frozen (no gradient) in ``mode``. ``train``: batch norm normalises with the batch's own
+    statistics, as the baselines' code runs its teacher (never put in eval), but its running
+    statistics stay those of the trained model (momentum 0), so evaluation is unaffected."""
+    module.requires_grad_(False)
+    if mode == "eval":
+        return module.eval()
+    module.train()
+    for m in module.modules():
+        if isinstance(m, nn.modules.batchnorm._BatchNorm):
+            m.momentum = 0.0
+    return module

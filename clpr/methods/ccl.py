@@ -2,7 +2,10 @@
 the asymmetric contrastive loss with a momentum key encoder and a bank of key features
 (``_contrastive.ContrastivePlace``); knowledge is kept by distilling the row-softmax distribution of
 the batch similarities of the *memory* samples' projections, old vs new, weighted by the decaying
-lambda(e) (lambda0 = 1, as CCL)."""
+lambda(e) (lambda0 = 1, as CCL). Half of every batch's pairs come from the memory
+(``memory_share`` 0.5: CCL draws 32 new + 32 memory samples per batch), so the KD, which needs two
+memory pairs (with one the diagonal-masked row softmax is 1 for teacher and student alike), fires
+on every batch."""
 
 from __future__ import annotations
 
@@ -13,13 +16,14 @@ import torch
 
 from clpr.losses.contrastive import similarity_distribution_kd
 from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace
-from clpr.methods.base import Method, StepContext, relaxation
+from clpr.methods.base import Method, StepContext, freeze_as_teacher, relaxation
 from clpr.registry import register
 
 
 @register("methods", "ccl")
 class CCL(ContrastiveHooks, Method):
     requires_memory = True
+    memory_share = 0.5
 
     @dataclass
     class Params:
@@ -43,7 +47,7 @@ class CCL(ContrastiveHooks, Method):
         self.teacher_projector = None
         if ctx.teacher is not None:
             projector = copy.deepcopy(self.contrastive.projector)
-            self.teacher_projector = projector.eval().requires_grad_(False)
+            self.teacher_projector = freeze_as_teacher(projector, ctx.teacher_mode)
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         memory = batch.from_memory
@@ -51,7 +55,8 @@ class CCL(ContrastiveHooks, Method):
             return {}
         new = self.contrastive.last_queries[memory]
         with torch.no_grad():
-            old = self.teacher_projector(ctx.teacher(batch.clouds[memory]).embedding)
+            # the whole batch, as the student sees it (batch statistics in teacher.mode train)
+            old = self.teacher_projector(ctx.teacher(batch.clouds).embedding)[memory]
         factor = relaxation(ctx.epoch, ctx.epochs) if self.params.decay else 1.0
         kd = similarity_distribution_kd(new, old, self.params.kd_temperature)
         return {"distribution": self.params.weight * factor * kd}

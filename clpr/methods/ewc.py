@@ -1,15 +1,22 @@
-"""Elastic Weight Consolidation with the Fisher information of the PAST environments.
+"""Elastic Weight Consolidation (Kirkpatrick et al., 2017), rehearsal-free as in its paper.
 
-Before each step after the first, the diagonal (empirical) Fisher is estimated on the replay
-memory — the only data of past environments clpr keeps — at the previous weights:
-F_n = mean over memory batches of (dL_PR / d theta_n)^2; the penalty is
-lambda * sum_n F_n (theta_n - theta*_n)^2. InCloud computes it on the *new* environment's data
-(anchors.md section 5), which measures importance for the wrong task.
+After each step k the diagonal (empirical) Fisher of that step's own training data is estimated
+at the weights that step ended with: F_k = mean over batches of (dL_PR / d theta)^2, one pass
+(``fisher_batches: 0``) or the first N batches. The penalty keeps one quadratic term per past
+step, as the original multi-task EWC: lambda sum_k sum_n F_k,n (theta_n - theta*_k,n)^2.
+
+The Fisher of step k is computed when step k+1 begins, from the frozen teacher (exactly the model
+step k ended with) on step k's data: the same numbers as at the end of step k, and it works when
+step 1 is shared with another method's run (``initial_from``). It is never computed on the new
+environment's data (InCloud's bug, anchors.md section 5) nor on the replay memory.
+``replay: true`` additionally mixes the replay memory into the batches (the variant clpr ran
+before; the KDF paper's EWC row, below its replay-only "Base", has no replay).
 """
 
 from __future__ import annotations
 
 import copy
+import itertools
 from dataclasses import dataclass
 
 import torch
@@ -45,31 +52,38 @@ def ewc_penalty(model: torch.nn.Module, anchor: dict, fisher: dict) -> torch.Ten
 
 @register("methods", "ewc")
 class EWC(Method):
-    requires_memory = True
-
     @dataclass
     class Params:
         weight: float = 100.0
+        replay: bool = False
+        fisher_batches: int = 0  # batches of the past step's data per Fisher (0: one pass)
 
     def __init__(self, params: "EWC.Params") -> None:
         super().__init__(params)
-        self.fisher: dict | None = None
-        self.anchor: dict | None = None
+        self.penalties: list[dict] = []  # one {"fisher", "anchor"} per past step
+
+    def uses_memory(self) -> bool:
+        return self.params.replay
 
     def before_step(self, ctx: StepContext) -> None:
-        self.fisher = self.anchor = None
-        if ctx.teacher is None or ctx.memory_batches is None:
+        if ctx.teacher is None:
+            self.penalties = []
             return
-        self.fisher = diagonal_fisher(ctx.teacher, ctx.memory_batches(), ctx.place_loss)
-        self.anchor = {n: p.detach().clone() for n, p in ctx.teacher.named_parameters()}
+        batches = ctx.past_batches()
+        if self.params.fisher_batches:
+            batches = itertools.islice(batches, self.params.fisher_batches)
+        fisher = diagonal_fisher(ctx.teacher, batches, ctx.place_loss)
+        anchor = {n: p.detach().clone() for n, p in ctx.teacher.named_parameters()}
+        self.penalties = self.penalties + [{"fisher": fisher, "anchor": anchor}]
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
-        if self.fisher is None:
+        if not self.penalties:
             return {}
-        return {"ewc": self.params.weight * ewc_penalty(ctx.model, self.anchor, self.fisher)}
+        total = sum(ewc_penalty(ctx.model, p["anchor"], p["fisher"]) for p in self.penalties)
+        return {"ewc": self.params.weight * total}
 
     def state_dict(self) -> dict:
-        return {"fisher": self.fisher, "anchor": self.anchor}
+        return {"penalties": list(self.penalties)}
 
     def load_state_dict(self, state: dict) -> None:
-        self.fisher, self.anchor = state.get("fisher"), state.get("anchor")
+        self.penalties = list(state.get("penalties") or [])

@@ -1,17 +1,20 @@
 """KDF (ranking-aware Knowledge Distillation and Fusion), as the paper specifies it.
 
 L = L_PR + lambda(e) (L_RKD + L_DKD), and retrieval with the fused descriptor old (+) new.
+The losses are in ``clpr.losses.distillation``; what is chosen where the paper is silent, and
+why (docs/methods.md has the measurements):
 
-* L_RKD (ranking KD): with similarities S(q, j) = -||e_q - e_j|| in the batch, the soft rank of
-  i for query q is R(q, i) = 1 + sum_{j != i, q} sigmoid((S(q, j) - S(q, i)) / tau);
-  L = (1 / N^3) sum_q sum_{i != q} |R_new(q, i) - R_old(q, i)|. j = q is excluded (q is always its
-  own nearest neighbour; including it only adds a constant), as is i = q. Computed in chunks of
-  queries: memory O(chunk * N^2), never an N^3 x D tensor.
-* L_DKD (distribution KD): the paper's "D_SKL(E_old || E_new)" on embeddings. We use the LwF
-  lineage's distribution (softmax over the embedding dimensions at temperature T = 2, per sample):
-  it is defined for every sample without a batch-dependent normaliser, and it is what "KL on
-  embeddings" means in the methods KDF compares with. Symmetric KL by default, `kl` and `js` as
-  Table IV's variants; mean over the batch.
+* L_RKD: the paper's soft rank R(q, i) = 1 + sum_{j != i} sigmoid((S(q, j) - S(q, i)) / tau),
+  S = -||e_q - e_j||, j = q included, L = (1 / N^3) sum_q sum_i |R_new - R_old|
+  (``exclude_query: true`` is the earlier reading without j = q and i = q). ``tau`` is measured
+  in units of the teacher batch's mean pairwise distance (``tau_scale: distance``) so that one
+  value serves backbones with unit-norm and with unnormalised embeddings.
+* L_DKD: the paper's D_SKL(p || q) = 1/2 (KL(p || q) + KL(q || p)) between per-sample softmax
+  distributions over the embedding dimensions (the LwF lineage), logits e / (T s), s the spread
+  of the teacher embedding (``temperature_scale: embedding``; ``none`` is the raw e / T, which
+  is nearly uniform on unit vectors). ``reduction: mean`` over the batch (the paper writes a sum:
+  ``sum``; the mean keeps the weight independent of the batch size, which grows 16 -> 256 within
+  a step). ``kl`` and ``js`` are Table IV's variants.
 * Knowledge fusion: after a step, retrieval uses concat(teacher(x), model(x)) (the previous and the
   new model); each half is used as is (InCloud evaluates raw Euclidean distances).
 """
@@ -23,56 +26,18 @@ from dataclasses import dataclass
 from typing import Optional
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
+from clpr.errors import ClprError
+from clpr.losses.distillation import (
+    DIVERGENCES,
+    REDUCTIONS,
+    SCALES,
+    distribution_kd_loss,
+    ranking_kd_loss,
+)
 from clpr.methods.base import Method, StepContext, relaxation, teacher_embedding
 from clpr.registry import register
-
-
-def soft_ranks(emb: torch.Tensor, tau: float, chunk: int = 32) -> torch.Tensor:
-    """R[q, i] for all q, i (diagonal set to 1), (N, N)."""
-    n = len(emb)
-    sim = -torch.cdist(emb, emb)  # (N, N)
-    rows = []
-    idx = torch.arange(n, device=emb.device)
-    for start in range(0, n, chunk):
-        q = idx[start : start + chunk]
-        s = sim[q]  # (c, N)
-        # diff[c, i, j] = S(q, j) - S(q, i)
-        sig = torch.sigmoid((s[:, None, :] - s[:, :, None]) / tau)
-        keep = torch.ones(len(q), n, n, dtype=torch.bool, device=emb.device)
-        keep &= ~torch.eye(n, dtype=torch.bool, device=emb.device)[None]  # j != i
-        keep[torch.arange(len(q)), :, q] = False  # j != q
-        rows.append(1.0 + (sig * keep).sum(dim=2))
-    ranks = torch.cat(rows)
-    return ranks.masked_fill(torch.eye(n, dtype=torch.bool, device=emb.device), 1.0)
-
-
-def ranking_kd_loss(new: torch.Tensor, old: torch.Tensor, tau: float) -> torch.Tensor:
-    n = len(new)
-    with torch.no_grad():
-        target = soft_ranks(old, tau)
-    return (soft_ranks(new, tau) - target).abs().sum() / n**3
-
-
-def distribution_kd_loss(
-    new: torch.Tensor, old: torch.Tensor, temperature: float, divergence: str
-) -> torch.Tensor:
-    log_p, log_q = F.log_softmax(new / temperature, 1), F.log_softmax(old / temperature, 1)
-    p, q = log_p.exp(), log_q.exp()
-
-    def kl(log_a, log_b, a):  # KL(a || b), mean over the batch
-        return (a * (log_a - log_b)).sum(dim=1).mean()
-
-    if divergence == "kl":
-        return kl(log_q, log_p, q)  # KL(old || new), LwF's direction
-    if divergence == "skl":
-        return kl(log_q, log_p, q) + kl(log_p, log_q, p)
-    if divergence == "js":
-        log_m = torch.log(0.5 * (p + q))
-        return 0.5 * (kl(log_q, log_m, q) + kl(log_p, log_m, p))
-    raise ValueError(f"unknown divergence '{divergence}'")
 
 
 @register("methods", "kdf")
@@ -81,20 +46,30 @@ class KDF(Method):
     class Params:
         weight: float = 1.0  # lambda0 of the decaying distillation weight
         decay: bool = True
-        tau: float = 0.1  # soft-rank temperature on Euclidean similarities
-        temperature: float = 2.0  # L_DKD softmax temperature
+        tau: float = 0.1  # soft-rank temperature (in units of tau_scale)
+        tau_scale: str = "distance"  # distance (teacher batch's mean distance) | none
+        exclude_query: bool = False  # True: soft ranks without j = q (earlier reading)
+        temperature: float = 2.0  # L_DKD softmax temperature (in units of temperature_scale)
+        temperature_scale: str = "embedding"  # embedding (teacher's spread) | none
         divergence: str = "skl"  # skl | kl | js (paper Table IV)
+        reduction: str = "mean"  # mean | sum (the paper's sum over the batch)
         rkd: bool = True  # paper Table V switches
         dkd: bool = True
         fusion: bool = True
 
     def __init__(self, params: "KDF.Params") -> None:
-        if params.divergence not in ("skl", "kl", "js"):
-            from clpr.errors import ClprError
-
-            raise ClprError(
-                f"method 'kdf': divergence must be skl, kl or js, got '{params.divergence}'"
-            )
+        choices = {
+            "divergence": DIVERGENCES,
+            "reduction": REDUCTIONS,
+            "temperature_scale": SCALES,
+            "tau_scale": ("distance", "none"),
+        }
+        for key, valid in choices.items():
+            if getattr(params, key) not in valid:
+                raise ClprError(
+                    f"method 'kdf': {key} must be {' or '.join(valid)}, "
+                    f"got '{getattr(params, key)}'"
+                )
         super().__init__(params)
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
@@ -105,10 +80,12 @@ class KDF(Method):
         old = teacher_embedding(ctx, batch)
         terms = {}
         if p.rkd:
-            terms["rkd"] = factor * ranking_kd_loss(out.embedding, old, p.tau)
+            terms["rkd"] = factor * ranking_kd_loss(
+                out.embedding, old, p.tau, p.tau_scale, p.exclude_query
+            )
         if p.dkd:
             terms["dkd"] = factor * distribution_kd_loss(
-                out.embedding, old, p.temperature, p.divergence
+                out.embedding, old, p.temperature, p.divergence, p.reduction, p.temperature_scale
             )
         return terms
 

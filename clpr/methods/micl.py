@@ -9,6 +9,17 @@ Total L_PR + w (L_new + L_seen + L_cp); MICL's code ignores its weight (w = 1). 
 is MICL-T (the triplet loss on the mixed batch stands for its L_trip(new) + L_trip(memory));
 ``place: contrastive`` is MICL-C (CCL's contrastive loss, whose projector the MI terms share).
 MICL's optional uncertainty weighting is not implemented (its code notes bugs with it).
+
+Batches hold as many memory pairs as new ones (``memory_share`` 0.5: MICL draws 72 new + 72
+memory pairs per batch), so L_seen and L_cp have in-memory negatives in every batch.
+
+The MICL-T projector: MICL's model carries it from the step-0 checkpoint, never trained there
+but run in every train-mode forward pass, so its batch-norm statistics are those of the previous
+model's embeddings; old and new models load the same one. clpr creates it at the first continual
+step (step 1 stays the same as every triplet method's), sets its running statistics from the
+teacher's embeddings of the previous step's data (``calibrate_batch_norm``), and the teacher's
+copy is frozen like the teacher: at the first batch old and new projections then agree (exactly
+with ``teacher.mode: train``, up to the batch-vs-population statistics with ``eval``).
 """
 
 from __future__ import annotations
@@ -21,13 +32,14 @@ import torch
 from clpr.errors import ClprError
 from clpr.losses.contrastive import Projector, mutual_info_loss
 from clpr.methods._contrastive import ContrastivePlace, embedding_dim
-from clpr.methods.base import Method, StepContext
+from clpr.methods.base import Method, StepContext, freeze_as_teacher
 from clpr.registry import register
 
 
 @register("methods", "micl")
 class MICL(Method):
     requires_memory = True
+    memory_share = 0.5
 
     @dataclass
     class Params:
@@ -60,19 +72,23 @@ class MICL(Method):
     def before_step(self, ctx: StepContext) -> None:
         if self.contrastive is not None:
             self.contrastive.begin_step(ctx)
-        elif self.projector is None:
+        elif self.projector is None and ctx.teacher is not None:  # the first continual step
             self.projector = Projector(
                 embedding_dim(ctx.model, ctx.device), self.params.projection_dim
             )
             self.projector.to(ctx.device)
             if self._pending is not None:
                 self.projector.load_state_dict(self._pending)
+                self._pending = None
+            elif ctx.past_batches is not None:
+                calibrate_batch_norm(self.projector, ctx.teacher, ctx.past_batches())
         self.teacher_projector = None
         if ctx.teacher is not None:
-            self.teacher_projector = copy.deepcopy(self._projector()).eval().requires_grad_(False)
+            projector = copy.deepcopy(self._projector())
+            self.teacher_projector = freeze_as_teacher(projector, ctx.teacher_mode)
 
     def trainable_modules(self):
-        return [self._projector()]
+        return [self._projector()] if self._projector() is not None else []
 
     def place_loss(self, batch, out, ctx: StepContext):
         if self.contrastive is not None:
@@ -97,7 +113,8 @@ class MICL(Method):
         terms = {"mi_new": mutual_info_loss(z[new], z[new], *within(new), tau)}
         if int(memory.sum()) >= 2:
             with torch.no_grad():
-                old = self.teacher_projector(ctx.teacher(batch.clouds[memory]).embedding)
+                # the whole batch, as the student sees it (batch statistics in teacher.mode train)
+                old = self.teacher_projector(ctx.teacher(batch.clouds).embedding)[memory]
             terms["mi_seen"] = mutual_info_loss(z[memory], z[memory], *within(memory), tau)
             terms["mi_cp"] = mutual_info_loss(z[memory], old, *within(memory), tau)
         return {k: self.params.weight * v for k, v in terms.items()}
@@ -119,3 +136,24 @@ class MICL(Method):
                 self.projector.load_state_dict(state["projector"])
         if self.teacher_projector is not None and state.get("teacher_projector") is not None:
             self.teacher_projector.load_state_dict(state["teacher_projector"])
+
+
+def calibrate_batch_norm(projector: torch.nn.Module, teacher, batches, limit: int = 32) -> None:
+    """Set the projector's batch-norm running statistics to the population statistics of the
+    teacher's embeddings over (up to ``limit``) batches, as MICL's checkpointed projector has
+    them from the previous step's forward passes. Weights are untouched."""
+    norms = [m for m in projector.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    saved = [m.momentum for m in norms]
+    for m in norms:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average over the calibration batches
+    was_training = projector.training
+    projector.train()
+    with torch.no_grad():
+        for k, batch in enumerate(batches):
+            if k == limit:
+                break
+            projector(teacher(batch.clouds).embedding)
+    for m, momentum in zip(norms, saved):
+        m.momentum = momentum
+    projector.train(was_training)
