@@ -141,3 +141,63 @@ def test_pickle_with_foreign_code_is_refused(tmp_path):
 def test_reroot_reports_unresolvable_paths(tmp_path):
     with pytest.raises(ClprError, match="not found under"):
         reroot("/elsewhere/oxford/run/1.bin", tmp_path, tmp_path / "p.pickle")
+
+
+def test_pointnetvlad_subset_query_pickles_as_generate_test_sets_writes_them(tmp_path):
+    """generate_test_sets.py: database = every scan of a run, queries = the scans inside the
+    test regions (keys renumbered 0..m-1), each with the indices of its matches within 25 m in
+    *every* run's database, its own included."""
+    from clpr.eval.retrieval import multi_session_recall
+
+    root = tmp_path / "r"
+    north = {"a": [0.0, 50.0, 100.0, 300.0], "b": [10.0, 60.0, 290.0, 900.0]}
+    stamps = {
+        "a": write_run(root, "oxford", "a", [[n, 0] for n in north["a"]]),
+        "b": write_run(root, "oxford", "b", [[n, 0] for n in north["b"]], t0=9_000_000),
+    }
+    in_test = lambda n: n < 70 or 280 < n < 320  # noqa: E731  (the test regions)
+    db, queries = [], []
+    for run in ("a", "b"):
+        db.append(
+            {
+                i: {
+                    "query": f"/home/u/oxford/{run}/pointcloud_20m/{t}.bin",
+                    "northing": n,
+                    "easting": 0.0,
+                }
+                for i, (t, n) in enumerate(zip(stamps[run], north[run]))
+            }
+        )
+    for q, run in enumerate(("a", "b")):
+        test = [i for i in db[q] if in_test(db[q][i]["northing"])]
+        entries = {}
+        for key, i in enumerate(test):
+            entry = dict(db[q][i])
+            for j, other in enumerate(db):
+                entry[j] = [k for k in other if abs(other[k]["northing"] - entry["northing"]) <= 25]
+            entries[key] = entry
+        queries.append(entries)
+    assert len(queries[0]) == 3 and len(queries[1]) == 3  # subsets, renumbered
+    (tmp_path / "db.pickle").write_bytes(pickle.dumps(db))
+    (tmp_path / "q.pickle").write_bytes(pickle.dumps(queries))
+    es = read_eval_pickles(
+        tmp_path / "db.pickle", tmp_path / "q.pickle", root, "oxford", OXFORD_THRESHOLDS
+    )
+    assert [len(r) for r in es.runs] == [4, 4]  # the databases
+    # run a's query 1 (northing 50) is scan 1 of run a; its match in b is scan 1 (60)
+    a_to_b = [es.matches[(0, 1)][i].tolist() for i in range(4)]
+    assert a_to_b == [[0], [1], [], [2]]  # scan 2 (100 m) is outside the test regions
+    b_to_a = [es.matches[(1, 0)][i].tolist() for i in range(4)]
+    assert b_to_a == [[0], [1], [3], []]
+    assert (0, 0) not in es.matches and (1, 1) not in es.matches
+    assert es.num_queries() == 6
+    # descriptors = northing: every query's top-1 is its true match
+    emb = [np.array(north[r], np.float32)[:, None] for r in ("a", "b")]
+    assert multi_session_recall(emb, es.matches).recall_at_k[0] == pytest.approx(100.0)
+    # a query that is no scan of its run's database is refused, naming the file
+    queries[1][0] = {**queries[1][0], "query": "/home/u/oxford/b/pointcloud_20m/1.bin"}
+    (tmp_path / "q.pickle").write_bytes(pickle.dumps(queries))
+    with pytest.raises(ClprError, match=r"q\.pickle: run 1 query 0 .* not a scan"):
+        read_eval_pickles(
+            tmp_path / "db.pickle", tmp_path / "q.pickle", root, "oxford", OXFORD_THRESHOLDS
+        )

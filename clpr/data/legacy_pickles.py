@@ -141,24 +141,53 @@ def _non_negatives(entry, n: int, key: int, path: Path) -> np.ndarray:
 def read_eval_pickles(
     database: Path, query: Path, root: Path, env: str, thresholds: Thresholds
 ) -> EvalSet:
-    """PointNetVLAD multi-session ``*_evaluation_{database,query}.pickle`` pairs."""
+    """PointNetVLAD multi-session ``*_evaluation_{database,query}.pickle`` pairs.
+
+    As ``generate_test_sets.py`` writes them: per run, the database pickle holds every scan of
+    the run and the query pickle the scans inside the test regions (keys renumbered 0..m-1),
+    each with, for every run j (its own included), the indices of its true matches in database
+    j. Each query is located in its own run's database by its path, so clpr's runs are the
+    database runs and a run's scans that are not queries have no matches (not evaluated). A
+    query pickle listing the same scans as the database (InCloud's re-exports) reads the same."""
     db_runs, q_runs = _unpickle(Path(database)), _unpickle(Path(query))
     if not isinstance(db_runs, list) or not isinstance(q_runs, list) or len(db_runs) != len(q_runs):
         raise ClprError(f"{query}: expected a list of runs matching {database}")
     runs, matches = [], {}
-    for k, (db, qs) in enumerate(zip(db_runs, q_runs)):
-        if [db[i]["query"] for i in sorted(db)] != [qs[i]["query"] for i in sorted(qs)]:
-            raise ClprError(
-                f"{query}: run {k} lists other scans than the database pickle; "
-                "separate query/database scans are not supported"
-            )
+    for k, db in enumerate(db_runs):
         runs.append(_eval_run(f"run{k}", db, root, Path(database)))
     for q, qs in enumerate(q_runs):
+        rows = _query_rows(db_runs[q], qs, q, Path(query))
         for d in range(len(db_runs)):
-            if d != q:
-                lists = [qs[i].get(d, []) for i in sorted(qs)]
-                matches[(q, d)] = Neighbours.from_lists(lists)
+            if d == q:
+                continue
+            lists = [np.zeros(0, np.int64)] * len(runs[q])
+            for key, row in rows.items():
+                found = np.asarray(qs[key].get(d, []), dtype=np.int64)
+                if len(found) and (found.min() < 0 or found.max() >= len(runs[d])):
+                    raise ClprError(
+                        f"{query}: run {q} query {key} lists database index "
+                        f"{int(found.max())} of run {d}, which has {len(runs[d])} scans"
+                    )
+                lists[row] = found
+            matches[(q, d)] = Neighbours.from_lists(lists)
     return EvalSet(env, "multi_session", thresholds, runs, matches)
+
+
+def _query_rows(db: dict, qs: dict, run: int, source: Path) -> dict:
+    """{query key: index of that scan in its own run's database}, matched by stored path."""
+    if not isinstance(qs, dict):
+        raise ClprError(f"{source}: run {run} is not a dict of queries")
+    index = {str(db[i]["query"]): row for row, i in enumerate(sorted(db))}
+    rows = {}
+    for key in sorted(qs):
+        path = str(_field(qs[key], "query", source, key))
+        if path not in index:
+            raise ClprError(
+                f"{source}: run {run} query {key} ('{path}') is not a scan of that run's "
+                "database pickle"
+            )
+        rows[key] = index[path]
+    return rows
 
 
 def read_sequence_pickle(path: Path, root: Path, env: str, thresholds: Thresholds) -> EvalSet:
