@@ -57,6 +57,19 @@ def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):
     assert len(lines) == 3 and "# after" in lines[-1]
 
 
+def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
+    methods = [
+        {"name": "incloud", "label": "eval"},
+        {"name": "incloud", "label": "train", "overrides": ["teacher.mode=train"]},
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods))
+    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
+    assert cells["eval"].config.teacher.mode == "eval"
+    assert cells["train"].config.teacher.mode == "train"
+    assert cells["train"].config.optim.epochs == 1  # the sweep's overrides still apply
+    assert cells["train"].leader is cells["eval"]  # the teacher mode does not change step 1
+
+
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     path = _file(tmp_path, tiny_prepared)
     out = tmp_path / "out"

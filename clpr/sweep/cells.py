@@ -30,12 +30,13 @@ class Cell:
 
 def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     """Leaders (cells that train their step 1) come before the cells that share it."""
-    base = load_config(spec.config_path(), [f"protocol={spec.protocol}", *spec.overrides])
+    common = [f"protocol={spec.protocol}", *spec.overrides]
+    bases = {id(m): load_config(spec.config_path(), common + m.overrides) for m in spec.methods}
     cells, leaders = [], {}
     for backbone in spec.backbones:
         for seed in spec.seeds:
             for method in spec.methods:
-                cfg = base.model_copy(deep=True)
+                cfg = bases[id(method)].model_copy(deep=True)
                 cfg.seed = seed
                 cfg.backbone = ComponentConfig(name=backbone.name, params=backbone.params)
                 cfg.method = ComponentConfig(name=method.name, params=method.params)

@@ -7,6 +7,7 @@
     methods:                                     # group: triplet | contrastive (Table II rows)
       - {name: finetune}
       - {name: kdf, params: {divergence: kl}, label: "KDF (KL)"}
+      - {name: incloud, overrides: [teacher.mode=train], label: "InCloud (BN train)"}
     backbones:
       - {name: minkloc3d, params: {voxel_size: 0.02}}
     seeds: [0]
@@ -40,6 +41,7 @@ class MethodEntry(_Strict):
     params: dict[str, Any] = Field(default_factory=dict)
     label: Optional[str] = None
     group: Literal["triplet", "contrastive"] = "triplet"
+    overrides: list[str] = Field(default_factory=list)  # config key=value for this row's cells
 
     def title(self) -> str:
         return self.label or label_of({"name": self.name, "params": self.params})
