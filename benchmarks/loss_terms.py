@@ -86,7 +86,11 @@ def main() -> None:
             folder = run(args.out, backbone, method, extra, args.prepared)
             first.setdefault(kind, folder)
             results.append({"backbone": backbone, "method": method, **step2_row(folder)})
-    (args.out / "loss_terms.json").write_text(json.dumps(results, indent=1))
+    store = args.out / "loss_terms.json"  # merged with earlier invocations (other backbones)
+    earlier = json.loads(store.read_text()) if store.is_file() else []
+    mine = {(r["backbone"], r["method"]) for r in results}
+    merged = [r for r in earlier if (r["backbone"], r["method"]) not in mine] + results
+    store.write_text(json.dumps(merged, indent=1))
     print("| backbone | method | term | mean, epoch 1 of step 2 | % of place | non-zero batches |")
     print("|---|---|---|---|---|---|")
     for r in results:

@@ -8,6 +8,7 @@ config: ../configs/demo.yaml
 methods:
   - {name: kdf, params: {tau: 0.01}, label: "KDF tau 0.01"}
   - {name: kdf, params: {tau: 0.05}, label: "KDF tau 0.05"}
+  - {name: kdf, params: {tau: 0.1}, label: "KDF tau 0.1"}
   - {name: kdf, params: {tau: 0.25}, label: "KDF tau 0.25"}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
