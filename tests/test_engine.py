@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import torch
 from conftest import TINY_2STEP
 
@@ -11,6 +12,7 @@ from clpr.data.artifacts import load_training_set
 from clpr.data.mixing import mix
 from clpr.engine.train import run_protocol
 from clpr.memory import ReplayMemory
+from clpr.methods.base import build_method
 from clpr.protocol import load_protocol
 
 
@@ -137,3 +139,50 @@ def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
     monkeypatch.setattr(FineTune, "loss_terms", spy)
     _two_step(tiny_prepared, tmp_path / "run")
     assert seen and all(s == (False, True, False, False) for s in seen)
+
+
+@pytest.mark.parametrize(
+    "method, params, replayed",
+    [
+        ("lwf", "{}", False),
+        ("ewc", "{}", False),
+        ("lwf", "{replay: true}", True),
+        ("incloud", "{}", True),
+    ],
+)
+def test_lwf_and_ewc_are_rehearsal_free_by_default(
+    method, params, replayed, tiny_prepared, tmp_path, monkeypatch
+):
+    from clpr.methods.base import Method
+
+    cls = type(build_method(method, {}))
+    original = cls.loss_terms
+    seen = []
+
+    def spy(self, batch, out, ctx):
+        if ctx.teacher is not None:
+            seen.append(bool(batch.from_memory.any()))
+        return original(self, batch, out, ctx)
+
+    monkeypatch.setattr(cls, "loss_terms", spy)
+    assert issubclass(cls, Method)
+    _two_step(tiny_prepared, tmp_path / "run", f"method.name={method}", f"method.params={params}")
+    assert seen and (any(seen) if replayed else not any(seen))
+
+
+def test_a_train_mode_teacher_is_evaluated_with_its_running_statistics(tiny_prepared, tmp_path):
+    eval_mode = _two_step(tiny_prepared, tmp_path / "e", "method.name=kdf")
+    train_mode = _two_step(
+        tiny_prepared,
+        tmp_path / "t",
+        "method.name=kdf",
+        "teacher.mode=train",
+        f"initial_from={tmp_path / 'e'}",
+    )
+    np.testing.assert_array_equal(eval_mode[0], train_mode[0])  # the same step 1
+    assert np.isfinite(train_mode[-1]).all()
+    step2 = torch.load(tmp_path / "t" / "checkpoints" / "step_2.pt", weights_only=False)
+    step1 = torch.load(tmp_path / "e" / "checkpoints" / "step_1.pt", weights_only=False)
+    for key, value in step2["teacher"].items():  # the fused teacher half is step 1's model
+        if "num_batches_tracked" not in key:
+            assert torch.equal(value, step1["model"][key]), key
