@@ -176,7 +176,10 @@ def test_contrastive_methods_give_their_terms_on_a_mixed_batch(name, params, exp
     method.before_step(ctx)
     batch = _batch()
     out = model(batch.clouds)
-    place, stats = method.place_loss(batch, out, ctx)
+    if method.place_loss is None:  # MICL-T: the engine's triplet loss
+        place, stats = ctx.place_loss(out.embedding, batch.positives, batch.negatives)
+    else:
+        place, stats = method.place_loss(batch, out, ctx)
     terms = method.loss_terms(batch, out, ctx)
     assert set(terms) == expected and torch.isfinite(place)
     total = place + sum(terms.values())
@@ -227,10 +230,10 @@ def test_micl_teacher_and_student_projections_agree_at_the_first_batch_of_step_2
     ctx = _ctx(model, teacher, n=16)
     ctx = dataclasses.replace(ctx, past_batches=lambda: iter(batches), teacher_mode=mode)
     method.before_step(ctx)
-    assert method.projector is not None  # created at the first continual step
+    assert method.head.module is not None  # created at the first continual step
     batch = batches[0]
     memory = batch.from_memory
-    new = method.projector(model(batch.clouds).embedding)[memory]  # student, train mode
+    new = method.head.module(model(batch.clouds).embedding)[memory]  # student, train mode
     with torch.no_grad():
         old = method.teacher_projector(teacher(batch.clouds).embedding)[memory]
     cosine = F.cosine_similarity(new, old, dim=1)
@@ -239,7 +242,7 @@ def test_micl_teacher_and_student_projections_agree_at_the_first_batch_of_step_2
     else:  # running statistics of the previous model's embeddings vs the batch's own
         assert cosine.mean() > 0.9
     # what clpr did before: an untrained projector with default BN statistics in eval mode
-    raw = copy.deepcopy(method.projector)
+    raw = copy.deepcopy(method.head.module)
     raw.net[1].reset_running_stats()
     with torch.no_grad():
         stale = raw.eval()(teacher(batch.clouds).embedding)[memory]

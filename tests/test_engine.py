@@ -9,9 +9,9 @@ from conftest import TINY_2STEP
 
 from clpr.config import load_config
 from clpr.data.artifacts import load_training_set
+from clpr.data.memory import ReplayMemory
 from clpr.data.mixing import mix
 from clpr.engine.train import run_protocol
-from clpr.memory import ReplayMemory
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol
 

@@ -168,7 +168,7 @@ def test_pointnetvlad_subset_query_pickles_as_generate_test_sets_writes_them(tmp
                 for i, (t, n) in enumerate(zip(stamps[run], north[run]))
             }
         )
-    for q, run in enumerate(("a", "b")):
+    for q in range(2):
         test = [i for i in db[q] if in_test(db[q][i]["northing"])]
         entries = {}
         for key, i in enumerate(test):

@@ -209,16 +209,17 @@ def test_ewc_fisher_is_on_the_past_steps_own_data_never_new_data_or_memory_one_p
     assert restored.loss_terms(None, None, ctx)["ewc"].item() == pytest.approx(terms["ewc"].item())
 
 
-def test_kdf_fusion_reuses_last_steps_descriptors_for_the_teacher_half_exactly():
+def test_the_evaluation_cache_reuses_last_steps_descriptors_for_the_teacher_half_exactly():
     import copy
 
+    from clpr.engine.descriptors import DescriptorCache
+
     torch.manual_seed(0)
-    old_model = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(48, 5))
 
     class Net(torch.nn.Module):
-        def __init__(self, inner):
+        def __init__(self):
             super().__init__()
-            self.inner = inner
+            self.inner = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(48, 5))
 
         def forward(self, clouds):
             return ModelOutput(self.inner(clouds))
@@ -227,21 +228,42 @@ def test_kdf_fusion_reuses_last_steps_descriptors_for_the_teacher_half_exactly()
         def forward(self, clouds):
             raise AssertionError("teacher recomputed")
 
-    kdf = build_method("kdf", {})
+    kdf, cache = build_method("kdf", {}), DescriptorCache()
     clouds = torch.randn(3, 16, 3)
-    model = Net(old_model)
-    kdf.before_step(_ctx())
-    step1 = kdf.describe(model, None, clouds)
+    model = Net()
+    step1 = kdf.describe(cache.recording(model), cache.replaying(None), clouds)
+    cache.advance()  # step 1's evaluation is over
     teacher = copy.deepcopy(model)
     model.inner[1].weight.data += 1.0  # step 2 trains the model
-    kdf.before_step(_ctx(teacher))
-    fused = kdf.describe(model, Refuses(), clouds)
+    fused = kdf.describe(cache.recording(model), cache.replaying(Refuses()), clouds)
     torch.testing.assert_close(
         fused, torch.cat([teacher(clouds).embedding, model(clouds).embedding], 1), rtol=0, atol=0
     )
     torch.testing.assert_close(fused[:, :5], step1, rtol=0, atol=0)
     other = torch.randn(2, 16, 3)  # not seen last step: the teacher runs
-    torch.testing.assert_close(kdf.describe(model, teacher, other)[:, :5], teacher(other).embedding)
+    got = kdf.describe(cache.recording(model), cache.replaying(teacher), other)
+    torch.testing.assert_close(got[:, :5], teacher(other).embedding)
+    cache.advance()
+    cache.advance()  # two steps later nothing of step 1 or 2 is kept
+    assert len(cache) == 0
+
+
+def test_a_kdf_recogniser_keeps_nothing_per_query():
+    """describe is pure: 2 000 queries through a fusing recogniser leave no state behind."""
+    from clpr.place.recognizer import PlaceRecognizer
+
+    torch.manual_seed(0)
+    kdf = build_method("kdf", {})
+    before = {k: (type(v), len(v) if hasattr(v, "__len__") else None) for k, v in vars(kdf).items()}
+    recogniser = PlaceRecognizer(kdf, _Teacher(), _Teacher())
+    database = np.random.default_rng(0).uniform(-1, 1, size=(20, 32, 3)).astype(np.float32)
+    recogniser.build_database(database, np.zeros((20, 2)))
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        recogniser.query(rng.uniform(-1, 1, size=(32, 3)).astype(np.float32))
+    after = {k: (type(v), len(v) if hasattr(v, "__len__") else None) for k, v in vars(kdf).items()}
+    assert after == before
+    assert len(recogniser.database) == 20
 
 
 MEMORY_TERMS = {"ccl": ["distribution"], "micl": ["mi_seen", "mi_cp"]}

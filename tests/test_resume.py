@@ -236,9 +236,7 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
     run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
     with pytest.raises(ClprError, match="nothing to resume"):
         resume_protocol(run)
-    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, run)._state(
-        1, 0, None, None, None
-    )
+    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, run)._state(1)
     ckpt.save_last(run, {**state, "backbone_name": "pointnetvlad"})
     with pytest.raises(ClprError, match="checkpoint of backbone 'pointnetvlad'"):
         resume_protocol(run)

@@ -94,8 +94,8 @@ def test_masks_follow_the_thresholds():
 
 
 def test_sampler_with_a_memory_share_puts_memory_pairs_in_every_batch():
+    from clpr.data.memory import MemoryPair
     from clpr.data.mixing import mix
-    from clpr.memory import MemoryPair
 
     new = _training_set()
     old = _training_set()

@@ -5,14 +5,20 @@ Indices are global over the mix. Within an environment positives/non-negatives a
 environments everything is a negative (different places). A memory cloud is positive only to its
 stored partner, and not a negative to memory clouds of its own environment that were
 non-negatives originally (so two stored places 5 m apart are not pushed apart).
+
+The replay helpers below (``step_data``, ``memory_batches``, ``own_batches``) give the engine a
+step's mixed data and the batch sources that methods read through their step context.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from clpr.data.memory import MemoryPair, ReplayMemory
 from clpr.data.records import Neighbours, TrainingSet
-from clpr.memory import MemoryPair
+from clpr.data.training import PairBatchSampler, make_batch
 
 
 def mix(
@@ -67,3 +73,54 @@ def mix(
         run_names=first.run_names,
     )
     return mixed, np.concatenate(clouds).astype(np.float32), np.array(envs)
+
+
+@dataclass
+class Environment:
+    """One environment of a protocol, loaded: its training set (with its clouds in memory; None
+    for evaluation-only environments) and its evaluation sets with the roots their scans
+    resolve under."""
+
+    name: str
+    train: TrainingSet | None
+    clouds: np.ndarray | None
+    evals: list
+
+
+def stored_pairs(envs: dict[str, Environment], memory: ReplayMemory) -> list:
+    """Each memory pair with its environment's training set and its two clouds, for ``mix``."""
+    return [
+        (p, envs[p.env].train, envs[p.env].clouds[p.anchor], envs[p.env].clouds[p.positive])
+        for p in memory.pairs
+    ]
+
+
+def step_data(envs: dict[str, Environment], names, memory: ReplayMemory):
+    """The step's environments mixed with the replay memory: (TrainingSet, clouds, env labels);
+    memory items come last."""
+    return mix([(envs[n].train, envs[n].clouds) for n in names], stored_pairs(envs, memory))
+
+
+def memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
+    """A callable giving batches of the replay memory alone (past environments)."""
+
+    def batches():
+        if not memory.pairs:
+            return
+        data, clouds, _ = mix([], stored_pairs(envs, memory))
+        for ids in PairBatchSampler(data, batch_size, rng).epoch():
+            yield make_batch(data, clouds, ids).to(device)
+
+    return batches
+
+
+def own_batches(envs, names, batch_size: int, rng, device):
+    """A callable giving batches of the given environments' own training data (no memory, no
+    augmentation), e.g. the previous step's data for EWC's Fisher."""
+
+    def batches():
+        data, clouds, _ = mix([(envs[n].train, envs[n].clouds) for n in names], [])
+        for ids in PairBatchSampler(data, batch_size, rng).epoch():
+            yield make_batch(data, clouds, ids).to(device)
+
+    return batches

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import shutil
 import tempfile
 import time
@@ -24,28 +25,23 @@ from tqdm import tqdm
 from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
-from clpr.data.mixing import mix
+from clpr.data.memory import ReplayMemory
+from clpr.data.mixing import Environment, memory_batches, own_batches, step_data
 from clpr.data.prepare import environment_root, read_index
+from clpr.data.records import TrainingSet
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import distributed as ddp
 from clpr.engine import footprint, rundir
 from clpr.engine import split as split_pass
+from clpr.engine.descriptors import DescriptorCache
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
 from clpr.losses.triplet import TripletLoss
-from clpr.memory import ReplayMemory
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
 from clpr.protocol import Protocol, check_prepared
-
-
-@dataclass
-class Environment:
-    name: str
-    train: object  # TrainingSet or None
-    clouds: np.ndarray | None
-    evals: list  # [(EvalSet, root its scan paths resolve under)]
+from clpr.protocol import Step as ProtocolStep
 
 
 def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environment]:
@@ -70,15 +66,31 @@ def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environm
 
 
 def evaluate(
-    method, model, teacher, env: Environment, device, batch: int, world=ddp.World()
+    method,
+    model,
+    teacher,
+    env: Environment,
+    device,
+    batch: int,
+    world=ddp.World(),
+    cache: DescriptorCache | None = None,
 ) -> tuple[float, float]:
     """(Recall@1, Recall@1%) (%) of one environment: means over its evaluation sets (Recall@1%
     is NaN for single-session evaluation). Data parallel: each rank describes its shard of every
-    batch, all ranks get every descriptor."""
+    batch, all ranks get every descriptor. ``cache``: last step's descriptors serve as the
+    teacher's, this step's are recorded (``clpr.engine.descriptors``)."""
+    described, old = (
+        (model, teacher)
+        if cache is None
+        else (
+            cache.recording(model),
+            cache.replaying(teacher),
+        )
+    )
 
     def describe(clouds: np.ndarray) -> np.ndarray:
         x = torch.from_numpy(clouds).to(device)
-        own = ddp.sharded_rows(lambda part: method.describe(model, teacher, part), x, world)
+        own = ddp.sharded_rows(lambda part: method.describe(described, old, part), x, world)
         return own.float().cpu().numpy()
 
     teacher_was_training = teacher is not None and teacher.training
@@ -96,40 +108,29 @@ def evaluate(
     )
 
 
-def _stored(envs: dict[str, Environment], memory: ReplayMemory) -> list:
-    """Each memory pair with its environment's training set and its two clouds, for ``mix``."""
-    return [
-        (p, envs[p.env].train, envs[p.env].clouds[p.anchor], envs[p.env].clouds[p.positive])
-        for p in memory.pairs
-    ]
+@dataclass
+class Step:
+    """One protocol step as it trains: its data, sampler, optimizer and the read-only context
+    the method hooks see (``context(epoch)``)."""
 
+    t: int
+    spec: ProtocolStep
+    data: TrainingSet
+    clouds: np.ndarray
+    n_new: int  # items of the step's own environments; memory items follow
+    sampler: PairBatchSampler
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.LRScheduler
+    epochs: int
+    first_epoch: int
+    base: StepContext  # the context at epoch 0
 
-def _step_data(envs: dict[str, Environment], names, memory: ReplayMemory):
-    return mix([(envs[n].train, envs[n].clouds) for n in names], _stored(envs, memory))
+    def context(self, epoch: int) -> StepContext:
+        return dataclasses.replace(self.base, epoch=epoch)
 
-
-def _own_batches(envs, names, batch_size: int, rng, device):
-    """Batches of the given environments' own training data (no memory, no augmentation)."""
-
-    def batches():
-        data, clouds, _ = mix([(envs[n].train, envs[n].clouds) for n in names], [])
-        for ids in PairBatchSampler(data, batch_size, rng).epoch():
-            yield make_batch(data, clouds, ids).to(device)
-
-    return batches
-
-
-def _memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
-    """Batches of the replay memory alone (past environments), for methods such as EWC."""
-
-    def batches():
-        if not memory.pairs:
-            return
-        data, clouds, _ = mix([], _stored(envs, memory))
-        for ids in PairBatchSampler(data, batch_size, rng).epoch():
-            yield make_batch(data, clouds, ids).to(device)
-
-    return batches
+    @property
+    def label(self) -> str:
+        return "+".join(self.spec.train)
 
 
 class ContinualRun:
@@ -160,10 +161,13 @@ class ContinualRun:
         self.model = ddp.convert_batch_norm(model).to(self.device)
         self.train_model = ddp.wrap(self.model, self.world, self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
-        if self.method.requires_memory and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
+        self.memory_share = (
+            cfg.memory.share if cfg.memory.share is not None else self.method.memory_share
+        )
+        if self.memory_share and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
             raise ClprError(
                 f"config key 'memory.pairs': method '{cfg.method.name}' needs the replay memory "
-                f"(its continual terms are computed on it); got 0"
+                f"(a share of every batch comes from it); got 0"
             )
         # The memory is kept for every method (so runs can share step 1), mixed in only for
         # those that use it.
@@ -174,21 +178,20 @@ class ContinualRun:
         self.recall = np.full((len(protocol.steps), len(self.names)), np.nan)
         self.recall_pct = self.recall.copy()
         self.teacher = None
+        self.descriptors = DescriptorCache()
         self.global_epoch = 0
         self.log: rundir.ScalarLog | None = None
 
     # -- the protocol ------------------------------------------------------------------------
     def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
-        first_step, mid_step = 0, None
-        if resume is not None:
-            first_step, mid_step = self._restore(resume)
+        first_step, mid_step = self._restore(resume) if resume is not None else (0, None)
         self.log = rundir.ScalarLog(
             self.run_dir,
             keep=ckpt.logged_rows(resume),
             resumed_at=None if resume is None else (self.global_epoch, first_step),
         )
         if resume is None:  # so that a run killed in its first epoch can be resumed too
-            ckpt.save_last(self.run_dir, self._state(0, 0, None, None, None))
+            ckpt.save_last(self.run_dir, self._state(0))
         try:
             for t in range(first_step, len(self.protocol.steps)):
                 if t == 0 and initial is not None:
@@ -200,6 +203,152 @@ class ContinualRun:
             self.log.close()
         return self.recall
 
+    def _train_step(self, t: int, mid_step: dict | None) -> None:
+        step = self._begin_step(t, mid_step)
+        for epoch in range(step.first_epoch, step.epochs):
+            self._epoch(step, epoch)
+        for name in step.spec.train:
+            self.memory.update(name, self.envs[name].train, self.rng)
+        for name in step.spec.evaluate:
+            k = self.names.index(name)
+            self.recall[t, k], self.recall_pct[t, k] = evaluate(
+                self.method,
+                self.model,
+                self.teacher,
+                self.envs[name],
+                self.device,
+                self.cfg.eval.batch,
+                self.world,
+                self.descriptors,
+            )
+        self.descriptors.advance()  # this step's model is the next step's teacher
+
+    def _epoch(self, step: Step, epoch: int) -> None:
+        """One pass over the step's data, its scalars logged, then batch expansion (MinkLoc3D:
+        easy batches -> bigger ones) and the epoch's checkpoint."""
+        ctx, cfg = step.context(epoch), self.cfg
+        start = time.perf_counter()
+        lr = step.optimizer.param_groups[0]["lr"]  # the rate this epoch uses
+        batches = step.sampler.epoch()
+        sums, nonzero, shares = {}, {}, []
+        bar = tqdm(
+            batches,
+            disable=not self.progress,
+            leave=False,
+            unit="batch",
+            desc=f"step {step.t + 1}/{len(self.protocol.steps)} {step.label} "
+            f"epoch {epoch + 1}/{step.epochs} bs {step.sampler.batch_size}",
+        )
+        for ids in bar:
+            terms, share = self._train_batch(step, ctx, ids)
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+                nonzero[k] = nonzero.get(k, 0) + (v != 0.0)
+            shares.append(share)
+            bar.set_postfix(loss=f"{sum(terms.values()):.3f}", nz=f"{share:.2f}")
+        step.scheduler.step()
+        ckpt.check_weights(self.model, step.t, epoch, self.run_dir)
+        count = max(len(batches), 1)
+        share = float(np.mean(shares)) if shares else 0.0
+        row = {
+            "step": step.t + 1,
+            "epoch": epoch + 1,
+            "batch_size": step.sampler.batch_size,
+            "lr": lr,
+            "non_zero_share": share,
+            "seconds": round(time.perf_counter() - start, 2),
+        }
+        means = {k: v / count for k, v in sums.items()}
+        self.log.write(row, means, self.global_epoch, {k: v / count for k, v in nonzero.items()})
+        self.global_epoch += 1
+        if share < cfg.batch.expansion_threshold:
+            size = int(step.sampler.batch_size * cfg.batch.expansion_rate)
+            step.sampler.batch_size = min(size, cfg.batch.max)
+        every = cfg.checkpoint.every_epochs
+        if every and (epoch + 1) % every == 0 and epoch + 1 < step.epochs:
+            ckpt.save_last(self.run_dir, self._state(step.t, epoch + 1, step))
+
+    def _train_batch(self, step: Step, ctx: StepContext, ids) -> tuple[dict[str, float], float]:
+        """One optimizer step: the method's named terms plus the place loss, one backward."""
+        batch = make_batch(
+            step.data, step.clouds, ids, self.augment, self.generator, memory_start=step.n_new
+        )
+        batch = batch.to(self.device)
+        chunked = None
+        if 0 < self.cfg.batch.split < len(batch.clouds):  # bounded memory, see split.py
+            out, chunked = split_pass.forward(self.model, batch.clouds, self.cfg.batch.split)
+        else:
+            out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
+        if self.method.place_loss is not None:  # the method's own (contrastive) loss
+            place, stats = self.method.place_loss(batch, out, ctx)
+        else:
+            place, stats = self.loss_fn(out.embedding, batch.positives, batch.negatives)
+        terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
+        ckpt.check_terms(terms, step.t, ctx.epoch, self.run_dir)
+        total = sum(terms.values())
+        step.optimizer.zero_grad(set_to_none=True)
+        (total * self.world.size).backward()  # DDP averages; the global loss needs the sum
+        if chunked is not None:
+            split_pass.backward(chunked)  # the embeddings' gradient through the backbone
+        ddp.unscale_global_gradients(self.method.trainable_modules(), self.world)
+        step.optimizer.step()
+        self.method.after_update(ctx)
+        return {k: float(v.detach()) for k, v in terms.items()}, stats["non_zero_share"]
+
+    # -- a step's set-up, and where a resumed step picks up ----------------------------------
+    def _begin_step(self, t: int, mid_step: dict | None) -> Step:
+        """The teacher, the step's mixed data and sampler, the method's ``before_step`` and the
+        optimizer; with ``mid_step`` (a checkpoint inside this step) everything restored to it,
+        here and nowhere else."""
+        cfg, spec = self.cfg, self.protocol.steps[t]
+        if t > 0:  # the frozen previous model (eval mode unless teacher.mode says train)
+            self.teacher = copy.deepcopy(self.model)
+            if mid_step is not None:  # self.model holds mid-step weights already
+                self.teacher.load_state_dict(mid_step["teacher"])
+            freeze_as_teacher(self.teacher, cfg.teacher.mode)
+        epochs, milestones = cfg.optim.schedule(t)
+        replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
+        data, clouds, _ = step_data(self.envs, spec.train, replayed)
+        n_new = sum(len(self.envs[n].train) for n in spec.train)
+        self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
+        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng, n_new, self.memory_share)
+        past = self.protocol.steps[t - 1].train if t > 0 else []
+        base = StepContext(
+            t,
+            tuple(spec.train),
+            self.model,
+            self.teacher,
+            self.device,
+            0,
+            epochs,
+            memory_batches=memory_batches(
+                self.envs, replayed, cfg.batch.initial, self.rng, self.device
+            ),
+            place_loss=self.loss_fn,
+            data=data,
+            steps=len(self.protocol.steps),
+            past_batches=own_batches(self.envs, past, cfg.batch.initial, self.rng, self.device),
+            teacher_mode=cfg.teacher.mode,
+        )
+        self.method.before_step(base)  # may create modules the optimizer must see
+        params = list(self.model.parameters())
+        params += [p for m in self.method.trainable_modules() for p in m.parameters()]
+        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
+        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
+        step = Step(t, spec, data, clouds, n_new, sampler, optimizer, scheduler, epochs, 0, base)
+        if mid_step is not None:
+            self._restore_mid_step(step, mid_step)
+        return step
+
+    def _restore_mid_step(self, step: Step, state: dict) -> None:
+        step.optimizer.load_state_dict(state["optimizer"])
+        step.scheduler.load_state_dict(state["scheduler"])
+        # never above the cap (a run may be resumed with a lowered batch.max)
+        step.sampler.batch_size = min(state["batch_size"], self.cfg.batch.max)
+        self.method.load_state_dict(state["method"])
+        ckpt.set_rng_state(state["rng"], self.rng, self.generator)
+        step.first_epoch = state["epoch"]
+
     def _take_initial(self, initial: dict) -> None:
         """Step 1 from another run: the same state after it as if trained here."""
         self.model.load_state_dict(initial["model"])
@@ -209,95 +358,6 @@ class ContinualRun:
         self.recall[0] = np.array(initial["recall"][0], dtype=float)
         pct = initial.get("recall_at_1pct") or [[np.nan] * len(self.names)]
         self.recall_pct[0] = np.array(pct[0], dtype=float)
-
-    def _train_step(self, t: int, mid_step: dict | None) -> None:
-        cfg, step = self.cfg, self.protocol.steps[t]
-        if t > 0:  # the frozen previous model (eval mode unless teacher.mode says train)
-            self.teacher = copy.deepcopy(self.model)
-            if mid_step is not None:
-                self.teacher.load_state_dict(mid_step["teacher"])
-            freeze_as_teacher(self.teacher, cfg.teacher.mode)
-        epochs, milestones = cfg.optim.schedule(t)
-        replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
-        data, clouds, _ = _step_data(self.envs, step.train, replayed)
-        n_new = sum(len(self.envs[n].train) for n in step.train)
-        self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
-        share = cfg.memory.share if cfg.memory.share is not None else self.method.memory_share
-        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng, n_new, share)
-        past = self.protocol.steps[t - 1].train if t > 0 else []
-        extras = {
-            "memory_batches": _memory_batches(
-                self.envs, replayed, cfg.batch.initial, self.rng, self.device
-            ),
-            "place_loss": self.loss_fn,
-            "data": data,
-            "steps": len(self.protocol.steps),
-            "past_batches": _own_batches(self.envs, past, cfg.batch.initial, self.rng, self.device),
-            "teacher_mode": cfg.teacher.mode,
-        }
-
-        def context(epoch: int) -> StepContext:
-            return StepContext(
-                t, tuple(step.train), self.model, self.teacher, self.device, epoch, epochs, **extras
-            )
-
-        self.method.before_step(context(0))  # may create modules the optimizer must see
-        params = list(self.model.parameters())
-        params += [p for m in self.method.trainable_modules() for p in m.parameters()]
-        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
-        first_epoch = 0
-        if mid_step is not None:  # continue after the last checkpointed epoch
-            optimizer.load_state_dict(mid_step["optimizer"])
-            scheduler.load_state_dict(mid_step["scheduler"])
-            # never above the cap (a run may be resumed with a lowered batch.max)
-            sampler.batch_size = min(mid_step["batch_size"], cfg.batch.max)
-            self.method.load_state_dict(mid_step["method"])
-            ckpt.set_rng_state(mid_step["rng"], self.rng, self.generator)
-            first_epoch = mid_step["epoch"]
-        for epoch in range(first_epoch, epochs):
-            ctx = context(epoch)
-            start = time.perf_counter()
-            lr = optimizer.param_groups[0]["lr"]  # the rate this epoch uses
-            terms, fired, share = self._epoch(
-                t, epoch, sampler, data, clouds, n_new, optimizer, ctx
-            )
-            scheduler.step()
-            ckpt.check_weights(self.model, t, epoch, self.run_dir)
-            row = {
-                "step": t + 1,
-                "epoch": epoch + 1,
-                "batch_size": sampler.batch_size,
-                "lr": lr,
-                "non_zero_share": share,
-                "seconds": round(time.perf_counter() - start, 2),
-            }
-            self.log.write(row, terms, self.global_epoch, fired)
-            self.global_epoch += 1
-            if share < cfg.batch.expansion_threshold:  # MinkLoc3D: easy batches -> bigger ones
-                sampler.batch_size = min(
-                    int(sampler.batch_size * cfg.batch.expansion_rate), cfg.batch.max
-                )
-            every = cfg.checkpoint.every_epochs
-            if every and (epoch + 1) % every == 0 and epoch + 1 < epochs:
-                ckpt.save_last(
-                    self.run_dir,
-                    self._state(t, epoch + 1, optimizer, scheduler, sampler.batch_size),
-                )
-        self.method.after_step(context(epochs - 1))
-        for name in step.train:
-            self.memory.update(name, self.envs[name].train, self.rng)
-        for name in step.evaluate:
-            k = self.names.index(name)
-            self.recall[t, k], self.recall_pct[t, k] = evaluate(
-                self.method,
-                self.model,
-                self.teacher,
-                self.envs[name],
-                self.device,
-                cfg.eval.batch,
-                self.world,
-            )
 
     def _check_footprint(self, t: int, clouds: np.ndarray) -> None:
         """Warn if batch expansion up to ``batch.max`` cannot fit in memory, measured on the
@@ -316,52 +376,6 @@ class ContinualRun:
                 self.device,
             )
 
-    def _epoch(self, t, epoch, sampler, data, clouds, n_new, optimizer, ctx):
-        """One pass over the step's data; returns (mean loss terms, share of the batches on which
-        each term was non-zero, mean non-zero share of the triplets)."""
-        step = self.protocol.steps[t]
-        batches = sampler.epoch()
-        sums, nonzero, shares = {}, {}, []
-        bar = tqdm(
-            batches,
-            disable=not self.progress,
-            leave=False,
-            unit="batch",
-            desc=f"step {t + 1}/{len(self.protocol.steps)} {'+'.join(step.train)} "
-            f"epoch {epoch + 1}/{ctx.epochs} bs {sampler.batch_size}",
-        )
-        for ids in bar:
-            batch = make_batch(data, clouds, ids, self.augment, self.generator, memory_start=n_new)
-            batch = batch.to(self.device)
-            chunked = None
-            if 0 < self.cfg.batch.split < len(batch.clouds):  # bounded memory, see split.py
-                out, chunked = split_pass.forward(self.model, batch.clouds, self.cfg.batch.split)
-            else:
-                out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
-            place, stats = self.method.place_loss(batch, out, ctx)
-            terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
-            ckpt.check_terms(terms, t, epoch, self.run_dir)
-            total = sum(terms.values())
-            optimizer.zero_grad(set_to_none=True)
-            (total * self.world.size).backward()  # DDP averages; the global loss needs the sum
-            if chunked is not None:
-                split_pass.backward(chunked)  # the embeddings' gradient through the backbone
-            ddp.unscale_global_gradients(self.method.trainable_modules(), self.world)
-            optimizer.step()
-            self.method.after_update(ctx)
-            for k, v in terms.items():
-                value = float(v.detach())
-                sums[k] = sums.get(k, 0.0) + value
-                nonzero[k] = nonzero.get(k, 0) + (value != 0.0)
-            shares.append(stats["non_zero_share"])
-            bar.set_postfix(
-                loss=f"{float(total.detach()):.3f}", nz=f"{stats['non_zero_share']:.2f}"
-            )
-        count = max(len(batches), 1)
-        means = {k: v / count for k, v in sums.items()}
-        fired = {k: v / count for k, v in nonzero.items()}
-        return means, fired, float(np.mean(shares)) if shares else 0.0
-
     def _finish_step(self, t: int) -> None:
         """Record the step's recall row and checkpoint everything the next step needs."""
         row = {
@@ -376,7 +390,7 @@ class ContinualRun:
             trained=[n for n in self.names if n in self.protocol.trained_environments()],
             recall_at_1pct=self.recall_pct[: t + 1],
         )
-        state = self._state(t + 1, 0, None, None, None)
+        state = self._state(t + 1)
         rundir.save_checkpoint(
             self.run_dir,
             t,
@@ -396,28 +410,32 @@ class ContinualRun:
             ckpt.remove_last(self.run_dir)  # finished: step_N.pt files are the record
 
     # -- checkpoints -------------------------------------------------------------------------
-    def _state(self, step: int, epoch: int, optimizer, scheduler, batch_size) -> dict:
-        """``epoch`` == 0: the state at the start of step ``step``; otherwise after ``epoch``
-        epochs of it (then with optimizer, scheduler, batch size and the teacher)."""
+    def _state(self, next_step: int, epoch: int = 0, step: Step | None = None) -> dict:
+        """``epoch`` == 0: the state at the start of step ``next_step``; otherwise after
+        ``epoch`` epochs of it (then with ``step``'s optimizer, scheduler, batch size and the
+        teacher)."""
+        mid = epoch > 0 and step is not None
         return {
             "format": ckpt.FORMAT,
-            "next_step": step,
+            "next_step": next_step,
             "epoch": epoch,
             "backbone_name": self.cfg.backbone.name,
             "model": self.model.state_dict(),
-            "teacher": self.teacher.state_dict() if (epoch and self.teacher is not None) else None,
+            "teacher": self.teacher.state_dict() if (mid and self.teacher is not None) else None,
             "method": self.method.state_dict(),
             "memory": self.memory.state_dict(),
             "rng": ckpt.rng_state(self.rng, self.generator),
             "recall_all": self.recall.tolist(),
             "recall_pct_all": self.recall_pct.tolist(),
             "global_epoch": self.global_epoch,
-            "optimizer": optimizer.state_dict() if optimizer is not None else None,
-            "scheduler": scheduler.state_dict() if scheduler is not None else None,
-            "batch_size": batch_size,
+            "optimizer": step.optimizer.state_dict() if mid else None,
+            "scheduler": step.scheduler.state_dict() if mid else None,
+            "batch_size": step.sampler.batch_size if mid else None,
         }
 
     def _restore(self, state: dict) -> tuple[int, dict | None]:
+        """The run-level state of a checkpoint; returns (step to continue, the checkpoint when
+        it is inside that step, for ``_begin_step``)."""
         if state.get("backbone_name") != self.cfg.backbone.name:
             raise ClprError(
                 f"{self.run_dir}: checkpoint of backbone '{state.get('backbone_name')}', "

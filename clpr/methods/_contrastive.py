@@ -47,6 +47,38 @@ def partners(positives: torch.Tensor) -> torch.Tensor:
     return torch.where(has, first, own)
 
 
+class LazyProjector:
+    """A projection head built on first use (its input width is the backbone's D, known only
+    from a forward pass) that a checkpoint can restore before it exists."""
+
+    def __init__(self, out_dim: int) -> None:
+        self.out_dim = out_dim
+        self.module: Optional[Projector] = None
+        self._pending: Optional[dict] = None
+
+    def build(self, model: nn.Module, device: torch.device) -> bool:
+        """Create it if needed; True when it is new and was not restored (fresh weights)."""
+        if self.module is not None:
+            return False
+        self.module = Projector(embedding_dim(model, device), self.out_dim).to(device)
+        if self._pending is not None:
+            self.module.load_state_dict(self._pending)
+            self._pending = None
+            return False
+        return True
+
+    def state_dict(self) -> Optional[dict]:
+        return self.module.state_dict() if self.module is not None else None
+
+    def load_state_dict(self, state: Optional[dict]) -> None:
+        if state is None:
+            return
+        if self.module is None:
+            self._pending = state
+        else:
+            self.module.load_state_dict(state)
+
+
 class ContrastivePlace:
     def __init__(
         self,
@@ -57,20 +89,18 @@ class ContrastivePlace:
     ) -> None:
         self.projection_dim, self.momentum = projection_dim, momentum
         self.temperature, self.num_negatives = temperature, num_negatives
-        self.projector: Optional[Projector] = None
+        self.head = LazyProjector(projection_dim)
         self.key_model: Optional[nn.Module] = None
         self.key_projector: Optional[Projector] = None
         self.bank: Optional[torch.Tensor] = None
         self.filled: Optional[torch.Tensor] = None
-        self._pending: Optional[dict] = None
+
+    @property
+    def projector(self) -> Optional[Projector]:
+        return self.head.module
 
     def begin_step(self, ctx: StepContext) -> None:
-        if self.projector is None:
-            dim = embedding_dim(ctx.model, ctx.device)
-            self.projector = Projector(dim, self.projection_dim).to(ctx.device)
-            if self._pending is not None:  # restored from a checkpoint before it was built
-                self.projector.load_state_dict(self._pending)
-                self._pending = None
+        self.head.build(ctx.model, ctx.device)
         self.query_model = ctx.model
         self.key_model = copy.deepcopy(ctx.model).requires_grad_(False)
         self.key_projector = copy.deepcopy(self.projector).requires_grad_(False)
@@ -115,7 +145,7 @@ class ContrastivePlace:
             return module.state_dict() if module is not None else None
 
         return {
-            "projector": sd(self.projector),
+            "projector": self.head.state_dict(),
             "key_model": sd(self.key_model),
             "key_projector": sd(self.key_projector),
             "bank": self.bank.clone() if self.bank is not None else None,
@@ -125,10 +155,10 @@ class ContrastivePlace:
     def load_state_dict(self, state: dict) -> None:
         if state.get("projector") is None:
             return
-        if self.projector is None:
-            self._pending = state["projector"]
+        if self.projector is None:  # restored from a checkpoint before it was built
+            self.head.load_state_dict(state["projector"])
             return
-        self.projector.load_state_dict(state["projector"])
+        self.head.load_state_dict(state["projector"])
         if self.key_model is not None and state.get("key_model") is not None:
             self.key_model.load_state_dict(state["key_model"])
             self.key_projector.load_state_dict(state["key_projector"])
@@ -139,20 +169,26 @@ class ContrastivePlace:
 
 class ContrastiveHooks:
     """Mixed into a method (before ``Method`` in the bases) whose ``self.contrastive`` is a
-    ``ContrastivePlace``: the place loss, the projector the optimizer updates and the momentum
-    update after each step all delegate to it."""
+    ``ContrastivePlace`` (or None: the method then trains with the engine's triplet loss): the
+    place loss, the projector the optimizer updates and the momentum update after each step all
+    delegate to it."""
 
-    place_kind = "contrastive"
-    contrastive: ContrastivePlace
+    contrastive: Optional[ContrastivePlace]
+
+    @property
+    def place_kind(self) -> str:
+        return "contrastive" if self.contrastive is not None else "triplet"
+
+    @property
+    def place_loss(self):
+        return self.contrastive.loss if self.contrastive is not None else None
 
     def trainable_modules(self):
-        return [self.contrastive.projector]
-
-    def place_loss(self, batch, out, ctx: StepContext):
-        return self.contrastive.loss(batch, out, ctx)
+        return [self.contrastive.projector] if self.contrastive is not None else []
 
     def after_update(self, ctx: StepContext) -> None:
-        self.contrastive.momentum_update()
+        if self.contrastive is not None:
+            self.contrastive.momentum_update()
 
 
 def non_negative_rows(data, ids: np.ndarray) -> torch.Tensor:

@@ -5,12 +5,11 @@
   ordinary items of the step's data, InCloud's rule; ``memory.share`` in the config overrides);
 * ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters, build a
   projector); ``trainable_modules()`` — modules besides the backbone that the optimizer updates;
-* ``place_loss(batch, out, ctx)`` — the place-recognition loss (default: the engine's triplet
-  loss; the contrastive ``-C`` variants override it);
+* ``place_loss(batch, out, ctx)`` — a method's own place-recognition loss, (loss, stats with
+  ``non_zero_share``); ``None`` (the default): the engine's triplet loss;
 * ``loss_terms(batch, out, ctx)`` — named extra loss terms for one batch (the engine adds the
   place-recognition loss, sums, and does the only backward/step);
 * ``after_update(ctx)`` — after each optimizer step (e.g. a momentum encoder's update);
-* ``after_step(ctx)`` — once after a step is trained (e.g. compute a Fisher matrix);
 * ``describe(model, teacher, clouds)`` — the retrieval descriptor (fusion methods override it);
 * ``state_dict()`` / ``load_state_dict()`` — for checkpoints.
 """
@@ -57,10 +56,11 @@ class Method:
     # Which place-recognition loss step 1 trains with: runs may share a step 1 (``initial_from``)
     # only within one kind.
     place_kind = "triplet"
-    # Methods whose continual terms live on the replay memory (EWC's Fisher, CCL's KD, MICL's
-    # seen/current-past terms) refuse to run without one instead of silently doing nothing.
-    requires_memory = False
+    # The share of every batch's pairs drawn from the replay memory (None: memory items are
+    # ordinary items). Methods whose terms live on that share (CCL's KD, MICL's seen and
+    # current-past terms) set it and refuse to run without a memory.
     memory_share: Optional[float] = None
+    place_loss: Optional[Callable] = None  # or a method (batch, out, ctx) -> (loss, stats)
 
     @dataclass
     class Params:
@@ -78,18 +78,11 @@ class Method:
     def trainable_modules(self) -> list[nn.Module]:
         return []
 
-    def place_loss(self, batch, out, ctx: StepContext):
-        """(loss, stats with ``non_zero_share``) on the whole mixed batch."""
-        return ctx.place_loss(out.embedding, batch.positives, batch.negatives)
-
     def after_update(self, ctx: StepContext) -> None:
         return None
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         return {}
-
-    def after_step(self, ctx: StepContext) -> None:
-        return None
 
     def describe(
         self, model: nn.Module, teacher: Optional[nn.Module], clouds: torch.Tensor

@@ -22,7 +22,6 @@ from clpr.registry import register
 
 @register("methods", "ccl")
 class CCL(ContrastiveHooks, Method):
-    requires_memory = True
     memory_share = 0.5
 
     @dataclass

@@ -21,7 +21,6 @@ why (docs/methods.md has the measurements):
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import Optional
 
@@ -89,24 +88,12 @@ class KDF(Method):
             )
         return terms
 
-    def before_step(self, ctx: StepContext) -> None:
-        # The teacher of this step is the model whose evaluation descriptors were cached last
-        # step: reuse them for the old half of the fused descriptor (exact, halves evaluation).
-        self._teacher_cache, self._model_cache = getattr(self, "_model_cache", {}), {}
-
     def describe(
         self, model: nn.Module, teacher: Optional[nn.Module], clouds: torch.Tensor
     ) -> torch.Tensor:
+        """old (+) new after step 1 (a pure function: the engine's evaluation reuses last step's
+        descriptors for the old half, ``clpr.engine.descriptors``)."""
         new = model(clouds).embedding
-        if not self.params.fusion:
+        if not self.params.fusion or teacher is None:
             return new
-        key = hashlib.blake2b(clouds.detach().cpu().numpy().tobytes(), digest_size=16).digest()
-        if not hasattr(self, "_model_cache"):
-            self._teacher_cache, self._model_cache = {}, {}
-        self._model_cache[key] = new.detach()
-        if teacher is None:
-            return new
-        old = self._teacher_cache.get(key)
-        if old is None or old.device != new.device:
-            old = teacher(clouds).embedding
-        return torch.cat([old, new], dim=1)
+        return torch.cat([teacher(clouds).embedding, new], dim=1)

@@ -30,25 +30,25 @@ from dataclasses import dataclass
 import torch
 
 from clpr.errors import ClprError
-from clpr.losses.contrastive import Projector, mutual_info_loss
-from clpr.methods._contrastive import ContrastivePlace, embedding_dim
+from clpr.losses.contrastive import mutual_info_loss
+from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace, LazyProjector
 from clpr.methods.base import Method, StepContext, freeze_as_teacher
 from clpr.registry import register
 
 
 @register("methods", "micl")
-class MICL(Method):
-    requires_memory = True
+class MICL(ContrastiveHooks, Method):
     memory_share = 0.5
 
     @dataclass
     class Params:
         place: str = "triplet"  # triplet (MICL-T) | contrastive (MICL-C)
         weight: float = 1.0
-        temperature: float = 0.07
+        temperature: float = 0.07  # the MI terms' InfoNCE
         projection_dim: int = 128
         num_negatives: int = 1000  # contrastive place loss only
         momentum: float = 0.99
+        temperature_contrastive: float = 0.07  # contrastive place loss only (CCL's)
 
     def __init__(self, params: "MICL.Params") -> None:
         if params.place not in ("triplet", "contrastive"):
@@ -56,54 +56,39 @@ class MICL(Method):
                 f"method 'micl': place must be triplet or contrastive, got '{params.place}'"
             )
         super().__init__(params)
-        self.place_kind = params.place
         self.contrastive = None
         if params.place == "contrastive":
             self.contrastive = ContrastivePlace(
-                params.projection_dim, params.momentum, 0.07, params.num_negatives
+                params.projection_dim,
+                params.momentum,
+                params.temperature_contrastive,
+                params.num_negatives,
             )
-        self.projector = None  # triplet version: MICL's own projection head
-        self._pending = None  # its restored state, until it is built
+        # MICL-T's own projection head; MICL-C's MI terms share the contrastive one
+        self.head = (
+            self.contrastive.head if self.contrastive else LazyProjector(params.projection_dim)
+        )
         self.teacher_projector = None
-
-    def _projector(self):
-        return self.contrastive.projector if self.contrastive else self.projector
 
     def before_step(self, ctx: StepContext) -> None:
         if self.contrastive is not None:
             self.contrastive.begin_step(ctx)
-        elif self.projector is None and ctx.teacher is not None:  # the first continual step
-            self.projector = Projector(
-                embedding_dim(ctx.model, ctx.device), self.params.projection_dim
-            )
-            self.projector.to(ctx.device)
-            if self._pending is not None:
-                self.projector.load_state_dict(self._pending)
-                self._pending = None
-            elif ctx.past_batches is not None:
-                calibrate_batch_norm(self.projector, ctx.teacher, ctx.past_batches())
+        elif ctx.teacher is not None and self.head.build(ctx.model, ctx.device):
+            if ctx.past_batches is not None:  # a new head: statistics of the old embeddings
+                calibrate_batch_norm(self.head.module, ctx.teacher, ctx.past_batches())
         self.teacher_projector = None
         if ctx.teacher is not None:
-            projector = copy.deepcopy(self._projector())
+            projector = copy.deepcopy(self.head.module)
             self.teacher_projector = freeze_as_teacher(projector, ctx.teacher_mode)
 
     def trainable_modules(self):
-        return [self._projector()] if self._projector() is not None else []
-
-    def place_loss(self, batch, out, ctx: StepContext):
-        if self.contrastive is not None:
-            return self.contrastive.loss(batch, out, ctx)
-        return super().place_loss(batch, out, ctx)
-
-    def after_update(self, ctx: StepContext) -> None:
-        if self.contrastive is not None:
-            self.contrastive.momentum_update()
+        return [self.head.module] if self.head.module is not None else []
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         memory = batch.from_memory
         if ctx.teacher is None or memory is None:
             return {}
-        z = self.contrastive.last_queries if self.contrastive else self.projector(out.embedding)
+        z = self.contrastive.last_queries if self.contrastive else self.head.module(out.embedding)
         tau, new = self.params.temperature, ~memory
         pos, neg = batch.positives, batch.negatives
 
@@ -124,16 +109,13 @@ class MICL(Method):
         out = {"teacher_projector": teacher.state_dict() if teacher is not None else None}
         if self.contrastive is not None:
             return {**out, "contrastive": self.contrastive.state_dict()}
-        return {**out, "projector": self.projector.state_dict() if self.projector else None}
+        return {**out, "projector": self.head.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         if self.contrastive is not None:
             self.contrastive.load_state_dict(state.get("contrastive", {}))
-        elif state.get("projector") is not None:
-            if self.projector is None:
-                self._pending = state["projector"]
-            else:
-                self.projector.load_state_dict(state["projector"])
+        else:
+            self.head.load_state_dict(state.get("projector"))
         if self.teacher_projector is not None and state.get("teacher_projector") is not None:
             self.teacher_projector.load_state_dict(state["teacher_projector"])
 
