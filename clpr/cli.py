@@ -335,7 +335,7 @@ def sweep(
     rendered = run_sweep(spec, folder, jobs, echo=console.print, render_only=render_only)
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
-        console.print(text, markup=False, highlight=False)
+        print(text, flush=True)  # Markdown rows unwrapped whatever the width (logs, `| tee`)
     console.print(f"sweep -> {folder}   report: {folder / 'report' / 'report.html'}")
 
 

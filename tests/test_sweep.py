@@ -115,3 +115,20 @@ def test_tables_of_a_sweep_with_no_finished_cell_are_well_formed(tmp_path, tiny_
     lines = rendered["generalization"].strip().splitlines()
     assert lines[0] == "| method | minkloc3d unseen R@1 |"  # from the protocol
     assert all(line.count("|") == 3 for line in lines)
+
+
+def test_sweep_tables_are_printed_unwrapped_when_stdout_is_not_a_terminal(tmp_path, tiny_prepared):
+    from typer.testing import CliRunner
+
+    from clpr.cli import app
+
+    long = "a method label long enough to push the Markdown table past eighty columns"
+    path = _file(tmp_path, tiny_prepared, methods=[{"name": "finetune", "label": long}])
+    result = CliRunner().invoke(
+        app, ["sweep", str(path), "--out", str(tmp_path / "out"), "--render-only"]
+    )
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if line.startswith("|")]
+    assert any(long in row for row in rows)
+    assert all(row.endswith("|") for row in rows)  # no row folded mid-way
+    assert max(len(row) for row in rows) > 80
