@@ -279,6 +279,52 @@ def _print_matrix(matrix, cfg, proto, out, summary_metrics) -> None:
     )
 
 
+@app.command("eval")
+def eval_run(
+    run: Path = typer.Argument(..., help="a finished run folder"),
+    prepared: Path = typer.Option(..., help="prepared folder whose environments to evaluate on"),
+    env: Optional[list[str]] = typer.Option(None, help="environments [default: all it has]"),
+    step: Optional[int] = typer.Option(None, help="the model after this step [default: last]"),
+    out: Optional[Path] = typer.Option(None, help="write results: FILE.json and FILE.csv"),
+    force: bool = typer.Option(False, help="replace existing result files"),
+    device: str = typer.Option("auto", help="auto | cpu | cuda[:N]"),
+) -> None:
+    """Recall@1 / @1 % of a finished run's model (fused where the method fuses) on any
+    prepared environment. Example: clpr eval runs/kdf --prepared data/kitti-prepared"""
+    from clpr.eval.trained import evaluate_trained, results_csv, results_json
+    from clpr.io.atomic import write_text
+
+    files = []
+    if out is not None:
+        files = [out.with_suffix(".json"), out.with_suffix(".csv")]
+        existing = [str(f) for f in files if f.exists()]
+        if existing and not force:
+            raise ClprError(f"{existing[0]} exists; choose another --out or pass --force")
+    meta, results = evaluate_trained(
+        run, prepared, env, step, device, progress=lambda n: console.print(f"evaluating {n} ...")
+    )
+    table = Table(
+        title=f"{meta['method']} / {meta['backbone']} after step {meta['step']} on {prepared}"
+    )
+    for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
+        table.add_column(col, justify="right")
+    for r in results:
+        one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
+        table.add_row(
+            r.env,
+            r.style,
+            f"{r.recall_at_1:.1f}",
+            one_pct,
+            str(r.num_queries),
+            f"{r.database_size:.0f}",
+        )
+    console.print(table)
+    if files:
+        write_text(files[0], results_json(meta, results))
+        write_text(files[1], results_csv(results))
+        console.print(f"results -> {files[0]}, {files[1]}")
+
+
 @app.command()
 def report(
     runs: list[Path] = typer.Argument(..., help="run folders (one per method/backbone/seed)"),

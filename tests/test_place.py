@@ -255,3 +255,63 @@ def test_a_database_of_another_model_is_refused(kdf_run):
         recognizer.use_database(other)
     with pytest.raises(ClprError, match="step must be in 1..2"):
         PlaceRecognizer.from_run(kdf_run, step=3)
+
+
+def _clpr(*args):
+    from typer.testing import CliRunner
+
+    from clpr.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def test_clpr_eval_reproduces_the_runs_recall_on_its_own_data_per_step(
+    kdf_run, tiny_prepared, tmp_path
+):
+    out = tmp_path / "res"
+    result = _clpr("eval", kdf_run, "--prepared", tiny_prepared, "--out", out, "--device", "cpu")
+    assert result.exit_code == 0, result.output
+    data = json.loads(out.with_suffix(".json").read_text())
+    matrix = json.loads((kdf_run / "recall_matrix.json").read_text())
+    got = {r["env"]: r["recall_at_1"] for r in data["results"]}
+    for k, env in enumerate(matrix["environments"]):  # the fused model after the last step
+        assert got[env] == pytest.approx(matrix["recall_at_1"][-1][k], abs=1e-3), env
+    assert set(got) >= {"urban", "campus", "unseen", "riverside", "suburb"}  # any prepared env
+    assert data["step"] == 2 and data["method"] == "kdf"
+    assert out.with_suffix(".csv").read_text().startswith("env,style,recall_at_1")
+    again = _clpr("eval", kdf_run, "--prepared", tiny_prepared, "--out", out)
+    assert again.exit_code != 0 and "exists" in str(again.exception or again.output)
+    first = _clpr(
+        "eval", kdf_run, "--prepared", tiny_prepared, "--env", "urban", "--step", "1",
+        "--out", tmp_path / "s1", "--device", "cpu",
+    )  # fmt: skip
+    assert first.exit_code == 0, first.output
+    step1 = json.loads((tmp_path / "s1.json").read_text())["results"]
+    assert [r["env"] for r in step1] == ["urban"]
+    assert step1[0]["recall_at_1"] == pytest.approx(matrix["recall_at_1"][0][0], abs=1e-3)
+
+
+def test_clpr_eval_refuses_unknown_and_unevaluable_environments(kdf_run, tiny_prepared, tmp_path):
+    import dataclasses
+    import shutil
+
+    from clpr.data.artifacts import EVAL_SCHEMA, _open, load_eval_set, save_eval_set
+    from clpr.data.prepare import INDEX_FILE, environment_root, read_index
+    from clpr.errors import ClprError
+    from clpr.eval.trained import evaluate_trained
+
+    with pytest.raises(ClprError, match="--env moon: .* has no evaluation set"):
+        evaluate_trained(kdf_run, tiny_prepared, ["moon"], device="cpu")
+    folder = tmp_path / "prepared"
+    shutil.copytree(tiny_prepared, folder)
+    index = read_index(folder)
+    path = folder / index["environments"]["campus"]["eval"]
+    meta, _ = _open(path, EVAL_SCHEMA, None)
+    es = load_eval_set(path, environment_root(index, "campus"))
+    lonely = dataclasses.replace(
+        es, thresholds=dataclasses.replace(es.thresholds, test_m=1e-6)
+    )  # a sequence that never revisits a place
+    save_eval_set(path, lonely, meta["input_csvs"], meta["inputs_sha256"])
+    assert (folder / INDEX_FILE).is_file()
+    with pytest.raises(ClprError, match=r"campus\.eval\.npz: .*no query has a true revisit"):
+        evaluate_trained(kdf_run, folder, ["campus"], device="cpu")

@@ -1,0 +1,86 @@
+"""A finished run's model evaluated on any prepared environment (``clpr eval``).
+
+The model after a step (default: the last), described exactly as the run's own evaluation did
+(``PlaceRecognizer``: the method's ``describe``, fused where the method fuses), on the evaluation
+sets of a prepared folder — e.g. a synthetic run on prepared KITTI sequences, or a real-data run
+on another dataset. Returns per-environment results; writing them is the caller's (the CLI's).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+from clpr.data.artifacts import load_eval_set
+from clpr.data.prepare import environment_root, read_index
+from clpr.errors import ClprError
+from clpr.eval.runner import EnvironmentResult, evaluate_environment
+from clpr.place.recognizer import PlaceRecognizer
+
+
+def evaluable_environments(index: dict) -> list[str]:
+    return sorted(name for name, entry in index["environments"].items() if entry.get("eval"))
+
+
+def evaluate_trained(
+    run_dir: Path,
+    prepared: Path,
+    envs: list[str] | None = None,
+    step: int | None = None,
+    device: str = "auto",
+    batch: int = 32,
+    progress=None,
+) -> tuple[dict, list[EnvironmentResult]]:
+    """(meta of the model, one result per environment). ``progress(name)`` is called before
+    each environment. An environment without evaluable queries is an error naming it."""
+    prepared = Path(prepared)
+    index = read_index(prepared)
+    available = evaluable_environments(index)
+    names = list(envs) if envs else available
+    unknown = [n for n in names if n not in available]
+    if unknown:
+        raise ClprError(
+            f"--env {unknown[0]}: {prepared} has no evaluation set for it "
+            f"(has: {', '.join(available) or 'none'})"
+        )
+    recognizer = PlaceRecognizer.from_run(run_dir, step, device)
+    sets = {}
+    for name in names:  # every set read and checked before hours of describing
+        path = prepared / index["environments"][name]["eval"]
+        sets[name] = (load_eval_set(path, environment_root(index, name)), path)
+        if sets[name][0].style == "multi_session" and sets[name][0].num_queries() == 0:
+            raise ClprError(f"{path}: environment '{name}' has no query with a true match")
+    results = []
+    for name in names:
+        eval_set, path = sets[name]
+        if progress is not None:
+            progress(name)
+        root = environment_root(index, name)
+        try:
+            results.append(evaluate_environment(eval_set, root, recognizer.describe, batch))
+        except ValueError as exc:  # e.g. a single-session sequence with no revisit
+            raise ClprError(f"{path}: {exc}; nothing to evaluate") from None
+    meta = {**recognizer.meta, "prepared": str(prepared.resolve())}
+    return meta, results
+
+
+def results_json(meta: dict, results: list[EnvironmentResult]) -> str:
+    rows = [
+        {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.to_json().items()}
+        for r in results
+    ]
+    return json.dumps({**meta, "results": rows}, indent=1) + "\n"
+
+
+def results_csv(results: list[EnvironmentResult]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    fields = ["env", "style", "recall_at_1", "recall_at_1pct", "num_queries", "database_size"]
+    writer.writerow(fields)
+    for r in results:
+        values = r.to_json()
+        writer.writerow(["" if values[f] != values[f] else values[f] for f in fields])
+    return buf.getvalue()
