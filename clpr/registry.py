@@ -59,3 +59,18 @@ def get(kind: str, name: str):
         valid = ", ".join(sorted(table)) or "(none registered)"
         raise ClprError(f"unknown {kind[:-1]} '{name}'; valid: {valid}")
     return table[name]
+
+
+def validated_params(label: str, params_cls, params: dict):
+    """``params_cls(**params)`` with unknown keys refused in one line naming ``label`` (e.g.
+    "method 'kdf'") and the valid ones: every component validates its parameters alike."""
+    import dataclasses
+
+    valid = {f.name for f in dataclasses.fields(params_cls)}
+    unknown = sorted(set(params) - valid)
+    if unknown:
+        raise ClprError(
+            f"{label}: unknown parameter(s) {', '.join(unknown)}; "
+            f"valid: {', '.join(sorted(valid)) or '(none)'}"
+        )
+    return params_cls(**params)

@@ -164,9 +164,9 @@ def test_method_that_needs_memory_with_an_empty_memory(
     err = _cli(
         monkeypatch,
         capsys,
-        [*TRAIN, "memory.pairs=0", "method.name=ewc", "--prepared", tiny_prepared, "--out", run],
+        [*TRAIN, "memory.pairs=0", "method.name=ccl", "--prepared", tiny_prepared, "--out", run],
     )
-    assert "'memory.pairs': method 'ewc' needs the replay memory" in err and not run.exists()
+    assert "'memory.pairs': method 'ccl' needs the replay memory" in err and not run.exists()
 
 
 def test_environment_without_positives():

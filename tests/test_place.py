@@ -138,10 +138,10 @@ def test_database_file_errors(tmp_path):
     path = db.save(tmp_path / "db.npz")
     raw = path.read_bytes()
     path.write_bytes(raw[: len(raw) // 2])
-    with pytest.raises(ClprError, match="not a readable place database"):
+    with pytest.raises(ClprError, match="unreadable place database"):
         PlaceDatabase.load(path)
     np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "x"})))
-    with pytest.raises(ClprError, match="not a readable place database|not a clpr place"):
+    with pytest.raises(ClprError, match="unreadable place database|not a clpr place"):
         PlaceDatabase.load(tmp_path / "other.npz")
     with pytest.raises(ClprError, match="query descriptors have 3 dims, the database 4"):
         db.search(np.zeros((1, 3)))
@@ -257,7 +257,7 @@ def test_a_database_of_another_model_is_refused(kdf_run):
         PlaceRecognizer.from_run(kdf_run, step=3)
 
 
-def _clpr(*args):
+def _invoke(*args):
     from typer.testing import CliRunner
 
     from clpr.cli import app
@@ -269,7 +269,7 @@ def test_clpr_eval_reproduces_the_runs_recall_on_its_own_data_per_step(
     kdf_run, tiny_prepared, tmp_path
 ):
     out = tmp_path / "res"
-    result = _clpr("eval", kdf_run, "--prepared", tiny_prepared, "--out", out, "--device", "cpu")
+    result = _invoke("eval", kdf_run, "--prepared", tiny_prepared, "--out", out, "--device", "cpu")
     assert result.exit_code == 0, result.output
     data = json.loads(out.with_suffix(".json").read_text())
     matrix = json.loads((kdf_run / "recall_matrix.json").read_text())
@@ -279,9 +279,9 @@ def test_clpr_eval_reproduces_the_runs_recall_on_its_own_data_per_step(
     assert set(got) >= {"urban", "campus", "unseen", "riverside", "suburb"}  # any prepared env
     assert data["step"] == 2 and data["method"] == "kdf"
     assert out.with_suffix(".csv").read_text().startswith("env,style,recall_at_1")
-    again = _clpr("eval", kdf_run, "--prepared", tiny_prepared, "--out", out)
+    again = _invoke("eval", kdf_run, "--prepared", tiny_prepared, "--out", out)
     assert again.exit_code != 0 and "exists" in str(again.exception or again.output)
-    first = _clpr(
+    first = _invoke(
         "eval", kdf_run, "--prepared", tiny_prepared, "--env", "urban", "--step", "1",
         "--out", tmp_path / "s1", "--device", "cpu",
     )  # fmt: skip

@@ -18,6 +18,7 @@ from clpr.data.layout import Thresholds
 from clpr.data.records import EvalRun, EvalSet, Neighbours, TrainingSet
 from clpr.errors import ClprError
 from clpr.io.atomic import atomic_write
+from clpr.io.versioned_npz import read_versioned_npz
 
 SCHEMA_VERSION = 1
 TRAIN_SCHEMA = "clpr.training_set"
@@ -104,14 +105,7 @@ def _open(path: Path, schema: str, root: Path | None) -> tuple[dict, dict]:
     path = Path(path)
     if not path.is_file():
         raise ClprError(f"{path}: prepared artifact not found; run clpr prepare first")
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-        meta = json.loads(str(arrays.pop("meta")))
-    except Exception as exc:  # zip, json or key errors all mean a damaged file
-        raise ClprError(
-            f"{path}: unreadable prepared artifact ({type(exc).__name__}); re-run clpr prepare"
-        ) from None
+    meta, arrays = read_versioned_npz(path, "prepared artifact", "; re-run clpr prepare")
     if meta.get("schema") != schema:
         raise ClprError(f"{path}: is a '{meta.get('schema')}' artifact, expected '{schema}'")
     if meta.get("version") != SCHEMA_VERSION:

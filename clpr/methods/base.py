@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Optional
 
@@ -24,7 +23,6 @@ import torch
 from torch import nn
 
 from clpr import registry
-from clpr.errors import ClprError
 
 
 @dataclass(frozen=True)
@@ -98,14 +96,7 @@ class Method:
 
 def build_method(name: str, params: dict) -> Method:
     cls = registry.get("methods", name)
-    valid = {f.name for f in dataclasses.fields(cls.Params)}
-    unknown = sorted(set(params) - valid)
-    if unknown:
-        raise ClprError(
-            f"method '{name}': unknown parameter(s) {', '.join(unknown)}; "
-            f"valid: {', '.join(sorted(valid)) or '(none)'}"
-        )
-    return cls(cls.Params(**params))
+    return cls(registry.validated_params(f"method '{name}'", cls.Params, params))
 
 
 def relaxation(epoch: int, epochs: int, gamma: float = 10.0) -> float:

@@ -17,6 +17,7 @@ import numpy as np
 
 from clpr.errors import ClprError
 from clpr.io.atomic import atomic_write
+from clpr.io.versioned_npz import read_versioned_npz
 
 FORMAT = "clpr.place_database"
 VERSION = 1
@@ -142,16 +143,12 @@ class PlaceDatabase:
     @staticmethod
     def load(path: str | Path) -> "PlaceDatabase":
         path = Path(path)
-        if not path.is_file():
-            raise ClprError(f"{path}: place database not found")
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                meta = json.loads(str(npz["meta"]))
-                arrays = {k: npz[k] for k in ("descriptors", "positions", "names", "faiss_index")}
-        except Exception as exc:  # zip, json or key errors all mean a damaged file
-            raise ClprError(
-                f"{path}: not a readable place database ({type(exc).__name__})"
-            ) from None
+        meta, arrays = read_versioned_npz(path, "place database")
+        missing = [
+            k for k in ("descriptors", "positions", "names", "faiss_index") if k not in arrays
+        ]
+        if missing:
+            raise ClprError(f"{path}: not a clpr place database (no '{missing[0]}' array)")
         if meta.get("format") != FORMAT:
             raise ClprError(f"{path}: not a clpr place database (format {meta.get('format')!r})")
         if meta.get("version") != VERSION:
