@@ -51,25 +51,13 @@ def synth(
     Example: clpr synth --preset tiny --out data/synth-tiny
     An existing output made with the same preset, seed and generator version is reused.
     """
-    from clpr.synth.generate import existing_matches, generate, manifest_for
-    from clpr.synth.presets import get_preset
+    from clpr.synth.generate import generate_or_reuse
 
     out = out or Path("data") / f"synth-{preset}"
-    envs = list(env) if env else None
-    from clpr.synth.environments import ENVIRONMENTS, get_environment
-
-    for name in envs or []:
-        get_environment(name)
-    wanted = manifest_for(get_preset(preset), seed, envs or list(ENVIRONMENTS))
-    if out.exists() and not force:
-        if existing_matches(out, wanted):
-            console.print(f"{out}: already generated (preset {preset}, seed {seed}); reusing it")
-            return
-        raise ClprError(
-            f"{out} already exists and was not made by this preset/seed; "
-            "pass --force to replace it or choose another --out"
-        )
-    manifest = generate(out, preset, seed, envs, workers, force=force)
+    manifest, reused = generate_or_reuse(out, preset, seed, list(env or []) or None, workers, force)
+    if reused:
+        console.print(f"{out}: already generated (preset {preset}, seed {seed}); reusing it")
+        return
     table = Table(title=f"clpr synth --preset {preset} -> {out}")
     table.add_column("environment"), table.add_column("scans", justify="right")
     for name, count in manifest["scans"].items():
@@ -100,35 +88,19 @@ def prepare(
     clpr prepare mulran /data/MulRan --env DCC Riverside --out data/real-prepared --add;
     clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add
     """
-    from clpr import registry
-    from clpr.data.prepare import (
-        PrepareRequest,
-        is_fresh,
-        read_index,
-        refuse_clashes,
-        write_prepared,
-    )
-    from clpr.io.atomic import refuse_existing
+    from clpr.data.prepare import PrepareRequest, prepare_dataset
 
     env, seq = list(env or []), list(seq or [])
     if values:  # "--seq 00 02 07 08": click gives --seq the first value, the rest arrive here
         if not (seq or env):
             raise ClprError(f"unexpected argument '{values[0]}' (after ROOT come options only)")
         (seq if seq else env).extend(values)
-    preparer = registry.get("datasets", dataset)()
     request = PrepareRequest(root, env or None, seq or None, workers, progress=True)
-    names = preparer.environments(request)
     out = out or root.with_name(root.name + "-prepared")
-    if reuse and out.exists() and is_fresh(out, root, names):
+    index, names, reused = prepare_dataset(dataset, request, out, add, force, reuse)
+    if reused:
         console.print(f"{out}: artifacts are up to date with {root}; reusing them")
         return
-    if add and out.exists():  # refused before any work, not after converting every scan
-        refuse_clashes(read_index(out), names, out, force)
-    else:
-        refuse_existing(out, force or reuse)
-    index = write_prepared(
-        out, dataset, lambda scans_dir: preparer.prepare(request, scans_dir), force or reuse, add
-    )
     table = Table(title=f"clpr prepare {dataset} {root} -> {out}")
     for col in ("environment", "train scans", "eval style", "eval queries"):
         table.add_column(col)
@@ -155,37 +127,9 @@ def import_pickles(
     force: bool = typer.Option(False, help="replace an existing artifact folder"),
 ) -> None:
     """Convert InCloud / PointNetVLAD pickles into clpr artifacts (paths re-rooted onto ROOT)."""
-    from clpr.data import layout as L
-    from clpr.data.artifacts import inputs_hash
-    from clpr.data.legacy_pickles import (
-        read_eval_pickles,
-        read_sequence_pickle,
-        read_training_pickle,
-    )
-    from clpr.data.prepare import PreparedEnvironment, write_prepared
-    from clpr.io.atomic import refuse_existing
+    from clpr.data.legacy_pickles import import_pickles as convert
 
-    families = {
-        "oxford": L.OXFORD_THRESHOLDS,
-        "mulran": L.MULRAN_THRESHOLDS,
-        "kitti": L.KITTI_THRESHOLDS,
-    }
-    if family not in families:
-        raise ClprError(f"unknown family '{family}'; valid: {', '.join(families)}")
-    if database is None:
-        raise ClprError("--database is required (the evaluation pickle)")
-    refuse_existing(out, force)
-    th = families[family]
-    ts = read_training_pickle(train, root, env, th) if train else None
-    es = (
-        read_eval_pickles(database, query, root, env, th)
-        if query
-        else read_sequence_pickle(database, root, env, th)
-    )
-    train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
-    eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
-    prepared = PreparedEnvironment(train_entry, eval_entry, root)
-    write_prepared(out, f"pickles:{family}", lambda _: {env: prepared}, force)
+    ts, es = convert(root, env, family, out, train, database, query, force)
     console.print(f"{out}: {len(ts) if ts else 0} training tuples, {es.num_queries()} queries")
 
 
@@ -247,7 +191,7 @@ def train(
     else:
         from clpr.config import load_config
         from clpr.engine.train import run_protocol
-        from clpr.protocol import load_protocol
+        from clpr.protocol import load_protocol, prepared_folder
 
         if out is None:
             raise ClprError("train: --out RUN_DIR is required (or --resume RUN_DIR)")
@@ -255,7 +199,7 @@ def train(
             config, list(overrides or []) + ([f"protocol={protocol}"] if protocol else [])
         )
         proto = load_protocol(cfg.protocol)
-        folder = prepared or Path(cfg.prepared or proto.prepared or "")
+        folder = prepared_folder(proto, prepared, cfg.prepared)
         matrix = run_protocol(cfg, proto, folder, out, force=force)
     _print_matrix(matrix, cfg, proto, out, summary_metrics)
 

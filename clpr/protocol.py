@@ -123,6 +123,16 @@ def _missing(protocol: Protocol, env: str, what: str, prepared: Path) -> ClprErr
     return ClprError(f"{prepared}: protocol '{protocol.name}' needs {what}{_how(protocol, env)}")
 
 
+def prepared_folder(protocol: Protocol, *choices) -> Path:
+    """The prepared folder a run uses: the first given of ``choices`` (a command line option,
+    a config's or sweep's ``prepared``), else the protocol's default. The one fallback the CLI,
+    the engine's resume and the sweep share."""
+    for choice in choices:
+        if choice:
+            return Path(choice)
+    return Path(protocol.prepared or "")
+
+
 def check_prepared(protocol: Protocol, prepared: Path) -> None:
     """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds,
     and every environment's scan folder is where the index says; a missing piece is named with

@@ -212,3 +212,49 @@ def _eval_run(name: str, entries: dict, root: Path, source: Path) -> EvalRun:
         for i in keys
     ]
     return EvalRun(name, rel, np.asarray(stamps, np.int64), pos.reshape(-1, 2))
+
+
+FAMILIES = ("oxford", "mulran", "kitti")
+
+
+def import_pickles(
+    root: Path,
+    env: str,
+    family: str,
+    out: Path,
+    train: Path | None = None,
+    database: Path | None = None,
+    query: Path | None = None,
+    force: bool = False,
+) -> tuple[TrainingSet | None, EvalSet]:
+    """``clpr import-pickles`` as a library call: the pickles converted into a prepared folder
+    ``out`` holding environment ``env`` (thresholds of ``family``); an existing folder is
+    refused unless ``force``. Returns the sets written."""
+    from clpr.data import layout
+    from clpr.data.artifacts import inputs_hash
+    from clpr.data.prepare import PreparedEnvironment, write_prepared
+    from clpr.io.atomic import refuse_existing
+
+    thresholds = {
+        "oxford": layout.OXFORD_THRESHOLDS,
+        "mulran": layout.MULRAN_THRESHOLDS,
+        "kitti": layout.KITTI_THRESHOLDS,
+    }
+    if family not in thresholds:
+        raise ClprError(f"unknown family '{family}'; valid: {', '.join(FAMILIES)}")
+    if database is None:
+        raise ClprError("--database is required (the evaluation pickle)")
+    root, out = Path(root), Path(out)
+    refuse_existing(out, force)
+    th = thresholds[family]
+    ts = read_training_pickle(train, root, env, th) if train else None
+    es = (
+        read_eval_pickles(database, query, root, env, th)
+        if query
+        else read_sequence_pickle(database, root, env, th)
+    )
+    train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
+    eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
+    prepared = PreparedEnvironment(train_entry, eval_entry, root)
+    write_prepared(out, f"pickles:{family}", lambda _: {env: prepared}, force)
+    return ts, es

@@ -248,3 +248,33 @@ def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
     except (OSError, KeyError, ClprError):
         return False
     return True
+
+
+def prepare_dataset(
+    dataset: str,
+    request: PrepareRequest,
+    out: Path,
+    add: bool = False,
+    force: bool = False,
+    reuse: bool = False,
+) -> tuple[dict, list[str], bool]:
+    """``clpr prepare`` as a library call: (index, environment names, reused). ``reuse`` keeps an
+    existing folder whose artifacts are fresh; ``add`` adds environments to an existing folder
+    (one it already has only with ``force``); otherwise an existing folder is refused unless
+    ``force``. Clashes are refused before any scan is converted."""
+    from clpr import registry
+    from clpr.io.atomic import refuse_existing
+
+    preparer = registry.get("datasets", dataset)()
+    names = preparer.environments(request)
+    out = Path(out)
+    if reuse and out.exists() and is_fresh(out, request.root, names):
+        return read_index(out), names, True
+    if add and out.exists():
+        refuse_clashes(read_index(out), names, out, force)
+    else:
+        refuse_existing(out, force or reuse)
+    index = write_prepared(
+        out, dataset, lambda scans_dir: preparer.prepare(request, scans_dir), force or reuse, add
+    )
+    return index, names, False

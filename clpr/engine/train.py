@@ -40,7 +40,7 @@ from clpr.eval.runner import evaluate_environment
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
-from clpr.protocol import Protocol, check_prepared
+from clpr.protocol import Protocol, check_prepared, prepared_folder
 from clpr.protocol import Step as ProtocolStep
 
 
@@ -500,7 +500,7 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
             f"{run_dir}: nothing to resume (finished, or no checkpoint yet: "
             f"start it again with --force)"
         )
-    folder = Path(prepared or cfg.prepared or protocol.prepared or "")
+    folder = prepared_folder(protocol, prepared, cfg.prepared)
     check_prepared(protocol, folder)
     initial = (
         ckpt.load_initial(cfg, build_method(cfg.method.name, cfg.method.params))

@@ -14,7 +14,7 @@ import yaml
 
 from clpr.errors import ClprError
 from clpr.io.atomic import write_text
-from clpr.protocol import load_protocol
+from clpr.protocol import load_protocol, prepared_folder
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
 from clpr.report.tables import to_markdown
@@ -25,7 +25,7 @@ from clpr.sweep.spec import SweepSpec
 
 def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
     protocol = load_protocol(spec.protocol)
-    return spec.prepared or cells[0].config.prepared or protocol.prepared or ""
+    return str(prepared_folder(protocol, spec.prepared, cells[0].config.prepared))
 
 
 def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:

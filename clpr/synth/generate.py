@@ -234,3 +234,29 @@ def _write_csvs(tmp: Path, rows: dict) -> None:
         # Positions as [northing, easting] = [y, x] of the world plane, in metres.
         pos = np.array([[e[2][1], e[2][0]] for e in entries])
         pnv.write_locations(tmp / env / run / csv_name, stamps, pos)
+
+
+def generate_or_reuse(
+    out: Path,
+    preset_name: str,
+    seed: int = 0,
+    envs: list[str] | None = None,
+    workers: int = 2,
+    force: bool = False,
+    progress: bool = True,
+) -> tuple[dict, bool]:
+    """(manifest, reused): an existing output made with the same preset, seed, environments and
+    generator version is reused; a different one is refused unless ``force`` (never silently
+    overwritten)."""
+    for name in envs or []:
+        get_environment(name)  # unknown names fail before anything is touched
+    wanted = manifest_for(get_preset(preset_name), seed, list(envs or ENVIRONMENTS))
+    out = Path(out)
+    if out.exists() and not force:
+        if existing_matches(out, wanted):
+            return json.loads((out / MANIFEST).read_text()), True
+        raise ClprError(
+            f"{out} already exists and was not made by this preset/seed; "
+            "pass --force to replace it or choose another --out"
+        )
+    return generate(out, preset_name, seed, envs, workers, force=force, progress=progress), False
