@@ -34,7 +34,9 @@ def list_components(
             raise ClprError(f"unknown kind '{k}'; valid: {', '.join(registry.KINDS)}")
     for k in kinds:
         found = registry.names(k)
-        console.print(f"[bold]{k}[/bold]: {', '.join(found) if found else '(none yet)'}")
+        console.print(
+            f"[bold]{k}[/bold]: {', '.join(found) if found else '(none yet)'}", soft_wrap=True
+        )
 
 
 @app.command()

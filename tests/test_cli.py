@@ -17,12 +17,16 @@ def clpr(*args, cwd=None):
     )
 
 
-def test_list_shows_registered_kinds():
+def test_list_shows_every_registered_name_under_its_kind():
+    from clpr import registry
+
     res = clpr("list")
     assert res.returncode == 0
-    for kind in ("backbones", "methods", "datasets", "protocols"):
-        assert kind in res.stdout
-    assert "synth" in res.stdout
+    lines = {line.split(":")[0].strip(): line for line in res.stdout.splitlines() if ":" in line}
+    for kind in registry.KINDS:
+        listed = [n.strip() for n in lines[kind].split(":", 1)[1].split(",")]
+        assert listed == registry.names(kind), kind
+    assert "kdf" in registry.names("methods") and "synth" in registry.names("datasets")
 
 
 @pytest.mark.parametrize(
@@ -60,7 +64,20 @@ def test_synth_prepare_baseline_and_reuse(tmp_path):
     assert (prep / "urban.train.npz").is_file() and (prep / "unseen.eval.npz").is_file()
     assert clpr("prepare", "synth", out, "--out", prep, "--reuse").stdout.count("reusing") == 1
     res = clpr("baseline", prep)
-    assert res.returncode == 0 and "urban" in res.stdout and "unseen" in res.stdout
+    assert res.returncode == 0, res.stderr
+    from clpr.eval.baselines import evaluate_baseline
+
+    expected = {r.env: r for r in evaluate_baseline(prep, "ring_height")}
+    printed = {}
+    for line in res.stdout.splitlines():
+        cells = [c.strip() for c in line.replace("│", "|").split("|") if c.strip()]
+        if cells and cells[0] in expected:
+            printed[cells[0]] = cells
+    assert set(printed) == {"urban", "unseen"}  # only the generated environments
+    for env, row in expected.items():  # the table shows what the baseline computes
+        assert printed[env][2] == f"{row.recall_at_1:.1f}" and printed[env][4] == str(
+            row.num_queries
+        )
 
 
 def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):

@@ -265,3 +265,66 @@ def test_a_train_mode_teacher_normalises_with_batch_statistics_and_keeps_its_run
     torch.testing.assert_close(teacher.bn.running_mean, before)  # unchanged
     assert not any(p.requires_grad for p in teacher.parameters())
     assert freeze_as_teacher(copy.deepcopy(model), "eval").training is False
+
+
+def _train_step(method, model, ctx, batch, optimizer=None):
+    out = model(batch.clouds)
+    if method.place_loss is None:
+        place, _ = ctx.place_loss(out.embedding, batch.positives, batch.negatives)
+    else:
+        place, _ = method.place_loss(batch, out, ctx)
+    terms = {"place": place, **method.loss_terms(batch, out, ctx)}
+    if optimizer is not None:
+        optimizer.zero_grad()
+        sum(terms.values()).backward()
+        optimizer.step()
+        method.after_update(ctx)
+    return {k: v.detach() for k, v in terms.items()}
+
+
+@pytest.mark.parametrize(
+    "name, params",
+    [
+        ("ewc", {}),
+        ("ccl", {}),
+        ("micl", {}),
+        ("micl", {"place": "contrastive"}),
+        ("kdf-c", {}),
+    ],
+)
+def test_a_trained_methods_state_round_trips_to_identical_next_batch_terms(name, params):
+    import copy
+
+    torch.manual_seed(0)
+    model, teacher = _Net(), _Net().eval()
+    batches = [_batch() for _ in range(4)]
+    ctx = dataclasses.replace(_ctx(model, teacher), past_batches=lambda: iter(batches[:2]))
+    method = build_method(name, params)
+    method.before_step(dataclasses.replace(ctx, teacher=_Net().eval()))  # an earlier step
+    method.before_step(ctx)
+    trained = list(model.parameters()) + [
+        p for m in method.trainable_modules() for p in m.parameters()
+    ]
+    optimizer = torch.optim.SGD(trained, lr=0.5)
+    for batch in batches[:3]:  # the method's state moves: bank, key encoder, projector, ...
+        _train_step(method, model, ctx, batch, optimizer)
+    state = copy.deepcopy(method.state_dict())
+
+    def next_terms(m):
+        torch.manual_seed(1)  # the contrastive loss draws its negatives at random
+        return _train_step(m, model, ctx, batches[3])
+
+    expected = next_terms(method)
+    restored = build_method(name, params)
+    restored.before_step(ctx)  # as a resumed run: before_step, then load_state_dict
+    restored.load_state_dict(state)
+    got = next_terms(restored)
+    assert set(got) == set(expected)
+    for k in expected:
+        torch.testing.assert_close(got[k], expected[k], rtol=0, atol=0)
+    fresh = build_method(name, params)
+    fresh.before_step(ctx)
+    other = next_terms(fresh)  # without the state the terms differ: the check can fail
+    assert set(other) != set(expected) or any(
+        not torch.equal(other[k], expected[k]) for k in expected
+    )

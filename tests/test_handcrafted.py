@@ -18,3 +18,14 @@ def test_ring_height_is_yaw_invariant_and_translation_sensitive():
 
 def test_random_descriptors_are_seeded():
     assert np.array_equal(random_descriptors(3, 8, seed=1), random_descriptors(3, 8, seed=1))
+
+
+def test_descriptors_are_functions_of_their_input():
+    rng = np.random.default_rng(1)
+    clouds = rng.uniform(-1, 1, (3, 4096, 3))
+    d = ring_height(clouds)
+    np.testing.assert_array_equal(d, ring_height(clouds.copy()))  # same input, same descriptor
+    assert all(np.linalg.norm(d[i] - d[j]) > 1e-3 for i in range(3) for j in range(i))
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, rtol=1e-5)
+    a, b = random_descriptors(3, 8, seed=1), random_descriptors(3, 8, seed=2)
+    assert not np.allclose(a, b) and not np.allclose(a[0], a[1])
