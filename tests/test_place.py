@@ -315,3 +315,68 @@ def test_clpr_eval_refuses_unknown_and_unevaluable_environments(kdf_run, tiny_pr
     assert (folder / INDEX_FILE).is_file()
     with pytest.raises(ClprError, match=r"campus\.eval\.npz: .*no query has a true revisit"):
         evaluate_trained(kdf_run, folder, ["campus"], device="cpu")
+
+
+class _Payload:
+    """What a malicious checkpoint carries: unpickling it would run a command."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        import os
+
+        return (os.system, (f"touch {self.marker}",))
+
+
+def _refused(monkeypatch, capsys, argv) -> str:
+    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: ")
+    return err
+
+
+def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
+    kdf_run, tiny_prepared, tmp_path, monkeypatch, capsys
+):
+    import shutil
+
+    import torch
+
+    from clpr.engine import checkpoint as ckpt
+
+    run = tmp_path / "shared-run"
+    shutil.copytree(kdf_run, run)
+    es, root = _eval_set(tiny_prepared, "urban")
+    folder = root / es.runs[0].rel_paths[0].rsplit("/", 1)[0]
+    db = tmp_path / "map.npz"
+    _clpr(monkeypatch, capsys, ["index", run, folder, "--out", db, "--device", "cpu"])
+    marker = tmp_path / "PWNED"
+    clean = torch.load(run / "checkpoints" / "step_1.pt", weights_only=True)
+    for step in (1, 2):  # a plain state with one extra pickled object
+        path = run / "checkpoints" / f"step_{step}.pt"
+        state = torch.load(path, weights_only=True)
+        torch.save({**state, "extra": _Payload(marker)}, path)
+    scan = root / es.runs[1].rel_paths[0]
+    commands = {
+        "index": ["index", run, folder, "--out", tmp_path / "x.npz", "--device", "cpu"],
+        "locate": ["locate", db, scan, "--device", "cpu"],
+        "eval": ["eval", run, "--prepared", tiny_prepared, "--device", "cpu"],
+        "initial_from": ["train", "--protocol", TINY_2STEP, "--prepared", tiny_prepared,
+                         "--out", tmp_path / "new", "method.name=kdf", f"initial_from={run}",
+                         "optim.epochs=1", "batch.initial=8", "memory.pairs=8"],
+    }  # fmt: skip
+    for name, argv in commands.items():
+        err = _refused(monkeypatch, capsys, argv)
+        assert "step_2.pt" in err or "step_1.pt" in err, (name, err)
+        assert "refused to load" in err, (name, err)
+    assert not (tmp_path / "new").exists() and not (tmp_path / "x.npz").exists()
+    ckpt.save_last(run, {**clean, "extra": _Payload(marker)})  # a valid checksum, a payload
+    err = _refused(monkeypatch, capsys, ["train", "--resume", run])
+    assert "last.pt: refused to load" in err
+    assert not marker.exists()  # nothing ran
+    # checkpoints clpr writes (before and after this change) are plain and still load
+    assert PlaceRecognizer.from_run(kdf_run, device="cpu").teacher is not None

@@ -277,3 +277,63 @@ def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
     resume_protocol(run, progress=False)
     sizes = [r.split(",")[2] for r in (run / "scalars.csv").read_text().splitlines()[1:]]
     assert sizes == ["8", "11", "8", "9"]  # step 2, epoch 2 at the new cap
+
+
+def test_a_full_disk_stops_in_one_line_keeps_the_last_checkpoint_and_resumes_identically(
+    tiny_prepared, tmp_path, monkeypatch
+):
+    import errno
+
+    from clpr.config import load_config
+    from clpr.engine.train import resume_protocol, run_protocol
+    from clpr.io import atomic
+    from clpr.protocol import load_protocol
+
+    cfg = load_config(None, ARGS[2:] + ["method.name=kdf"])
+    protocol = load_protocol(TINY_2STEP)
+    reference = run_protocol(cfg, protocol, tiny_prepared, tmp_path / "ref", progress=False)
+    real_replace, calls = os.replace, []
+
+    def full_disk(src, dst):
+        if str(dst).endswith("last.pt"):
+            calls.append(dst)
+            if len(calls) == 3:  # the third checkpoint finds the disk full
+                raise OSError(errno.ENOSPC, "No space left on device")
+        return real_replace(src, dst)
+
+    run = tmp_path / "run"
+    with monkeypatch.context() as patch:
+        patch.setattr(atomic.os, "replace", full_disk)
+        with pytest.raises(ClprError) as exc:
+            run_protocol(cfg, protocol, tiny_prepared, run, progress=False)
+    message = str(exc.value)
+    assert "last.pt: cannot write (No space left on device)" in message and "\n" not in message
+    assert f"clpr train --resume {run}" in message
+    assert not list(run.rglob("*.tmp")) and not list(run.rglob(".*.tmp"))  # no temp files
+    assert ckpt.load_last(run)["epoch"] >= 1  # the last good checkpoint survived
+    np.testing.assert_array_equal(resume_protocol(run, progress=False), reference)
+
+
+def test_every_write_helper_turns_os_errors_into_one_line(tmp_path, monkeypatch):
+    import errno
+
+    from clpr.io import atomic
+
+    target = tmp_path / "out" / "results.json"
+    atomic.write_json(target, {"a": 1})
+
+    def denied(*_args, **_kwargs):
+        raise OSError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(atomic.os, "fsync", denied)
+    with pytest.raises(ClprError, match=r"results.json: cannot write \(Permission denied\); "
+                       "the previous file is kept"):  # fmt: skip
+        atomic.write_json(target, {"a": 2})
+    assert json.loads(target.read_text()) == {"a": 1}
+    assert sorted(p.name for p in target.parent.iterdir()) == ["results.json"]
+    with pytest.raises(ClprError, match=r"folder: cannot write \(Permission denied\); nothing"):
+        with atomic.staging_dir(tmp_path / "folder") as tmp:
+            (tmp / "x").write_text("partial")
+            raise OSError(errno.EROFS, "Permission denied")
+    assert not (tmp_path / "folder").exists()
+    assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []

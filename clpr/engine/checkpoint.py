@@ -27,6 +27,20 @@ FORMAT = 1
 MAGIC = b"CLPR-CHECKPOINT-1 "
 
 
+def safe_load(source, path: Path):
+    """``torch.load`` with ``weights_only=True``: tensors, numbers, strings and plain containers
+    only, so a shared run folder cannot run code (a pickled ``__reduce__`` payload is refused,
+    never executed). Every file clpr writes is of that kind."""
+    try:
+        return torch.load(source, map_location="cpu", weights_only=True)
+    except Exception as exc:  # UnpicklingError for foreign objects, others for damaged files
+        reason = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        raise ClprError(
+            f"{path}: refused to load: not a plain clpr checkpoint (tensors and plain "
+            f"containers only; clpr never runs code from a checkpoint): {reason}"
+        ) from None
+
+
 def last_path(run_dir: Path) -> Path:
     return Path(run_dir) / "checkpoints" / "last.pt"
 
@@ -36,7 +50,11 @@ def save_last(run_dir: Path, state: dict) -> None:
     torch.save(state, buf)
     payload = buf.getvalue()
     digest = hashlib.sha256(payload).hexdigest().encode("ascii")
-    with atomic_write(last_path(run_dir), "wb") as handle:
+    kept = (
+        "training stopped, the last good checkpoint is kept: free space, then "
+        f"clpr train --resume {run_dir}"
+    )
+    with atomic_write(last_path(run_dir), "wb", kept) as handle:
         handle.write(MAGIC + digest + b"\n" + payload)
 
 
@@ -50,7 +68,7 @@ def load_last(run_dir: Path) -> dict | None:
         raise ClprError(f"{path}: not a clpr checkpoint (bad header)")
     if hashlib.sha256(payload).hexdigest().encode("ascii") != head[len(MAGIC) :]:
         raise ClprError(f"{path}: checksum mismatch (truncated or corrupted checkpoint)")
-    return torch.load(io.BytesIO(payload), map_location="cpu", weights_only=False)
+    return safe_load(io.BytesIO(payload), path)
 
 
 def remove_last(run_dir: Path) -> None:
@@ -122,7 +140,7 @@ def load_initial(cfg: RunConfig, method) -> dict:
             raise ClprError(f"initial_from: {source} has a different 'optim.{key}'")
     if theirs.schedule(0) != cfg.optim.schedule(0):
         raise ClprError(f"initial_from: {source} trained step 1 for other epochs/milestones")
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    state = safe_load(path, path)
     if state.get("place_kind", "triplet") != method.place_kind:
         raise ClprError(
             f"initial_from: {source} trained step 1 with the {state.get('place_kind')} loss, "

@@ -37,6 +37,7 @@ from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_environment
+from clpr.io.lock import FolderLock, refuse_if_locked
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
@@ -468,12 +469,15 @@ def run_protocol(
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
     rundir.refuse_existing(run_dir, force)
     world = ddp.world_from_env()
+    if force and world.main and run_dir.is_dir():
+        refuse_if_locked(run_dir)  # never replace a folder another process is training
     with _written_folder(run_dir, world) as target:
         # Load and check all data before the run folder exists: bad input leaves no output.
         run = ContinualRun(cfg, protocol, prepared, target, progress and world.main)
         ddp.barrier(world)  # every rank checked run_dir before rank 0 creates it
         rundir.create(target, cfg.model_dump(), protocol.model_dump(), force or not world.main)
-        return run.run(initial=initial)
+        with FolderLock(target) if world.main else contextlib.nullcontext():
+            return run.run(initial=initial)
 
 
 @contextlib.contextmanager
@@ -494,6 +498,13 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
     """Continue an interrupted run from its last checkpoint, with its own config and protocol."""
     run_dir = Path(run_dir)
     cfg, protocol = rundir.load_definition(run_dir)
+    world = ddp.world_from_env()
+    lock = FolderLock(run_dir) if world.main else contextlib.nullcontext()
+    with lock:  # held until the run ends: one writer per run folder
+        return _resume(run_dir, cfg, protocol, prepared, progress, world)
+
+
+def _resume(run_dir: Path, cfg, protocol, prepared, progress: bool, world):
     state = ckpt.load_last(run_dir)
     if state is None:
         raise ClprError(
@@ -507,7 +518,6 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
         if (cfg.initial_from and state["next_step"] == 0 and state["epoch"] == 0)
         else None
     )
-    world = ddp.world_from_env()
     with _written_folder(run_dir, world) as target:
         if not world.main:
             rundir.create(target, cfg.model_dump(), protocol.model_dump(), True)

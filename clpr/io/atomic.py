@@ -17,6 +17,13 @@ from typing import Iterator
 from clpr.errors import ClprError
 
 
+def write_error(path: Path, exc: OSError, kept: str) -> ClprError:
+    """One line for a failed write: the path, the system's reason (no space, permission
+    denied, read-only file system, ...) and what was kept."""
+    reason = exc.strerror or type(exc).__name__
+    return ClprError(f"{path}: cannot write ({reason}); {kept}")
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -33,11 +40,18 @@ def _fsync_dir(path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | Path, mode: str = "wb") -> Iterator:
-    """Open a temporary file beside ``path``; on clean exit fsync it and rename it onto ``path``."""
+def atomic_write(path: str | Path, mode: str = "wb", kept: str | None = None) -> Iterator:
+    """Open a temporary file beside ``path``; on clean exit fsync it and rename it onto ``path``.
+    An ``OSError`` (no space, permission denied, read-only) becomes one ``ClprError`` line naming
+    the path and ``kept`` (what survives; default: the previous file or nothing)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if kept is None:
+        kept = "the previous file is kept" if path.exists() else "nothing was written"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise write_error(path, exc, kept) from None
     os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results should read like any file
     try:
         with os.fdopen(fd, mode) as handle:
@@ -46,9 +60,11 @@ def atomic_write(path: str | Path, mode: str = "wb") -> Iterator:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
         _fsync_dir(path.parent)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):  # full disk, permissions: one line, no temp file left
+            raise write_error(path, exc, kept) from None
         raise
 
 
@@ -78,8 +94,12 @@ def staging_dir(final: str | Path, force: bool = False) -> Iterator[Path]:
     """
     final = Path(final)
     refuse_existing(final, force)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+    kept = "the existing folder is kept" if final.exists() else "nothing was written"
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+    except OSError as exc:
+        raise write_error(final, exc, kept) from None
     os.chmod(tmp, 0o777 & ~_umask())
     try:
         yield tmp
@@ -92,6 +112,8 @@ def staging_dir(final: str | Path, force: bool = False) -> Iterator[Path]:
         else:
             os.replace(tmp, final)
         _fsync_dir(final.parent)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise write_error(final, exc, kept + " (the partial folder was removed)") from None
         raise

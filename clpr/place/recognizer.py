@@ -32,6 +32,7 @@ class PlaceRecognizer:
     @classmethod
     def from_run(cls, run_dir: str | Path, step: int | None = None, device: str = "auto"):
         """The model after ``step`` (default: the last) of a finished run folder."""
+        from clpr.engine.checkpoint import safe_load
         from clpr.engine.rundir import load_definition
 
         run_dir = Path(run_dir)
@@ -43,7 +44,7 @@ class PlaceRecognizer:
         path = run_dir / "checkpoints" / f"step_{step}.pt"
         if not path.is_file():
             raise ClprError(f"{path}: not found (is the run finished up to step {step}?)")
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        state = safe_load(path, path)
         dev = resolve_device(device)
         model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
         model.load_state_dict(state["model"])

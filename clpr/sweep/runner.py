@@ -14,6 +14,7 @@ import yaml
 
 from clpr.errors import ClprError
 from clpr.io.atomic import write_text
+from clpr.io.lock import FolderLock
 from clpr.protocol import load_protocol, prepared_folder
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
@@ -92,6 +93,12 @@ def run_sweep(
     cells = build_cells(spec, out)
     total = len(load_protocol(spec.protocol).steps)
     prepared = _prepared(spec, cells)
+    out.mkdir(parents=True, exist_ok=True)
+    with FolderLock(out, "sweep folder"):  # one sweep process per folder
+        return _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only)
+
+
+def _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only) -> dict[str, str]:
     write_text(out / "sweep.yaml", yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
     if not render_only:
         states = {c.name: state(c, total) for c in cells}
