@@ -88,10 +88,9 @@ def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):
     victim = next((root / "urban" / "run_00" / "pointcloud_20m").glob("*.bin"))
     victim.write_bytes(victim.read_bytes()[:1000])
     res = clpr("prepare", "synth", root, "--out", tmp_path / "prep")
-    # prepare lists scans (sizes feed the input hash) but reading happens in training/eval;
-    # the baseline reads every test scan and must name the truncated file.
-    assert res.returncode == 0
-    res = clpr("baseline", tmp_path / "prep")
+    # prepare stats every scan for the input hash: a wrong size is refused there, naming the file
+    assert not (tmp_path / "prep").exists()
+    assert len(res.stderr.strip().splitlines()) == 1 and "expected 98304 bytes, got 1000" in res.stderr
     assert res.returncode == 2 and victim.name in res.stderr and "truncated" in res.stderr
 
 

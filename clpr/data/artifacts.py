@@ -25,8 +25,12 @@ TRAIN_SCHEMA = "clpr.training_set"
 EVAL_SCHEMA = "clpr.eval_set"
 
 
-def inputs_hash(root: Path, csv_paths: list[str], rel_paths: list[str]) -> str:
-    """Hash of what a set was made from; cheap enough for 22k Oxford scans (stat, not read)."""
+def inputs_hash(
+    root: Path, csv_paths: list[str], rel_paths: list[str], scan_bytes: int | None = None
+) -> str:
+    """Hash of what a set was made from; cheap enough for 22k Oxford scans (stat, not read).
+    With ``scan_bytes`` (at prepare time) a scan of another size is refused here, naming the
+    file, instead of when training reads it: the size is already at hand."""
     digest = hashlib.sha256()
     for rel in sorted(csv_paths):
         path = root / rel
@@ -36,6 +40,13 @@ def inputs_hash(root: Path, csv_paths: list[str], rel_paths: list[str]) -> str:
     for rel in rel_paths:
         path = root / rel
         size = path.stat().st_size if path.is_file() else -1
+        if scan_bytes is not None and size != scan_bytes:
+            raise ClprError(
+                f"{path}: scan file not found"
+                if size < 0
+                else f"{path}: expected {scan_bytes} bytes, got {size}; the scan is truncated "
+                "or not a PointNetVLAD cloud (nothing was prepared)"
+            )
         digest.update(f"{rel}\0{size}\n".encode())
     return digest.hexdigest()
 

@@ -13,6 +13,7 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 
 import numpy as np
 
+from clpr.data import pointnetvlad as pnv
 from clpr.data.layout import Thresholds
 from clpr.data.pointnetvlad import RunScans
 from clpr.data.records import EvalRun, EvalSet, Neighbours, TrainingSet
@@ -253,8 +254,9 @@ def import_pickles(
         if query
         else read_sequence_pickle(database, root, env, th)
     )
-    train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths)) if ts else None
-    eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths]))
+    size = pnv.CLOUD_BYTES  # a truncated scan is refused now, not when training reads it
+    train_entry = (ts, [], inputs_hash(root, [], ts.rel_paths, size)) if ts else None
+    eval_entry = (es, [], inputs_hash(root, [], [p for r in es.runs for p in r.rel_paths], size))
     prepared = PreparedEnvironment(train_entry, eval_entry, root)
     write_prepared(out, f"pickles:{family}", lambda _: {env: prepared}, force)
     return ts, es

@@ -18,6 +18,7 @@ import numpy as np
 from clpr.errors import ClprError
 
 NUM_POINTS = 4096
+CLOUD_BYTES = NUM_POINTS * 3 * 8  # one .bin: 4096 x 3 float64
 CSV_COLUMNS = ("timestamp", "northing", "easting")
 # Coordinates are normalised to [-1, 1]; allow float rounding of a value written as exactly 1.
 _RANGE_TOL = 1e-6

@@ -97,14 +97,14 @@ def prepare_environment(
         if train_keep is not None:
             scans = [keep_scans(r, train_keep(r.positions)) for r in scans]
         ts = build_training_set(env, scans, layout.thresholds)
-        train = (ts, csvs, inputs_hash(root, csvs, ts.rel_paths))
+        train = (ts, csvs, inputs_hash(root, csvs, ts.rel_paths, pnv.CLOUD_BYTES))
     evaluation = None
     if layout.test_runs:
         scans, csvs = _runs(root, layout, layout.test_runs, layout.test_folder, layout.test_csv)
         queries = [query_keep(r.positions) for r in scans] if query_keep else None
         es = build_eval_set(env, layout.eval_style, scans, layout.thresholds, queries)
         rel = [p for r in es.runs for p in r.rel_paths]
-        evaluation = (es, csvs, inputs_hash(root, csvs, rel))
+        evaluation = (es, csvs, inputs_hash(root, csvs, rel, pnv.CLOUD_BYTES))
     return PreparedEnvironment(train, evaluation, Path(root))
 
 
