@@ -246,8 +246,15 @@ def eval_run(
         existing = [str(f) for f in files if f.exists()]
         if existing and not force:
             raise ClprError(f"{existing[0]} exists; choose another --out or pass --force")
+    records: list = []
     meta, results = evaluate_trained(
-        run, prepared, env, step, device, progress=lambda n: console.print(f"evaluating {n} ...")
+        run,
+        prepared,
+        env,
+        step,
+        device,
+        progress=lambda n: console.print(f"evaluating {n} ..."),
+        records=records,
     )
     table = Table(
         title=f"{meta['method']} / {meta['backbone']} after step {meta['step']} on {prepared}"
@@ -266,9 +273,17 @@ def eval_run(
         )
     console.print(table)
     if files:
+        from clpr.io.atomic import atomic_write
+        from clpr.report.maps import trajectory_png
+
         write_text(files[0], results_json(meta, results))
         write_text(files[1], results_csv(results))
-        console.print(f"results -> {files[0]}, {files[1]}")
+        label = f"{meta['method']}/{meta['backbone']}"
+        for record in records:  # where the model is right and wrong, from the same descriptors
+            picture = out.with_name(f"{out.stem}.map-{record.meta['set']}.png")
+            with atomic_write(picture, "wb") as handle:
+                handle.write(trajectory_png([(label, record)]))
+        console.print(f"results -> {files[0]}, {files[1]} and {len(records)} retrieval map(s)")
 
 
 @app.command()

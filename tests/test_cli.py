@@ -90,7 +90,8 @@ def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):
     res = clpr("prepare", "synth", root, "--out", tmp_path / "prep")
     # prepare stats every scan for the input hash: a wrong size is refused there, naming the file
     assert not (tmp_path / "prep").exists()
-    assert len(res.stderr.strip().splitlines()) == 1 and "expected 98304 bytes, got 1000" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert "expected 98304 bytes, got 1000" in res.stderr
     assert res.returncode == 2 and victim.name in res.stderr and "truncated" in res.stderr
 
 

@@ -279,6 +279,7 @@ def test_clpr_eval_reproduces_the_runs_recall_on_its_own_data_per_step(
     assert set(got) >= {"urban", "campus", "unseen", "riverside", "suburb"}  # any prepared env
     assert data["step"] == 2 and data["method"] == "kdf"
     assert out.with_suffix(".csv").read_text().startswith("env,style,recall_at_1")
+    assert (tmp_path / "res.map-campus.png").stat().st_size > 10_000  # the retrieval maps
     again = _invoke("eval", kdf_run, "--prepared", tiny_prepared, "--out", out)
     assert again.exit_code != 0 and "exists" in str(again.exception or again.output)
     first = _invoke(

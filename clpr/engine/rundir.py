@@ -191,3 +191,35 @@ class ScalarLog:
     def close(self) -> None:
         self.writer.close()
         self.recall_writer.close()
+
+
+RETRIEVAL_FORMAT = "clpr.retrieval"
+RETRIEVAL_VERSION = 1
+
+
+def write_outcomes(run_dir: Path, step: int, env: str, eval_set, outcomes, root: Path, recall):
+    """``retrieval/step_N/<set>.npz``: every query's top-1 outcome of one evaluation set after
+    (1-based) ``step``, with the runs' positions and scan paths — what the retrieval maps draw
+    (a few hundred KB for the benchmark, ints and floats only)."""
+    import numpy as np
+
+    meta = {
+        "format": RETRIEVAL_FORMAT,
+        "version": RETRIEVAL_VERSION,
+        "env": env,
+        "set": eval_set.env,
+        "style": eval_set.style,
+        "step": step,
+        "root": str(root),
+        "test_m": eval_set.thresholds.test_m,
+        "recall_at_1": recall,
+        "runs": [r.name for r in eval_set.runs],
+    }
+    arrays = {"meta": np.array(json.dumps(meta)), **outcomes.arrays()}
+    for k, run in enumerate(eval_set.runs):
+        arrays[f"positions_{k}"] = np.asarray(run.positions, np.float64)
+        arrays[f"rel_paths_{k}"] = np.array(run.rel_paths)
+    path = run_dir / "retrieval" / f"step_{step}" / f"{eval_set.env}.npz"
+    with atomic_write(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+    return path

@@ -36,7 +36,7 @@ from clpr.engine import footprint, rundir
 from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.errors import ClprError
-from clpr.eval.runner import evaluate_environment
+from clpr.eval.runner import evaluate_with_outcomes
 from clpr.io.lock import FolderLock, refuse_if_locked
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
@@ -75,11 +75,13 @@ def evaluate(
     batch: int,
     world=ddp.World(),
     cache: DescriptorCache | None = None,
+    record=None,
 ) -> tuple[float, float]:
     """(Recall@1, Recall@1%) (%) of one environment: means over its evaluation sets (Recall@1%
     is NaN for single-session evaluation). Data parallel: each rank describes its shard of every
     batch, all ranks get every descriptor. ``cache``: last step's descriptors serve as the
-    teacher's, this step's are recorded (``clpr.engine.descriptors``)."""
+    teacher's, this step's are recorded (``clpr.engine.descriptors``). ``record(eval_set, root,
+    result, outcomes)``: every query's top-1 outcome, from the same descriptors."""
     described, old = (
         (model, teacher)
         if cache is None
@@ -98,8 +100,13 @@ def evaluate(
     model.eval()
     if teacher is not None:
         teacher.eval()  # fusion describes with the previous model's running statistics
+    results = []
     with torch.no_grad():
-        results = [evaluate_environment(es, root, describe, batch) for es, root in env.evals]
+        for es, root in env.evals:
+            result, outcomes = evaluate_with_outcomes(es, root, describe, batch)
+            if record is not None:
+                record(es, root, result, outcomes)
+            results.append(result)
     model.train()
     if teacher_was_training:
         teacher.train()
@@ -221,8 +228,21 @@ class ContinualRun:
                 self.cfg.eval.batch,
                 self.world,
                 self.descriptors,
+                self._outcome_writer(t, name),
             )
         self.descriptors.advance()  # this step's model is the next step's teacher
+
+    def _outcome_writer(self, t: int, env: str):
+        """Saves each evaluation set's query outcomes (the retrieval maps) on the main rank."""
+        if not self.world.main:
+            return None
+
+        def record(eval_set, root, result, outcomes):
+            rundir.write_outcomes(
+                self.run_dir, t + 1, env, eval_set, outcomes, root, result.recall_at_1
+            )
+
+        return record
 
     def _epoch(self, step: Step, epoch: int) -> None:
         """One pass over the step's data, its scalars logged, then batch expansion (MinkLoc3D:

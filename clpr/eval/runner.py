@@ -10,6 +10,7 @@ import numpy as np
 
 from clpr.data import pointnetvlad as pnv
 from clpr.data.records import EvalSet
+from clpr.eval.outcomes import Outcomes, environment_outcomes
 from clpr.eval.retrieval import multi_session_recall, revisit_recall
 
 Describe = Callable[[np.ndarray], np.ndarray]  # (B, 4096, 3) float32 -> (B, D)
@@ -48,6 +49,14 @@ def evaluate_environment(
 ) -> EnvironmentResult:
     embeddings = describe_runs(eval_set, root, describe, batch)
     return score_environment(eval_set, embeddings)
+
+
+def evaluate_with_outcomes(
+    eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64
+) -> tuple[EnvironmentResult, Outcomes]:
+    """The metrics and every query's top-1 outcome, from one pass of describing."""
+    embeddings = describe_runs(eval_set, root, describe, batch)
+    return score_environment(eval_set, embeddings), environment_outcomes(eval_set, embeddings)
 
 
 def score_environment(eval_set: EvalSet, embeddings: list[np.ndarray]) -> EnvironmentResult:

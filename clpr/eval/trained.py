@@ -17,7 +17,7 @@ from pathlib import Path
 from clpr.data.artifacts import load_eval_set
 from clpr.data.prepare import environment_root, read_index
 from clpr.errors import ClprError
-from clpr.eval.runner import EnvironmentResult, evaluate_environment
+from clpr.eval.runner import EnvironmentResult, evaluate_with_outcomes
 from clpr.place.recognizer import PlaceRecognizer
 
 
@@ -33,9 +33,11 @@ def evaluate_trained(
     device: str = "auto",
     batch: int = 32,
     progress=None,
+    records: list | None = None,
 ) -> tuple[dict, list[EnvironmentResult]]:
     """(meta of the model, one result per environment). ``progress(name)`` is called before
-    each environment. An environment without evaluable queries is an error naming it."""
+    each environment. An environment without evaluable queries is an error naming it. Given a
+    list, ``records`` receives each environment's retrieval record (``clpr.report.maps``)."""
     prepared = Path(prepared)
     index = read_index(prepared)
     available = evaluable_environments(index)
@@ -60,9 +62,15 @@ def evaluate_trained(
             progress(name)
         root = environment_root(index, name)
         try:
-            results.append(evaluate_environment(eval_set, root, recognizer.describe, batch))
+            result, outcomes = evaluate_with_outcomes(eval_set, root, recognizer.describe, batch)
         except ValueError as exc:  # e.g. a single-session sequence with no revisit
             raise ClprError(f"{path}: {exc}; nothing to evaluate") from None
+        results.append(result)
+        if records is not None:
+            from clpr.report.maps import record_from
+
+            step_done = recognizer.meta["step"]
+            records.append(record_from(eval_set, outcomes, root, result.recall_at_1, step_done))
     meta = {**recognizer.meta, "prepared": str(prepared.resolve())}
     return meta, results
 

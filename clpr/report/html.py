@@ -28,7 +28,23 @@ def _table_html(table: Table) -> str:
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
 
 
-def report_html(title: str, table: Table, heatmaps: bytes, curves: bytes, notes: str = "") -> str:
+def _retrieval_html(sections) -> str:
+    if not sections:
+        return ""
+    parts = [
+        "<h2>Where retrieval is right and wrong (after the last step)</h2>",
+        "<p>Every query at its position: green correct top-1, red wrong (a thin line to where it "
+        "was matched), grey no true match in the database. Below, the worst top-1 matches.</p>",
+    ]
+    for name, trajectory, views in sections:
+        parts.append(f"<h3>{html.escape(name)}</h3>{_img(trajectory, name + ' retrieval map')}")
+        parts += [_img(v, name + " worst matches") for v in views]
+    return "".join(parts)
+
+
+def report_html(
+    title: str, table: Table, heatmaps: bytes, curves: bytes, notes: str = "", retrieval=()
+) -> str:
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>
@@ -43,6 +59,7 @@ the trained environments. Best per column in bold.</p>
 {_table_html(table)}
 <h2>Recall matrices</h2>{_img(heatmaps, "recall matrices")}
 <h2>Recall@1 across steps</h2>{_img(curves, "recall curves")}
+{_retrieval_html(retrieval)}
 <p>{html.escape(notes)}</p>
 </body></html>
 """

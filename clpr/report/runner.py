@@ -7,18 +7,41 @@ from pathlib import Path
 
 from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir
-from clpr.report import figures, html, tables
+from clpr.report import figures, html, maps, tables
 from clpr.report.summary import RunSummary, load_run
 
 FILES = ("results.md", "results.csv", "heatmaps.png", "curves.png", "report.html")
 
 
 def _is_report(folder: Path) -> bool:
+    def ours(name: str) -> bool:
+        return name in FILES or (name.startswith(("map-", "matches-")) and name.endswith(".png"))
+
     return (
         folder.is_dir()
         and (folder / "report.html").is_file()
-        and all(p.name in FILES for p in folder.iterdir())
+        and all(ours(p.name) for p in folder.iterdir())
     )
+
+
+def _retrieval_figures(runs: list[RunSummary]) -> list[tuple[str, str, bytes, list]]:
+    """Per evaluation set (after each run's last step): (set, file, trajectory map of every run
+    that has it side by side, [(file, match views png)])."""
+    by_set: dict[str, list] = {}
+    for k, run in enumerate(runs):
+        for name, record in maps.records_of(run.path).items():
+            by_set.setdefault(name, []).append((k, run.label, record))
+    out = []
+    for name, entries in sorted(by_set.items()):
+        slug = "".join(c if c.isalnum() or c in "-_" else "-" for c in name)
+        trajectory = maps.trajectory_png([(label, record) for _, label, record in entries])
+        views = []
+        for k, label, record in entries:
+            png = maps.match_views_png(record, label)
+            if png is not None:
+                views.append((f"matches-{slug}-{k + 1}.png", png))
+        out.append((name, f"map-{slug}.png", trajectory, views))
+    return out
 
 
 def write_report(
@@ -41,10 +64,21 @@ def write_report(
         markdown += f"\n## {run.label} — {run.backbone}\n\n" + tables.matrix_markdown(run)
     markdown += "\n![recall matrices](heatmaps.png)\n\n![recall curves](curves.png)\n"
     heat, curves = figures.heatmaps_png(runs), figures.curves_png(runs)
+    retrieval = _retrieval_figures(runs)
+    for name, file, _, views in retrieval:
+        markdown += f"\n## Retrieval after the last step: {name}\n\n![{name}]({file})\n"
+        markdown += "".join(f"\n![worst matches]({v})\n" for v, _ in views)
     with staging_dir(out, force=replace) as tmp:
+        for _, file, png, views in retrieval:
+            (tmp / file).write_bytes(png)
+            for view, view_png in views:
+                (tmp / view).write_bytes(view_png)
         (tmp / "results.md").write_text(markdown)
         (tmp / "results.csv").write_text(tables.to_csv(table))
         (tmp / "heatmaps.png").write_bytes(heat)
         (tmp / "curves.png").write_bytes(curves)
-        (tmp / "report.html").write_text(html.report_html(title, table, heat, curves))
+        sections = [(name, png, [v for _, v in views]) for name, _, png, views in retrieval]
+        (tmp / "report.html").write_text(
+            html.report_html(title, table, heat, curves, retrieval=sections)
+        )
     return table, runs

@@ -77,6 +77,7 @@ RUN_FOLDER_ENTRIES = {
     "scalars.csv",
     "tensorboard",
     "report",
+    "retrieval",
 }
 
 

@@ -1,0 +1,170 @@
+"""Retrieval maps: where a run's model is right and wrong (``retrieval/step_N/<set>.npz``).
+
+* ``trajectory_png``: every query at its position, coloured by its top-1 outcome (correct,
+  wrong, no true match in the database), a thin line from each wrong one to where it was matched;
+  multi-session pairs pooled (each query once per database run). One panel per run: side by side
+  for two runs, forgetting shows as places that turned from correct to wrong.
+* ``match_views_png``: the worst queries (largest distance between the query and its top-1) with
+  the query scan, its top-1 and its true match from above, distances in metres and in
+  descriptor space.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from clpr.engine.rundir import RETRIEVAL_FORMAT, RETRIEVAL_VERSION
+from clpr.errors import ClprError
+from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG, Outcomes
+from clpr.io.versioned_npz import read_versioned_npz
+from clpr.report.figures import _png, _pyplot
+
+COLOURS = {CORRECT: "#2ca02c", WRONG: "#d62728", NO_MATCH: "#9e9e9e"}
+NAMES = {CORRECT: "correct", WRONG: "wrong", NO_MATCH: "no true match"}
+
+
+@dataclass
+class RetrievalRecord:
+    meta: dict
+    outcomes: Outcomes
+    positions: list[np.ndarray]
+    rel_paths: list[list[str]]
+
+    def xy(self, runs: np.ndarray, scans: np.ndarray) -> np.ndarray:
+        out = np.full((len(runs), 2), np.nan)
+        for r in np.unique(runs):
+            rows = (runs == r) & (scans >= 0)
+            out[rows] = self.positions[r][scans[rows]]
+        return out
+
+    def geo_error(self) -> np.ndarray:
+        o = self.outcomes
+        return np.linalg.norm(self.xy(o.query_run, o.query) - self.xy(o.db_run, o.match), axis=1)
+
+
+def load_record(path: Path) -> RetrievalRecord:
+    meta, arrays = read_versioned_npz(path, "retrieval record")
+    if meta.get("format") != RETRIEVAL_FORMAT or meta.get("version") != RETRIEVAL_VERSION:
+        raise ClprError(f"{path}: not a clpr retrieval record of version {RETRIEVAL_VERSION}")
+    fields = Outcomes.__dataclass_fields__
+    outcomes = Outcomes(**{k: arrays[k] for k in fields})
+    runs = len(meta["runs"])
+    positions = [arrays[f"positions_{k}"] for k in range(runs)]
+    paths = [[str(p) for p in arrays[f"rel_paths_{k}"]] for k in range(runs)]
+    return RetrievalRecord(meta, outcomes, positions, paths)
+
+
+def record_from(eval_set, outcomes: Outcomes, root: Path, recall: float, step) -> RetrievalRecord:
+    """A record straight from an evaluation (``clpr eval``), as the run folder would store it."""
+    meta = {"set": eval_set.env, "style": eval_set.style, "step": step, "root": str(root),
+            "recall_at_1": recall, "runs": [r.name for r in eval_set.runs]}  # fmt: skip
+    positions = [np.asarray(r.positions, np.float64) for r in eval_set.runs]
+    return RetrievalRecord(meta, outcomes, positions, [list(r.rel_paths) for r in eval_set.runs])
+
+
+def records_of(run_dir: Path, step: int | None = None) -> dict[str, RetrievalRecord]:
+    """{evaluation set: record} of a run after ``step`` (default: the last step recorded)."""
+    base = Path(run_dir) / "retrieval"
+    if not base.is_dir():
+        return {}
+    steps = sorted(int(p.name.split("_")[1]) for p in base.glob("step_*") if p.is_dir())
+    if not steps:
+        return {}
+    chosen = steps[-1] if step is None else step
+    return {p.stem: load_record(p) for p in sorted((base / f"step_{chosen}").glob("*.npz"))}
+
+
+def _panel(ax, record: RetrievalRecord, title: str) -> None:
+    o = record.outcomes
+    q_xy = record.xy(o.query_run, o.query)
+    m_xy = record.xy(o.db_run, o.match)
+    wrong = o.outcome == WRONG
+    if wrong.any():  # thin lines to where the wrong ones were matched
+        segments = np.stack([q_xy[wrong], m_xy[wrong]], axis=1)
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(
+            LineCollection(segments[:, :, ::-1], colors="#d62728", linewidths=0.3, alpha=0.4)
+        )
+    for code in (CORRECT, NO_MATCH, WRONG):  # wrong ones drawn last, on top
+        rows = o.outcome == code
+        ax.scatter(q_xy[rows, 1], q_xy[rows, 0], s=6, c=COLOURS[code],
+                   label=f"{NAMES[code]} ({int(rows.sum())})", linewidths=0)  # fmt: skip
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("easting (m)")
+    ax.set_ylabel("northing (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7, loc="best", markerscale=2)
+
+
+def trajectory_png(panels: list[tuple[str, RetrievalRecord]]) -> bytes:
+    """One panel per (label, record) of the same evaluation set, side by side."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 5), squeeze=False)
+    for ax, (label, record) in zip(axes[0], panels):
+        m = record.meta
+        title = (f"{m['set']} — {label}, step {m['step']}\n"
+                 f"Recall@1 {m['recall_at_1']:.1f} %")  # fmt: skip
+        _panel(ax, record, title)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def worst_queries(record: RetrievalRecord, count: int = 3) -> np.ndarray:
+    """Rows of the wrong queries whose top-1 is farthest from them."""
+    wrong = np.flatnonzero(record.outcomes.outcome == WRONG)
+    error = record.geo_error()[wrong]
+    return wrong[np.argsort(-error, kind="stable")[:count]]
+
+
+def match_views_png(record: RetrievalRecord, label: str, count: int = 3) -> bytes | None:
+    """Query, top-1 and true match from above for the worst queries; None when no query is
+    wrong or the scans are not where the record says (``root``)."""
+    from clpr.data import pointnetvlad as pnv
+
+    rows = worst_queries(record, count)
+    if len(rows) == 0:
+        return None
+    root = Path(record.meta["root"])
+    o = record.outcomes
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(rows), 3, figsize=(9, 3.1 * len(rows)), squeeze=False)
+    error = record.geo_error()
+    for ax_row, r in zip(axes, rows):
+        scans = [
+            ("query", o.query_run[r], o.query[r]),
+            ("top-1", o.db_run[r], o.match[r]),
+            ("true match", o.db_run[r], o.truth[r]),
+        ]
+        q_xy = record.positions[o.query_run[r]][o.query[r]]
+        for ax, (what, run, scan) in zip(ax_row, scans):
+            ax.set_xticks([]), ax.set_yticks([])
+            if scan < 0:
+                ax.set_title(f"{what}: none in the database", fontsize=8)
+                continue
+            try:
+                cloud = pnv.read_cloud(root / record.rel_paths[run][scan])
+            except ClprError:
+                plt.close(fig)
+                return None
+            ax.scatter(cloud[:, 0], cloud[:, 1], s=0.3, c=cloud[:, 2], cmap="viridis")
+            ax.set_aspect("equal")
+            metres = float(np.linalg.norm(record.positions[run][scan] - q_xy))
+            note = f"{metres:.1f} m from the query" if what != "query" else f"row {r}"
+            if what == "top-1":
+                note += f"\ndescriptor distance {o.descriptor_distance[r]:.3f}"
+            if what == "true match":
+                note += f"\ndescriptor distance {o.truth_distance[r]:.3f}"
+            ax.set_title(f"{what}: {note}", fontsize=8)
+        ax_row[0].set_ylabel(f"error {error[r]:.0f} m", fontsize=8)
+    fig.suptitle(f"{record.meta['set']} — {label}: worst top-1 matches (from above)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def summary(record: RetrievalRecord) -> dict:
+    o = record.outcomes
+    return {NAMES[c]: int((o.outcome == c).sum()) for c in (CORRECT, WRONG, NO_MATCH)}
