@@ -45,7 +45,7 @@ class KDF(Method):
     class Params:
         weight: float = 1.0  # lambda0 of the decaying distillation weight
         decay: bool = True
-        tau: float = 0.01  # soft-rank temperature (in units of tau_scale; measured, docs/methods.md)
+        tau: float = 0.01  # soft-rank temperature in units of tau_scale (measured: methods.md)
         tau_scale: str = "distance"  # distance (teacher batch's mean distance) | none
         exclude_query: bool = False  # True: soft ranks without j = q (earlier reading)
         temperature: float = 2.0  # L_DKD softmax temperature (in units of temperature_scale)
