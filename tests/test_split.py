@@ -105,8 +105,10 @@ def test_an_engine_run_with_split_equals_the_same_chunks_run_with_a_graph(
                  progress=False)  # fmt: skip
 
     def losses(run):
-        rows = (run / "scalars.csv").read_text().splitlines()[1:]
-        return [json.loads(r.split(",", 6)[6].strip('"').replace('""', '"')) for r in rows]
+        import csv
+
+        with (run / "scalars.csv").open(newline="") as handle:
+            return [json.loads(r["terms"]) for r in csv.DictReader(handle)]
 
     def matrix(run):
         rows = json.loads((run / "recall_matrix.json").read_text())["recall_at_1"]
