@@ -1,8 +1,9 @@
 """Retrieval maps: where a run's model is right and wrong (``retrieval/step_N/<set>.npz``).
 
-* ``trajectory_png``: every query at its position, coloured by its top-1 outcome (correct,
-  wrong, no true match in the database), a thin line from each wrong one to where it was matched;
-  multi-session pairs pooled (each query once per database run). One panel per run: side by side
+* ``trajectory_png``: every query at its position, coloured by its top-1 outcome (green correct,
+  red wrong, grey no true match in the database), a thin line from each wrong one to where it was
+  matched; multi-session pairs pooled (a query evaluated against several database runs is
+  coloured by the share of them it gets right). One panel per run: side by side
   for two runs, forgetting shows as places that turned from correct to wrong.
 * ``match_views_png``: the worst queries (largest distance between the query and its top-1) with
   the query scan, its top-1 and its true match from above, distances in metres and in
@@ -22,7 +23,7 @@ from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG, Outcomes
 from clpr.io.versioned_npz import read_versioned_npz
 from clpr.report.figures import _png, _pyplot
 
-COLOURS = {CORRECT: "#2ca02c", WRONG: "#d62728", NO_MATCH: "#9e9e9e"}
+COLOURS = {CORRECT: "#1a9850", WRONG: "#d73027", NO_MATCH: "#9e9e9e"}  # RdYlGn's ends
 NAMES = {CORRECT: "correct", WRONG: "wrong", NO_MATCH: "no true match"}
 
 
@@ -78,26 +79,42 @@ def records_of(run_dir: Path, step: int | None = None) -> dict[str, RetrievalRec
 
 
 def _panel(ax, record: RetrievalRecord, title: str) -> None:
+    """Each query scan once, coloured by the share of its evaluations whose top-1 is correct
+    (multi-session: one per database run; single-session: one), grey when the database holds
+    no true match; thin red lines from wrong ones to where they were matched."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
     o = record.outcomes
     q_xy = record.xy(o.query_run, o.query)
     m_xy = record.xy(o.db_run, o.match)
     wrong = o.outcome == WRONG
-    if wrong.any():  # thin lines to where the wrong ones were matched
-        segments = np.stack([q_xy[wrong], m_xy[wrong]], axis=1)
-        from matplotlib.collections import LineCollection
-
-        ax.add_collection(
-            LineCollection(segments[:, :, ::-1], colors="#d62728", linewidths=0.3, alpha=0.4)
-        )
-    for code in (CORRECT, NO_MATCH, WRONG):  # wrong ones drawn last, on top
-        rows = o.outcome == code
-        ax.scatter(q_xy[rows, 1], q_xy[rows, 0], s=6, c=COLOURS[code],
-                   label=f"{NAMES[code]} ({int(rows.sum())})", linewidths=0)  # fmt: skip
+    if wrong.any():
+        segments = np.stack([q_xy[wrong], m_xy[wrong]], axis=1)[:, :, ::-1]  # (easting, northing)
+        ax.add_collection(LineCollection(segments, colors="#d62728", linewidths=0.3, alpha=0.3))
+    keys = o.query_run * (int(o.query.max(initial=0)) + 1) + o.query
+    unique, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    counted = np.bincount(inverse, weights=(o.outcome != NO_MATCH), minlength=len(unique))
+    correct = np.bincount(inverse, weights=(o.outcome == CORRECT), minlength=len(unique))
+    xy = q_xy[first]
+    none = counted == 0
+    ax.scatter(xy[none, 1], xy[none, 0], s=7, c=COLOURS[NO_MATCH], linewidths=0)
+    share = correct[~none] / counted[~none]
+    order = np.argsort(-share, kind="stable")  # the wrong ones drawn last, on top
+    ax.scatter(xy[~none][order, 1], xy[~none][order, 0], s=7, c=share[order], cmap="RdYlGn",
+               vmin=0.0, vmax=1.0, linewidths=0)  # fmt: skip
+    counts = {code: int((o.outcome == code).sum()) for code in (CORRECT, WRONG, NO_MATCH)}
+    handles = [
+        Line2D([], [], marker="o", ls="", color=COLOURS[c], label=f"{NAMES[c]} ({counts[c]})")
+        for c in (CORRECT, WRONG, NO_MATCH)
+    ]
+    ax.legend(
+        handles=handles, fontsize=7, loc="best", title="top-1 of each query", title_fontsize=7
+    )
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("easting (m)")
     ax.set_ylabel("northing (m)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize=7, loc="best", markerscale=2)
 
 
 def trajectory_png(panels: list[tuple[str, RetrievalRecord]]) -> bytes:
