@@ -135,6 +135,24 @@ def import_pickles(
     console.print(f"{out}: {len(ts) if ts else 0} training tuples, {es.num_queries()} queries")
 
 
+def _results_table(title: str, rows) -> Table:
+    """Per-environment results (``EnvironmentResult``s) as a console table."""
+    table = Table(title=title)
+    for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
+        table.add_row(
+            r.env,
+            r.style,
+            f"{r.recall_at_1:.1f}",
+            one_pct,
+            str(r.num_queries),
+            f"{r.database_size:.0f}",
+        )
+    return table
+
+
 @app.command()
 def baseline(
     prepared: Path = typer.Argument(..., help="artifact folder from clpr prepare"),
@@ -148,20 +166,7 @@ def baseline(
     from clpr.eval.baselines import evaluate_baseline
 
     rows = evaluate_baseline(prepared, descriptor, root)
-    table = Table(title=f"{descriptor} descriptor on {prepared}")
-    for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
-        table.add_column(col, justify="right")
-    for r in rows:
-        one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
-        table.add_row(
-            r.env,
-            r.style,
-            f"{r.recall_at_1:.1f}",
-            one_pct,
-            str(r.num_queries),
-            f"{r.database_size:.0f}",
-        )
-    console.print(table)
+    console.print(_results_table(f"{descriptor} descriptor on {prepared}", rows))
 
 
 @app.command()
@@ -256,22 +261,8 @@ def eval_run(
         progress=lambda n: console.print(f"evaluating {n} ..."),
         records=records,
     )
-    table = Table(
-        title=f"{meta['method']} / {meta['backbone']} after step {meta['step']} on {prepared}"
-    )
-    for col in ("environment", "style", "R@1 %", "R@1% %", "queries", "db size"):
-        table.add_column(col, justify="right")
-    for r in results:
-        one_pct = "–" if r.recall_at_1pct != r.recall_at_1pct else f"{r.recall_at_1pct:.1f}"
-        table.add_row(
-            r.env,
-            r.style,
-            f"{r.recall_at_1:.1f}",
-            one_pct,
-            str(r.num_queries),
-            f"{r.database_size:.0f}",
-        )
-    console.print(table)
+    title = f"{meta['method']} / {meta['backbone']} after step {meta['step']} on {prepared}"
+    console.print(_results_table(title, results))
     if files:
         from clpr.io.atomic import atomic_write
         from clpr.report.maps import trajectory_png
