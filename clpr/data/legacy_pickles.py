@@ -13,6 +13,7 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 
 import numpy as np
 
+from clpr.data import layout
 from clpr.data import pointnetvlad as pnv
 from clpr.data.layout import Thresholds
 from clpr.data.pointnetvlad import RunScans
@@ -215,7 +216,12 @@ def _eval_run(name: str, entries: dict, root: Path, source: Path) -> EvalRun:
     return EvalRun(name, rel, np.asarray(stamps, np.int64), pos.reshape(-1, 2))
 
 
-FAMILIES = ("oxford", "mulran", "kitti")
+# Which thresholds a pickle's environment is evaluated with (In-house uses Oxford's).
+FAMILY_THRESHOLDS = {
+    "oxford": layout.OXFORD_THRESHOLDS,
+    "mulran": layout.MULRAN_THRESHOLDS,
+    "kitti": layout.KITTI_THRESHOLDS,
+}
 
 
 def import_pickles(
@@ -231,23 +237,17 @@ def import_pickles(
     """``clpr import-pickles`` as a library call: the pickles converted into a prepared folder
     ``out`` holding environment ``env`` (thresholds of ``family``); an existing folder is
     refused unless ``force``. Returns the sets written."""
-    from clpr.data import layout
     from clpr.data.artifacts import inputs_hash
     from clpr.data.prepare import PreparedEnvironment, write_prepared
     from clpr.io.atomic import refuse_existing
 
-    thresholds = {
-        "oxford": layout.OXFORD_THRESHOLDS,
-        "mulran": layout.MULRAN_THRESHOLDS,
-        "kitti": layout.KITTI_THRESHOLDS,
-    }
-    if family not in thresholds:
-        raise ClprError(f"unknown family '{family}'; valid: {', '.join(FAMILIES)}")
+    if family not in FAMILY_THRESHOLDS:
+        raise ClprError(f"unknown family '{family}'; valid: {', '.join(FAMILY_THRESHOLDS)}")
     if database is None:
         raise ClprError("--database is required (the evaluation pickle)")
     root, out = Path(root), Path(out)
     refuse_existing(out, force)
-    th = thresholds[family]
+    th = FAMILY_THRESHOLDS[family]
     ts = read_training_pickle(train, root, env, th) if train else None
     es = (
         read_eval_pickles(database, query, root, env, th)

@@ -6,8 +6,8 @@ environments everything is a negative (different places). A memory cloud is posi
 stored partner, and not a negative to memory clouds of its own environment that were
 non-negatives originally (so two stored places 5 m apart are not pushed apart).
 
-The replay helpers below (``step_data``, ``memory_batches``, ``own_batches``) give the engine a
-step's mixed data and the batch sources that methods read through their step context.
+The replay helpers below (``step_data``, ``batch_source``) give the engine a step's mixed data
+and the batch sources that methods read through their step context.
 """
 
 from __future__ import annotations
@@ -101,25 +101,15 @@ def step_data(envs: dict[str, Environment], names, memory: ReplayMemory):
     return mix([(envs[n].train, envs[n].clouds) for n in names], stored_pairs(envs, memory))
 
 
-def memory_batches(envs, memory: ReplayMemory, batch_size: int, rng, device):
-    """A callable giving batches of the replay memory alone (past environments)."""
+def batch_source(envs, names, memory: ReplayMemory, batch_size: int, rng, device):
+    """A callable giving one pass of un-augmented batches over ``step_data(envs, names,
+    memory)``: the replay memory alone (``names`` empty) or environments' own data (an empty
+    memory, e.g. the previous step's data for EWC's Fisher). Nothing to give: no batches."""
 
     def batches():
-        if not memory.pairs:
+        if not names and not memory.pairs:
             return
-        data, clouds, _ = mix([], stored_pairs(envs, memory))
-        for ids in PairBatchSampler(data, batch_size, rng).epoch():
-            yield make_batch(data, clouds, ids).to(device)
-
-    return batches
-
-
-def own_batches(envs, names, batch_size: int, rng, device):
-    """A callable giving batches of the given environments' own training data (no memory, no
-    augmentation), e.g. the previous step's data for EWC's Fisher."""
-
-    def batches():
-        data, clouds, _ = mix([(envs[n].train, envs[n].clouds) for n in names], [])
+        data, clouds, _ = step_data(envs, names, memory)
         for ids in PairBatchSampler(data, batch_size, rng).epoch():
             yield make_batch(data, clouds, ids).to(device)
 

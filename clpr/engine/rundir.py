@@ -197,13 +197,9 @@ RETRIEVAL_FORMAT = "clpr.retrieval"
 RETRIEVAL_VERSION = 1
 
 
-def write_outcomes(run_dir: Path, step: int, env: str, eval_set, outcomes, root: Path, recall):
-    """``retrieval/step_N/<set>.npz``: every query's top-1 outcome of one evaluation set after
-    (1-based) ``step``, with the runs' positions and scan paths — what the retrieval maps draw
-    (a few hundred KB for the benchmark, ints and floats only)."""
-    import numpy as np
-
-    meta = {
+def retrieval_meta(env: str, eval_set, root: Path, recall: float, step: int) -> dict:
+    """What a retrieval record says about itself (the file's meta, ``clpr eval``'s records)."""
+    return {
         "format": RETRIEVAL_FORMAT,
         "version": RETRIEVAL_VERSION,
         "env": env,
@@ -215,6 +211,13 @@ def write_outcomes(run_dir: Path, step: int, env: str, eval_set, outcomes, root:
         "recall_at_1": recall,
         "runs": [r.name for r in eval_set.runs],
     }
+
+
+def write_outcomes(run_dir: Path, step: int, env: str, eval_set, outcomes, root: Path, recall):
+    """``retrieval/step_N/<set>.npz``: every query's top-1 outcome of one evaluation set after
+    (1-based) ``step``, with the runs' positions and scan paths — what the retrieval maps draw
+    (a few hundred KB for the benchmark, ints and floats only)."""
+    meta = retrieval_meta(env, eval_set, root, recall, step)
     arrays = {"meta": np.array(json.dumps(meta)), **outcomes.arrays()}
     for k, run in enumerate(eval_set.runs):
         arrays[f"positions_{k}"] = np.asarray(run.positions, np.float64)

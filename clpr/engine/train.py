@@ -26,7 +26,7 @@ from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.memory import ReplayMemory
-from clpr.data.mixing import Environment, memory_batches, own_batches, step_data
+from clpr.data.mixing import Environment, batch_source, step_data
 from clpr.data.prepare import environment_root, read_index
 from clpr.data.records import TrainingSet
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
@@ -342,13 +342,15 @@ class ContinualRun:
             self.device,
             0,
             epochs,
-            memory_batches=memory_batches(
-                self.envs, replayed, cfg.batch.initial, self.rng, self.device
+            memory_batches=batch_source(
+                self.envs, [], replayed, cfg.batch.initial, self.rng, self.device
             ),
             place_loss=self.loss_fn,
             data=data,
             steps=len(self.protocol.steps),
-            past_batches=own_batches(self.envs, past, cfg.batch.initial, self.rng, self.device),
+            past_batches=batch_source(
+                self.envs, past, ReplayMemory(0), cfg.batch.initial, self.rng, self.device
+            ),
             teacher_mode=cfg.teacher.mode,
         )
         self.method.before_step(base)  # may create modules the optimizer must see

@@ -155,10 +155,7 @@ class ContrastivePlace:
     def load_state_dict(self, state: dict) -> None:
         if state.get("projector") is None:
             return
-        if self.projector is None:  # restored from a checkpoint before it was built
-            self.head.load_state_dict(state["projector"])
-            return
-        self.head.load_state_dict(state["projector"])
+        self.head.load_state_dict(state["projector"])  # kept until built if not built yet
         if self.key_model is not None and state.get("key_model") is not None:
             self.key_model.load_state_dict(state["key_model"])
             self.key_projector.load_state_dict(state["key_projector"])

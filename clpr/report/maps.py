@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clpr.engine.rundir import RETRIEVAL_FORMAT, RETRIEVAL_VERSION
+from clpr.engine.rundir import RETRIEVAL_FORMAT, RETRIEVAL_VERSION, retrieval_meta
 from clpr.errors import ClprError
 from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG, Outcomes
 from clpr.io.versioned_npz import read_versioned_npz
@@ -60,8 +60,7 @@ def load_record(path: Path) -> RetrievalRecord:
 
 def record_from(eval_set, outcomes: Outcomes, root: Path, recall: float, step) -> RetrievalRecord:
     """A record straight from an evaluation (``clpr eval``), as the run folder would store it."""
-    meta = {"set": eval_set.env, "style": eval_set.style, "step": step, "root": str(root),
-            "recall_at_1": recall, "runs": [r.name for r in eval_set.runs]}  # fmt: skip
+    meta = retrieval_meta(eval_set.env, eval_set, root, recall, step)
     positions = [np.asarray(r.positions, np.float64) for r in eval_set.runs]
     return RetrievalRecord(meta, outcomes, positions, [list(r.rel_paths) for r in eval_set.runs])
 
