@@ -95,6 +95,9 @@ class EvalConfig(_Section):
 class RunConfig(_Section):
     seed: int = 0
     device: str = "auto"  # auto | cpu | cuda | cuda:N
+    # bf16 autocast of the backbones (auto: where the CPU/GPU has native bf16 matmuls);
+    # losses and optimizer state stay fp32. Measured in docs/benchmarks.md.
+    precision: Literal["fp32", "bf16", "auto"] = "fp32"
     protocol: str = "synth-4step"
     prepared: Optional[str] = None  # artifact folder [default: the protocol's]
     backbone: ComponentConfig = Field(default_factory=lambda: ComponentConfig(name="minkloc3d"))

@@ -70,6 +70,20 @@ def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared
     assert cells["train"].leader is cells["eval"]  # the teacher mode does not change step 1
 
 
+def test_a_row_override_that_changes_step_1_gets_its_own_step_1(tmp_path, tiny_prepared):
+    methods = [
+        {"name": "finetune", "label": "fp32"},
+        {"name": "finetune", "label": "bf16", "overrides": ["precision=bf16"]},
+        {"name": "kdf", "label": "kdf bf16", "overrides": ["precision=bf16"]},
+        {"name": "finetune", "label": "lr", "overrides": ["optim.lr=0.01"]},
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods))
+    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
+    assert cells["fp32"].leader is None and cells["bf16"].leader is None
+    assert cells["lr"].leader is None  # the step-1 learning rate differs
+    assert cells["kdf bf16"].leader is cells["bf16"]
+
+
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     path = _file(tmp_path, tiny_prepared)
     out = tmp_path / "out"

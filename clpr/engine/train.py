@@ -23,6 +23,7 @@ import torch
 from tqdm import tqdm
 
 from clpr.config import RunConfig, resolve_device
+from clpr.models.precision import resolve_precision, set_precision
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.memory import ReplayMemory
@@ -167,6 +168,7 @@ class ContinualRun:
         self.envs = _load_environments(protocol, prepared)
         model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
         self.model = ddp.convert_batch_norm(model).to(self.device)
+        set_precision(self.model, resolve_precision(cfg.precision, self.device))
         self.train_model = ddp.wrap(self.model, self.world, self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
         self.memory_share = (

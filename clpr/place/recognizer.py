@@ -16,6 +16,7 @@ from clpr.config import resolve_device
 from clpr.errors import ClprError
 from clpr.methods.base import build_method
 from clpr.models.build import build_backbone
+from clpr.models.precision import resolve_precision, set_precision
 from clpr.place.database import Match, PlaceDatabase
 from clpr.place.scans import load_scan
 
@@ -53,6 +54,10 @@ class PlaceRecognizer:
             teacher = build_backbone(cfg.backbone.name, **cfg.backbone.params)
             teacher.load_state_dict(state["teacher"])
             teacher = teacher.to(dev).requires_grad_(False)
+        precision = resolve_precision(cfg.precision, dev)  # as the run's own evaluation
+        for described in (model, teacher):
+            if described is not None:
+                set_precision(described, precision)
         method = build_method(cfg.method.name, cfg.method.params)
         meta = {
             "run": str(run_dir.resolve()),

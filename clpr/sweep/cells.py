@@ -28,6 +28,13 @@ class Cell:
         return f"{self.backbone.name}/{self.method.slug()}/seed{self.seed}"
 
 
+def _step_one_config(cfg) -> str:
+    """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
+    a row's overrides ...) but the method and what only a continual step reads."""
+    data = cfg.model_dump(exclude={"method": True, "teacher": True, "memory": {"share"}})
+    return json.dumps(data, sort_keys=True, default=str)
+
+
 def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     """Leaders (cells that train their step 1) come before the cells that share it."""
     common = [f"protocol={spec.protocol}", *spec.overrides]
@@ -45,7 +52,7 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
                 folder = out / backbone.name / method.slug() / f"seed{seed}"
                 cell = Cell(method, backbone, seed, folder, cfg)
                 kind = build_method(method.name, method.params).place_kind
-                key = (backbone.name, repr(sorted(backbone.params.items())), seed, kind)
+                key = (_step_one_config(cfg), kind)
                 if spec.share_initial and key in leaders:
                     cell.leader = leaders[key]
                     cell.config.initial_from = str(cell.leader.folder)

@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from clpr.models.output import ModelOutput
+from clpr.models.precision import autocast_forward
 from clpr.models.sparse import (
     SparseBatchNorm,
     SparseConv3d,
@@ -120,6 +121,7 @@ class LoGG3D(nn.Module):
         super().__init__()
         self.net, self.voxel_size, self.normalize = net, voxel_size, normalize
 
+    @autocast_forward
     def forward(self, clouds: torch.Tensor) -> ModelOutput:
         b, n, _ = clouds.shape
         q = quantize(clouds, self.voxel_size)

@@ -15,6 +15,7 @@ from torch import nn
 
 from clpr.models.heads import GeM
 from clpr.models.output import ModelOutput
+from clpr.models.precision import autocast_forward
 from clpr.models.sparse import (
     SparseBatchNorm,
     SparseConv3d,
@@ -115,6 +116,7 @@ class MinkLoc3D(nn.Module):
         super().__init__()
         self.fpn, self.pool, self.voxel_size = fpn, GeM(), voxel_size
 
+    @autocast_forward
     def forward(self, clouds: torch.Tensor) -> ModelOutput:
         q = quantize(clouds, self.voxel_size)
         y = self.fpn(q.tensor)

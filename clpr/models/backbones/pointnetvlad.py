@@ -12,6 +12,7 @@ from torch import nn
 
 from clpr.models.heads import NetVLAD
 from clpr.models.output import ModelOutput
+from clpr.models.precision import autocast_forward
 from clpr.registry import register
 
 
@@ -77,6 +78,7 @@ class PointNetVLAD(nn.Module):
         self.mlp2 = _mlp([64, 64, 128, 1024], bn=True, last_relu=False)
         self.netvlad = NetVLAD(1024, clusters, output_dim, gating)
 
+    @autocast_forward
     def forward(self, clouds: torch.Tensor) -> ModelOutput:
         b, n, _ = clouds.shape
         if n != self.num_points:

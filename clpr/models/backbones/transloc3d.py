@@ -20,6 +20,7 @@ from torch import nn
 
 from clpr.models.heads import NetVLAD
 from clpr.models.output import ModelOutput
+from clpr.models.precision import autocast_forward
 from clpr.models.sparse import (
     SparseConv3d,
     SparseTensor,
@@ -106,6 +107,7 @@ class TransLoc3D(nn.Module):
         self.expand = nn.Sequential(nn.Linear(p.model_dim, p.vlad_input), nn.ReLU(True))
         self.netvlad = NetVLAD(p.vlad_input, p.clusters, p.output_dim, gating=True)
 
+    @autocast_forward
     def forward(self, clouds: torch.Tensor) -> ModelOutput:
         b = len(clouds)
         x = self.arfm(self.stem(quantize(clouds, self.voxel_size).tensor))

@@ -56,6 +56,7 @@ class CoordinateContext:
     levels: dict = field(default_factory=dict)  # stride -> _Level
     kernel_maps: dict = field(default_factory=dict)  # (stride, k) -> KernelMap
     down_maps: dict = field(default_factory=dict)  # stride -> (parent idx, offset idx)
+    cache: dict = field(default_factory=dict)  # other per-batch maps (point <-> voxel weights)
 
     def add_level(self, stride: int, coords: torch.Tensor) -> None:
         keys = hash_coords(coords)
