@@ -10,8 +10,7 @@ from clpr.errors import ClprError
 from clpr.models import precision
 from clpr.models.build import build_backbone
 from clpr.models.precision import resolve_precision, set_precision
-from clpr.models.sparse import SparseConv3d, quantize
-from clpr.models.sparse import pointvoxel
+from clpr.models.sparse import SparseConv3d, pointvoxel, quantize
 
 BACKBONES = registry.names("backbones")
 SMALL = {"pointnetvlad": {"num_points": 1024}}

@@ -23,7 +23,6 @@ import torch
 from tqdm import tqdm
 
 from clpr.config import RunConfig, resolve_device
-from clpr.models.precision import resolve_precision, set_precision
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.memory import ReplayMemory
@@ -42,6 +41,7 @@ from clpr.io.lock import FolderLock, refuse_if_locked
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
+from clpr.models.precision import resolve_precision, set_precision
 from clpr.protocol import Protocol, check_prepared, prepared_folder
 from clpr.protocol import Step as ProtocolStep
 

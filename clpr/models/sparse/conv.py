@@ -16,8 +16,8 @@ from clpr.models.sparse.coords import KernelMap, SparseTensor
 
 class _GatherMatmulScatter(torch.autograd.Function):
     """``compute`` is the matmul dtype (bf16 under autocast); gathers and matmuls run in it, the
-    scatter-adds accumulate in fp32 (or the features' wider dtype): bf16 ``index_add_`` is 3x slower than
-    fp32 on CPU (measured) and would round every partial sum."""
+    scatter-adds accumulate in fp32 (or the features' wider dtype): bf16 ``index_add_`` is 3x
+    slower than fp32 on CPU (measured) and would round every partial sum."""
 
     @staticmethod
     def forward(ctx, feats, weight, kmap: KernelMap, compute: torch.dtype) -> torch.Tensor:
@@ -28,7 +28,8 @@ class _GatherMatmulScatter(torch.autograd.Function):
             if in_idx is None:  # identity offset (submanifold centre): one dense matmul
                 out.add_((low_feats @ low_weight[k]).to(acc))
             elif len(in_idx):
-                out.index_add_(0, out_idx, (low_feats.index_select(0, in_idx) @ low_weight[k]).to(acc))
+                part = low_feats.index_select(0, in_idx) @ low_weight[k]
+                out.index_add_(0, out_idx, part.to(acc))
         ctx.save_for_backward(low_feats, low_weight)
         ctx.kmap, ctx.acc = kmap, acc
         return out
@@ -37,7 +38,9 @@ class _GatherMatmulScatter(torch.autograd.Function):
     def backward(ctx, grad_out: torch.Tensor):
         feats, weight = ctx.saved_tensors
         grad_out = grad_out.to(feats.dtype).contiguous()
-        grad_feats = feats.new_zeros(feats.shape, dtype=ctx.acc) if ctx.needs_input_grad[0] else None
+        grad_feats = None
+        if ctx.needs_input_grad[0]:
+            grad_feats = feats.new_zeros(feats.shape, dtype=ctx.acc)
         grad_weight = weight.new_zeros(weight.shape, dtype=ctx.acc)
         for k, (in_idx, out_idx) in enumerate(ctx.kmap.pairs):
             if in_idx is None:
