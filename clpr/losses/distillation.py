@@ -100,18 +100,21 @@ def soft_ranks(
     R[q, q] := 1. Chunks of queries: memory O(chunk N^2), never N^3 D."""
     n = len(emb)
     sim = _similarities(emb)
-    not_self = ~torch.eye(n, dtype=torch.bool, device=emb.device)
     rows = []
     for start in range(0, n, chunk):
         q = torch.arange(start, min(start + chunk, n), device=emb.device)
         s = sim[q]  # (c, N)
         sig = torch.sigmoid((s[:, None, :] - s[:, :, None]) / tau)  # [c, i, j]
-        keep = not_self[None].expand(len(q), n, n).clone()  # j != i
+        # j != i without a mask: the j = i term is sigmoid(0) = 1/2 exactly and its gradient is
+        # zero (its argument is identically 0), so it is subtracted as a constant (measured:
+        # the (c, N, N) mask and product were half of the loss's time at batch 256).
+        total = sig.sum(dim=2) - 0.5
         if exclude_query:
-            keep[torch.arange(len(q)), :, q] = False  # j != q
-        rows.append(1.0 + (sig * keep).sum(dim=2))
+            total = total - sig[torch.arange(len(q)), :, q]  # j != q
+        rows.append(1.0 + total)
     ranks = torch.cat(rows)
     if exclude_query:
+        not_self = ~torch.eye(n, dtype=torch.bool, device=emb.device)
         ranks = ranks.masked_fill(~not_self, 1.0)
     return ranks
 
