@@ -25,6 +25,7 @@ from clpr.cli import main
 from clpr.data import pointnetvlad as pnv
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.prepare import environment_root, read_index
+from clpr.errors import ClprError
 from clpr.protocol import check_prepared, load_protocol
 
 
@@ -366,3 +367,55 @@ def test_mulran_pose_stream_never_extrapolates(mulran_root, tmp_path, monkeypatc
     _, es, _ = _sets(out, "dcc")
     assert len(es.runs[1]) == len(MULRAN_TEST) - 1
     assert np.allclose(es.runs[1].positions, MULRAN_TEST[:-1])
+
+
+# -- MulRan pose files as the reference scripts write them ---------------------------------------
+BAD_SCAN = "1567496784952532897"  # the corrupted DCC capture InCloud drops
+
+
+def _logg3d_style_run(tmp_path, shift_ns=7_000_000):
+    """A run whose scan_poses.csv is LoGG3D-Net's: per scan (the bad one included, sorted) the
+    nearest global_pose.csv row, i.e. the *pose's* timestamp, ``shift_ns`` after the scan."""
+    from real_fixtures import pose_row, raw_scan, write_mulran_run
+
+    run_dir = tmp_path / "DCC" / "DCC02"
+    stamps = write_mulran_run(tmp_path / "DCC", "DCC02", MULRAN_TEST)
+    raw_scan((0, 0), 99).tofile(run_dir / "Ouster" / f"{BAD_SCAN}.bin")
+    rows = [(t + shift_ns, p) for t, p in zip(stamps, MULRAN_TEST)]
+    rows.append((int(BAD_SCAN) + shift_ns, (500.0, 500.0)))
+    lines = [",".join([str(t), *map(str, pose_row(*p))]) for t, p in rows]
+    (run_dir / "scan_poses.csv").write_text("\n".join(lines) + "\n")
+    return run_dir, stamps
+
+
+def test_mulran_logg3d_scan_poses_match_by_order_and_drop_the_bad_scan(tmp_path):
+    from clpr.datasets.mulran import list_raw_run
+
+    run_dir, stamps = _logg3d_style_run(tmp_path)
+    scans, how = list_raw_run(run_dir)
+    assert how == "scan_poses.csv"
+    assert [s.source.stem for s in scans] == [str(t) for t in stamps]  # the bad scan is gone
+    assert np.allclose([s.position for s in scans], MULRAN_TEST)
+
+
+def test_mulran_scan_stamped_poses_with_a_row_for_the_bad_scan_are_accepted(tmp_path):
+    from clpr.datasets.mulran import list_raw_run
+
+    run_dir, stamps = _logg3d_style_run(tmp_path, shift_ns=0)  # clpr/InCloud: scan stamps
+    scans, _ = list_raw_run(run_dir)
+    assert len(scans) == len(stamps) and np.allclose([s.position for s in scans], MULRAN_TEST)
+
+
+def test_mulran_order_matched_rows_must_be_nearest_to_their_scan(tmp_path):
+    from clpr.datasets.mulran import list_raw_run
+
+    run_dir, _ = _logg3d_style_run(tmp_path)
+    poses = run_dir / "scan_poses.csv"
+    lines = poses.read_text().splitlines()
+    lines[1], lines[2] = lines[2], lines[1]  # rows out of scan order
+    poses.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ClprError, match=r"scan_poses.csv: row 2 .* is not the pose of scan"):
+        list_raw_run(run_dir)
+    run_dir, _ = _logg3d_style_run(tmp_path / "far", shift_ns=3_000_000_000)  # 3 s off
+    with pytest.raises(ClprError, match="within 1 s of its scan"):
+        list_raw_run(run_dir)

@@ -69,3 +69,18 @@ def test_revisit_recall_is_order_independent_and_chunk_independent():
     perm = rng.permutation(300)
     assert revisit_recall(emb[perm], pos[perm], t[perm], 10.0, 90.0) == base
     assert revisit_recall(emb, pos, t, 10.0, 90.0, chunk=7) == base
+
+
+def test_single_session_database_includes_the_first_scan_inside_the_window():
+    """InCloud / LoGG3D-Net: tt = first index with t > t_q - w, database [:tt + 1]."""
+    from clpr.eval.retrieval import database_sizes, revisit_recall
+
+    t = np.array([0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0])
+    # q at 30 s, window 30 s: scans <= 0 s are older (1), plus the first newer one (10 s)
+    assert database_sizes(t, 30.0).tolist() == [0, 0, 0, 2, 3, 4, 5]
+    assert database_sizes(np.array([0.0, 29.9, 31.0]), 30.0).tolist() == [0, 0, 2]
+    # the boundary scan decides: the query at 60 s revisits only the scan at 40 s (in [:tt + 1])
+    pos = np.array([[0, 0], [100, 0], [200, 0], [300, 0], [400, 0], [500, 0], [400, 1.0]])
+    emb = pos.astype(np.float32)
+    r = revisit_recall(emb, pos, t, 3.0, 30.0)
+    assert r.num_revisits == 1 and r.recall_at_1 == 100.0

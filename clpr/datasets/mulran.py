@@ -57,23 +57,56 @@ def _run_dir(env_dir: Path, run: str) -> Path:
     return sorted(found)[0]
 
 
-def _scan_poses(path: Path, stamps_ns: np.ndarray) -> np.ndarray:
-    """[x, y] of every scan from one pose row per scan, matched by timestamp (InCloud assumes
-    row i = i-th sorted scan, which silently shifts every pose when a row is missing)."""
+# LoGG3D-Net's mulran_save_scan_poses.py writes, per scan, the global_pose.csv row nearest in
+# time: a pose timestamp, not the scan's. Such rows are matched by order and checked by time.
+ORDER_MATCH_TOLERANCE_NS = 1_000_000_000
+
+
+def _scan_poses(path: Path, stamps_ns: np.ndarray, all_stamps_ns: np.ndarray) -> np.ndarray:
+    """[x, y] of every scan (``stamps_ns``: the scans kept) from one pose row per scan.
+
+    Rows stamped with the scans' own timestamps (clpr's, InCloud's) are matched by timestamp
+    (InCloud assumes row i = i-th sorted scan, which silently shifts every pose when a row is
+    missing); rows with other timestamps (LoGG3D-Net's) must be one per scan of the folder,
+    known bad scans included, in scan order, each nearest in time to its own scan. The rows of
+    known bad scans are dropped with them."""
     times, pose = read_number_table(path, 13, "timestamp + 3x4 pose", stamped=True)
     row = {int(t): k for k, t in enumerate(times)}
     missing = [t for t in stamps_ns if int(t) not in row]
-    if missing:
+    if not missing:
+        bad_rows = sum(int(t) in row for t in all_stamps_ns if str(int(t)) in KNOWN_BAD_SCANS)
+        if len(times) - bad_rows != len(stamps_ns):
+            raise ClprError(
+                f"{path}: {len(times)} pose rows for {len(stamps_ns)} scans in "
+                f"{path.parent / 'Ouster'}; the pose file belongs to another scan list"
+            )
+        return pose[[row[int(t)] for t in stamps_ns]][:, [3, 7]]
+    if len(times) == len(all_stamps_ns):  # one row per scan, in order
+        _check_nearest_in_order(path, times, all_stamps_ns)
+        keep = np.array([str(int(t)) not in KNOWN_BAD_SCANS for t in all_stamps_ns])
+        return pose[keep][:, [3, 7]]
+    raise ClprError(
+        f"{path}: no pose row for scan {missing[0]}.bin ({len(missing)} of "
+        f"{len(stamps_ns)} scans have none)"
+    )
+
+
+def _check_nearest_in_order(path: Path, times: np.ndarray, scans_ns: np.ndarray) -> None:
+    """Row i must be nearest in time to scan i (no other scan strictly nearer), within the
+    tolerance."""
+    n = len(scans_ns)
+    hi = np.clip(np.searchsorted(scans_ns, times), 0, n - 1)
+    lo = np.clip(hi - 1, 0, n - 1)
+    nearest_gap = np.minimum(np.abs(times - scans_ns[lo]), np.abs(times - scans_ns[hi]))
+    gap = np.abs(times - scans_ns)
+    wrong = np.flatnonzero((gap > nearest_gap) | (gap > ORDER_MATCH_TOLERANCE_NS))
+    if len(wrong):
+        i = int(wrong[0])
         raise ClprError(
-            f"{path}: no pose row for scan {missing[0]}.bin ({len(missing)} of "
-            f"{len(stamps_ns)} scans have none)"
+            f"{path}: row {i + 1} (time {int(times[i])}) is not the pose of scan "
+            f"{int(scans_ns[i])}.bin: rows stamped with other than the scans' times must be one "
+            f"per scan in scan order, each within {ORDER_MATCH_TOLERANCE_NS / 1e9:g} s of its scan"
         )
-    if len(times) != len(stamps_ns):
-        raise ClprError(
-            f"{path}: {len(times)} pose rows for {len(stamps_ns)} scans in "
-            f"{path.parent / 'Ouster'}; the pose file belongs to another scan list"
-        )
-    return pose[[row[int(t)] for t in stamps_ns]][:, [3, 7]]
 
 
 def _stream_poses(path: Path, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -96,18 +129,19 @@ def list_raw_run(run_dir: Path) -> tuple[list[RawScan], str]:
     ouster = run_dir / "Ouster"
     if not ouster.is_dir():
         raise ClprError(f"{ouster}: not found; expected {EXPECTED}")
-    files = sorted(
-        (p for p in ouster.glob("*.bin") if p.stem not in KNOWN_BAD_SCANS), key=lambda p: p.stem
-    )
+    every = sorted(ouster.glob("*.bin"), key=lambda p: p.stem)
+    files = [p for p in every if p.stem not in KNOWN_BAD_SCANS]
     if not files:
         raise ClprError(f"{ouster}: no .bin scans")
     try:
-        stamps = np.array([int(p.stem) for p in files], dtype=np.int64)
+        all_stamps = np.array([int(p.stem) for p in every], dtype=np.int64)
     except ValueError:
-        bad = next(p for p in files if not p.stem.isdigit())
+        bad = next(p for p in every if not p.stem.isdigit())
         raise ClprError(f"{bad}: scan name is not a nanosecond timestamp") from None
+    stamps = np.array([int(p.stem) for p in files], dtype=np.int64)
     if (run_dir / "scan_poses.csv").is_file():
-        xy, how = _scan_poses(run_dir / "scan_poses.csv", stamps), "scan_poses.csv"
+        xy = _scan_poses(run_dir / "scan_poses.csv", stamps, all_stamps)
+        how = "scan_poses.csv"
     elif (run_dir / "global_pose.csv").is_file():
         xy, covered = _stream_poses(run_dir / "global_pose.csv", stamps)
         how = "global_pose.csv (interpolated)"

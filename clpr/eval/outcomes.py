@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clpr.data.records import EvalSet
-from clpr.eval.retrieval import knn
+from clpr.eval.retrieval import database_sizes, knn
 
 CORRECT, WRONG, NO_MATCH = 0, 1, 2
 
@@ -106,15 +106,16 @@ def revisit_outcomes(
     time_window_s: float,
     run: int = 0,
 ) -> Outcomes:
-    """Chronological queries of one sequence; the database of each is the scans at least
-    ``time_window_s`` older (indices in the sequence's own order)."""
+    """Chronological queries of one sequence; the database of each is that of
+    ``retrieval.database_sizes`` (indices in the sequence's own order)."""
     order = np.argsort(timestamps_s, kind="stable")
     emb = np.asarray(embedding, np.float64)
     pos, t = np.asarray(positions, np.float64), np.asarray(timestamps_s, np.float64)
     sorted_t = t[order]
     rows = {k: [] for k in ("query", "match", "truth", "outcome", "distance", "truth_distance")}
+    sizes = database_sizes(sorted_t, time_window_s)
     for rank, q in enumerate(order):
-        n = int(np.searchsorted(sorted_t, sorted_t[rank] - time_window_s, side="right"))
+        n = int(sizes[rank])
         if n == 0:
             continue
         candidates = order[:n]

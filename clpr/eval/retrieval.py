@@ -99,6 +99,20 @@ class RevisitRecall:
     num_correct: int
 
 
+def database_sizes(sorted_t: np.ndarray, time_window_s: float) -> np.ndarray:
+    """For each query q of a chronological sequence, its database is scans [0, n[q]).
+
+    As InCloud's ``eval_singlesession`` and LoGG3D-Net's evaluation: queries less than the
+    window after the first scan have none; the others get every scan at least the window older
+    *and* the first one newer than that (``[:tt + 1]``, tt the first index with t > t_q - w),
+    never the query itself."""
+    older = np.searchsorted(sorted_t, sorted_t - time_window_s, side="right")
+    if not len(sorted_t):
+        return older
+    eligible = sorted_t - sorted_t[0] >= time_window_s
+    return np.where(eligible, np.minimum(older + 1, np.arange(len(sorted_t))), 0)
+
+
 def revisit_recall(
     embeddings: np.ndarray,
     positions: np.ndarray,
@@ -111,8 +125,7 @@ def revisit_recall(
     order = np.argsort(timestamps_s, kind="stable")
     emb = np.asarray(embeddings, np.float64)[order]
     pos, t = np.asarray(positions, np.float64)[order], np.asarray(timestamps_s, np.float64)[order]
-    # Scans [0, n_candidates[q]) are at least time_window older than query q.
-    n_candidates = np.searchsorted(t, t - time_window_s, side="right")
+    n_candidates = database_sizes(t, time_window_s)  # query q's database: scans [0, n[q])
     revisits = correct = 0
     sq_norm = (emb**2).sum(axis=1)
     for start in range(0, len(emb), chunk):
