@@ -1,15 +1,19 @@
 """Backbone speed on CPU: batches of 16 x 4096-point clouds from the synthetic benchmark.
 
 Usage: python benchmarks/backbones.py [--threads 2] [--iters 3] [--profile]
-Each backbone runs in its own subprocess so that peak memory (max RSS) is its own. Reports
-forward+backward and inference clouds/s; for PointNetVLAD the achieved GFLOP/s (FLOPs counted by
-torch.utils.flop_counter) against this machine's fp32 matmul peak measured in the same run.
+           [--precision fp32 bf16] [--against OLD_SOURCE_TREE]
+Each (backbone, precision, source) runs in its own subprocess so that peak memory (max RSS) is its
+own. Reports forward+backward and inference clouds/s; for PointNetVLAD the achieved GFLOP/s (FLOPs
+counted by torch.utils.flop_counter) against this machine's fp32 matmul peak measured in the same
+run. ``--against`` also measures another clpr source tree (e.g. ``git worktree add /tmp/old REV``)
+in fp32, interleaved with this one, for a before/after table from one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -49,13 +53,17 @@ def matmul_peak_gflops(size: int = 2048, iters: int = 10) -> float:
     return 2 * size**3 * iters / (time.perf_counter() - start) / 1e9
 
 
-def run_one(name: str, iters: int, profile: bool) -> dict:
+def run_one(name: str, iters: int, profile: bool, precision: str = "fp32") -> dict:
     from clpr.models.build import build_backbone, count_parameters
 
     torch.manual_seed(0)
     clouds = load_clouds()
     model = build_backbone(name)
-    result = {"backbone": name, "params": count_parameters(model)}
+    if precision != "fp32":  # an older tree without clpr.models.precision measures fp32 only
+        from clpr.models.precision import resolve_precision, set_precision
+
+        set_precision(model, resolve_precision(precision, torch.device("cpu")))
+    result = {"backbone": name, "params": count_parameters(model), "precision": precision}
 
     def train_step():
         model.zero_grad(set_to_none=True)
@@ -113,36 +121,41 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--only", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--backbones", nargs="*", default=BACKBONES)
+    parser.add_argument("--precision", nargs="*", default=["fp32"], choices=["fp32", "bf16"])
+    parser.add_argument("--against", default=None, help="another clpr source tree (fp32)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.only:
-        print(json.dumps(run_one(args.only, args.iters, args.profile)))
+        print(json.dumps(run_one(args.only, args.iters, args.profile, args.precision[0])))
         return
     load_clouds()  # generate the data once, outside the timed subprocesses
+    here = str(Path(__file__).resolve().parents[1])
+    variants = ([("before", args.against, "fp32")] if args.against else []) + [
+        ("now", here, p) for p in args.precision
+    ]
     rows = []
     for name in args.backbones:
-        cmd = [
-            sys.executable,
-            __file__,
-            "--only",
-            name,
-            "--threads",
-            str(args.threads),
-            "--iters",
-            str(args.iters),
-        ] + (["--profile"] if args.profile else [])
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-        rows.append(json.loads(out.strip().splitlines()[-1]))
-        print(json.dumps(rows[-1]), file=sys.stderr)
+        for label, source, precision in variants:
+            cmd = [
+                sys.executable, __file__, "--only", name, "--threads", str(args.threads),
+                "--iters", str(args.iters), "--precision", precision,
+            ] + (["--profile"] if args.profile else [])  # fmt: skip
+            env = {**os.environ, "PYTHONPATH": source}
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
+            rows.append({**json.loads(out.strip().splitlines()[-1]), "source": label})
+            print(json.dumps(rows[-1]), file=sys.stderr)
     print(f"\nbatch 16 x 4096 points, {args.threads} threads, torch {torch.__version__}\n")
     print(
-        "| backbone | params (M) | fwd+bwd s/batch | fwd+bwd clouds/s | inference clouds/s "
-        "| peak RSS (MB) |\n|---|---|---|---|---|---|"
+        "| backbone | code | precision | fwd+bwd s/batch | fwd+bwd clouds/s | speed-up "
+        "| inference clouds/s | peak RSS (MB) |\n|---|---|---|---|---|---|---|---|"
     )
+    first = {}
     for r in rows:
+        base = first.setdefault(r["backbone"], r["train_s_per_batch"])
         print(
-            f"| {r['backbone']} | {r['params'] / 1e6:.2f} | {r['train_s_per_batch']:.2f} | "
-            f"{16 / r['train_s_per_batch']:.1f} | {16 / r['infer_s_per_batch']:.1f} | "
+            f"| {r['backbone']} | {r['source']} | {r['precision']} | "
+            f"{r['train_s_per_batch']:.2f} | {16 / r['train_s_per_batch']:.1f} | "
+            f"{base / r['train_s_per_batch']:.2f}x | {16 / r['infer_s_per_batch']:.1f} | "
             f"{r['peak_rss_mb']:.0f} |"
         )
     for r in rows:
@@ -155,7 +168,10 @@ def main() -> None:
                 f"{100 * achieved / r['matmul_peak_gflops']:.0f} %"
             )
         if "hottest_ops" in r:
-            print(f"\n{r['backbone']} hottest ops (self CPU %): {r['hottest_ops']}")
+            print(
+                f"\n{r['backbone']} ({r['source']}, {r['precision']}) hottest ops (self CPU %): "
+                f"{r['hottest_ops']}"
+            )
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ as an uninterrupted run), so an interrupted sweep just continues."""
 
 from __future__ import annotations
 
+import csv
 import os
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -19,7 +20,7 @@ from clpr.protocol import load_protocol, prepared_folder
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
 from clpr.report.tables import to_markdown
-from clpr.sweep import tables
+from clpr.sweep import seeds, tables
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
 from clpr.sweep.spec import SweepSpec
 
@@ -29,14 +30,52 @@ def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
     return str(prepared_folder(protocol, spec.prepared, cells[0].config.prepared))
 
 
-def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:
+def _training_seconds(folder: Path) -> float | None:
+    """A finished cell's measured training time (scalars.csv: seconds per epoch)."""
+    path = folder / "scalars.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return sum(float(r["seconds"]) for r in rows) if rows else None
+
+
+def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 1) -> str:
+    """``done / running / left`` and the time left, estimated from finished cells' training
+    times (cells that train their own step 1 and cells that share one apart)."""
+    states = {c.name: state(c, total) for c in cells}
+    finished: dict[bool, list[float]] = {True: [], False: []}
+    left = []
+    for c in cells:
+        if states[c.name] == "done":
+            seconds = _training_seconds(c.folder)
+            if seconds is not None:
+                finished[c.leader is None].append(seconds)
+        elif c.name not in running:
+            left.append(c.leader is None)
+    # a running cell counts as a whole cell still to do (an upper bound)
+    unfinished = left + [c.leader is None for c in cells if c.name in running]
+    estimate = seeds.estimate_left_s(finished, unfinished)
+    if estimate is not None:
+        estimate /= max(1, jobs)
+    done = sum(v == "done" for v in states.values())
+    measured = sum(map(len, finished.values()))
+    return (
+        f"[sweep] {done} done, {len(running)} running, {len(left)} left; about "
+        f"{seeds.format_duration(estimate)} of training left (from {measured} finished cells)"
+    )
+
+
+def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo, progress=None) -> None:
     if not batch:
         return
+    progress = progress or (lambda running: None)
     for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
         if cell.folder.exists() and not is_run_folder(cell.folder):
             raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
     if jobs <= 1:
         for cell in batch:
+            progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
             run_cell(cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), 0, True)
             echo(f"[sweep] {cell.name}: done")
@@ -58,9 +97,13 @@ def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo) -> None:
         }
         for cell in futures.values():
             echo(f"[sweep] {cell.name}: running in a worker")
+        running = {c.name for c in futures.values()}
+        progress(running)
         for future, cell in futures.items():
             future.result()
+            running.discard(cell.name)
             echo(f"[sweep] {cell.name}: done")
+            progress(running)
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
@@ -106,8 +149,12 @@ def _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only) -> d
             if states[cell.name] == "done":
                 echo(f"[sweep] {cell.name}: finished earlier, skipped")
         todo = [c for c in cells if states[c.name] != "done"]
-        _run_all([c for c in todo if c.leader is None], spec, prepared, jobs, echo)
-        _run_all([c for c in todo if c.leader is not None], spec, prepared, jobs, echo)
+
+        def progress(running: set[str]) -> None:
+            echo(progress_line(cells, total, running, jobs))
+
+        _run_all([c for c in todo if c.leader is None], spec, prepared, jobs, echo, progress)
+        _run_all([c for c in todo if c.leader is not None], spec, prepared, jobs, echo, progress)
     return render(spec, cells, total, out)
 
 

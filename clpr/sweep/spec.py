@@ -67,6 +67,8 @@ class SweepSpec(_Strict):
     seeds: list[int] = Field(default_factory=lambda: [0])
     tables: list[str] = Field(default_factory=lambda: ["methods"])
     share_initial: bool = True
+    # The row the paired differences are taken to (a method's label/title; default: the last).
+    reference: Optional[str] = None
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
 
     @field_validator("tables")

@@ -1,7 +1,8 @@
 """The paper's table layouts from finished cells (pure: summaries in, Markdown/CSV text out).
 
 * ``methods`` (Tables II, IV, V): rows = methods (triplet group, then contrastive), columns =
-  backbones + overall, cells = mR@1 / F (means over seeds; overall = mean over backbones).
+  backbones + overall, cells = mR@1 / F (mean ± std over seeds; overall = per seed the mean
+  over backbones), and with several seeds the paired differences to a reference row.
 * ``generalization`` (Table III): R@1 of the evaluation-only environments (e.g. ``unseen``)
   after the last step, per backbone.
 """
@@ -14,18 +15,11 @@ import math
 
 import numpy as np
 
+from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.report.summary import RunSummary
+from clpr.sweep.seeds import Spread, paired, spread
 from clpr.sweep.spec import SweepSpec
-
-
-def _mean(values: list[float]) -> float:
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.mean(finite)) if finite else float("nan")
-
-
-def _fmt(v: float) -> str:
-    return "–" if not math.isfinite(v) else f"{v:.2f}"
 
 
 def _grouped(spec: SweepSpec):
@@ -36,50 +30,107 @@ def _grouped(spec: SweepSpec):
 
 
 def methods_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]):
-    """``done[(method title, backbone)]``: finished runs (one per seed). Returns (markdown, csv)."""
+    """``done[(method title, backbone)]``: finished runs (one per seed). Returns (markdown, csv).
+    With several seeds a cell is mean ± std, and a second table gives every row's paired
+    difference to the reference row (``spec.reference``, default the last)."""
     backbones = [b.name for b in spec.backbones]
     header = ["method"] + backbones + ["overall"]
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    rows = []
-    best_mr = {}
-    cells = {}
+    per_seed = {}  # title -> [ {seed: (mR@1, F)} per backbone ]
+    cells = {}  # title -> [(Spread mR@1, Spread F)] per backbone + overall
     for _, entries in _grouped(spec):
         for m in entries:
-            per_backbone = []
+            by_backbone = []
             for b in backbones:
                 runs = done.get((m.title(), b), [])
-                per_backbone.append(
-                    (_mean([r.mean_recall for r in runs]), _mean([r.forgetting for r in runs]))
-                )
-            overall = (_mean([x[0] for x in per_backbone]), _mean([x[1] for x in per_backbone]))
-            cells[m.title()] = per_backbone + [overall]
+                by_backbone.append({r.seed: (r.mean_recall, r.forgetting) for r in runs})
+            per_seed[m.title()] = by_backbone
+            cells[m.title()] = [_spreads(values) for values in by_backbone] + [
+                _overall(by_backbone)
+            ]
+    best = {}
     for col in range(len(backbones) + 1):
-        mrs = [v[col][0] for v in cells.values() if math.isfinite(v[col][0])]
-        fs = [v[col][1] for v in cells.values() if math.isfinite(v[col][1])]
-        best_mr[col] = (max(mrs) if mrs else None, min(fs) if fs else None)
+        mrs = [v[col][0].mean for v in cells.values() if math.isfinite(v[col][0].mean)]
+        fs = [v[col][1].mean for v in cells.values() if math.isfinite(v[col][1].mean)]
+        best[col] = (max(mrs) if mrs else None, min(fs) if fs else None)
+    rows = []
     for group, entries in _grouped(spec):
         if len(list(_grouped(spec))) > 1:
             md.append(f"| *{group}* |" + " |" * (len(header) - 1))
         for m in entries:
             text = []
             for col, (mr, f) in enumerate(cells[m.title()]):
-                a, b = _fmt(mr), _fmt(f)
-                if best_mr[col][0] is not None and mr == best_mr[col][0]:
+                a, b = mr.text(), f.text()
+                if best[col][0] is not None and mr.mean == best[col][0]:
                     a = f"**{a}**"
-                if best_mr[col][1] is not None and f == best_mr[col][1]:
+                if best[col][1] is not None and f.mean == best[col][1]:
                     b = f"**{b}**"
                 text.append(f"{a} / {b}")
             md.append(f"| {m.title()} | " + " | ".join(text) + " |")
-            rows.append([m.title(), group] + [x for mr_f in cells[m.title()] for x in mr_f])
+            stats = [x for mr_f in cells[m.title()] for s in mr_f for x in (s.mean, s.std)]
+            rows.append([m.title(), group] + stats)
+    seeds_note = "mean over seeds" if len(spec.seeds) < 2 else "mean ± std over seeds"
+    note = f"\ncells: mR@1 / F (%), {seeds_note} {spec.seeds}; best mean in bold\n"
+    text = "\n".join(md) + "\n" + note
+    if len(spec.seeds) > 1:
+        text += "\n" + _paired_table(spec, backbones, per_seed)
     buf = io.StringIO()
     writer = csv.writer(buf)
     writer.writerow(
-        ["method", "group"] + [f"{b} {k}" for b in backbones + ["overall"] for k in ("mR@1", "F")]
+        ["method", "group"]
+        + [
+            f"{b} {k} {s}"
+            for b in backbones + ["overall"]
+            for k in ("mR@1", "F")
+            for s in ("mean", "std")
+        ]
     )
     for row in rows:
         writer.writerow(row[:2] + ["" if not math.isfinite(v) else round(v, 4) for v in row[2:]])
-    note = "\ncells: mR@1 / F (%), mean over seeds " + str(spec.seeds) + "; best in bold\n"
-    return "\n".join(md) + "\n" + note, buf.getvalue()
+    return text, buf.getvalue()
+
+
+def _spreads(values: dict) -> tuple[Spread, Spread]:
+    return spread([v[0] for v in values.values()]), spread([v[1] for v in values.values()])
+
+
+def _overall(by_backbone: list[dict]) -> tuple[Spread, Spread]:
+    """Per seed the mean over backbones (seeds that have every backbone), then the spread."""
+    seeds = set.intersection(*(set(v) for v in by_backbone)) if by_backbone else set()
+    return (
+        spread([np.mean([v[s][0] for v in by_backbone]) for s in sorted(seeds)]),
+        spread([np.mean([v[s][1] for v in by_backbone]) for s in sorted(seeds)]),
+    )
+
+
+def reference_title(spec: SweepSpec) -> str:
+    titles = [m.title() for _, entries in _grouped(spec) for m in entries]
+    if spec.reference is None:
+        return titles[-1]
+    if spec.reference not in titles:
+        raise ClprError(f"sweep '{spec.name}': reference '{spec.reference}' is none of {titles}")
+    return spec.reference
+
+
+def _paired_table(spec: SweepSpec, backbones: list[str], per_seed: dict) -> str:
+    ref = reference_title(spec)
+    header = ["method − " + ref] + backbones
+    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for title, by_backbone in per_seed.items():
+        if title == ref:
+            continue
+        text = []
+        for col in range(len(backbones)):
+            row, base = by_backbone[col], per_seed[ref][col]
+            d_mr = paired({s: v[0] for s, v in row.items()}, {s: v[0] for s, v in base.items()})
+            d_f = paired({s: v[1] for s, v in row.items()}, {s: v[1] for s, v in base.items()})
+            text.append(f"{d_mr.text()} / {d_f.text()}")
+        md.append(f"| {title} | " + " | ".join(text) + " |")
+    note = (
+        "\npaired differences to the reference, seed by seed: Δ mR@1 / Δ F, mean ± std of the "
+        "per-seed differences (seeds agreeing on the sign / seeds)\n"
+    )
+    return "\n".join(md) + "\n" + note
 
 
 def generalization_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]):
@@ -103,10 +154,11 @@ def generalization_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSu
             for b, e in columns:
                 runs = done.get((m.title(), b), [])
                 values.append(
-                    _mean([float(r.recall_at_1[-1, r.environments.index(e)]) for r in runs])
+                    spread([float(r.recall_at_1[-1, r.environments.index(e)]) for r in runs])
                 )
-            md.append("| " + " | ".join([m.title(), *(_fmt(v) for v in values)]) + " |")
+            md.append("| " + " | ".join([m.title(), *(v.text() for v in values)]) + " |")
             writer.writerow(
-                [m.title()] + ["" if not math.isfinite(v) else round(v, 4) for v in values]
+                [m.title()]
+                + ["" if not math.isfinite(v.mean) else round(v.mean, 4) for v in values]
             )
     return "\n".join(md) + "\n", buf.getvalue()
