@@ -83,6 +83,12 @@ def prepare(
     workers: int = typer.Option(2, min=1, help="processes converting raw scans (MulRan, KITTI)"),
     force: bool = typer.Option(False, help="replace an existing artifact folder / environment"),
     reuse: bool = typer.Option(False, help="keep an existing folder whose artifacts are fresh"),
+    preprocess: Optional[str] = typer.Option(
+        None, help="MulRan: clpr (default) or incloud (InCloud's script, step by step)"
+    ),
+    position: Optional[str] = typer.Option(
+        None, help="KITTI revisits from: camera (default, LoGG3D-Net) or velodyne (pose @ Tr)"
+    ),
 ) -> None:
     """Build training tuples and evaluation sets (docs/datasets.md).
 
@@ -97,7 +103,8 @@ def prepare(
         if not (seq or env):
             raise ClprError(f"unexpected argument '{values[0]}' (after ROOT come options only)")
         (seq if seq else env).extend(values)
-    request = PrepareRequest(root, env or None, seq or None, workers, progress=True)
+    options = {k: v for k, v in (("preprocess", preprocess), ("position", position)) if v}
+    request = PrepareRequest(root, env or None, seq or None, workers, True, options)
     out = out or root.with_name(root.name + "-prepared")
     index, names, reused = prepare_dataset(dataset, request, out, add, force, reuse)
     if reused:

@@ -190,25 +190,73 @@ def test_raw_scans_with_nan_rows_keep_their_finite_points(
 
 
 # -- KITTI -------------------------------------------------------------------------------------
-def test_kitti_positions_use_calib_tr_and_revisits_are_found(tmp_path, monkeypatch, capsys):
+def test_kitti_positions_are_camera_positions_by_default_and_revisits_are_found(
+    tmp_path, monkeypatch, capsys
+):
     root = write_kitti(tmp_path / "dataset", "00")
     write_kitti(root, "02", calib=False)
     out = tmp_path / "out"
-    _ok(monkeypatch, capsys, ["prepare", "kitti", root, "--seq", "00", "2", "--out", out])
+    log = _ok(monkeypatch, capsys, ["prepare", "kitti", root, "--seq", "00", "2", "--out", out])
+    assert "odometry poses/<seq>.txt, camera position" in log
     _, es, root_scans = _sets(out, "kitti_00")
-    tr = np.vstack([np.reshape(KITTI_TR, (3, 4)), [0, 0, 0, 1]])
-    expected = np.array([[z + tr[2, 3], x + tr[0, 3]] for z, x in KITTI_PATH])
-    assert np.allclose(es.runs[0].positions, expected)
+    assert np.allclose(es.runs[0].positions, KITTI_PATH)  # LoGG3D-Net: the camera position
     assert es.runs[0].timestamps.tolist() == [10_000_000 * k for k in range(len(KITTI_PATH))]
     assert es.thresholds.test_m == 3.0 and es.thresholds.time_window_s == 30.0
-    _, es2, _ = _sets(out, "kitti_02")  # no calib.txt: the camera origin
-    assert np.allclose(es2.runs[0].positions, KITTI_PATH)
+    assert es.thresholds.test_inclusive  # <= 3 m, as LoGG3D-Net
     from clpr.eval.retrieval import revisit_recall
 
     run = es.runs[0]
     embeddings = np.asarray(run.positions, np.float32)  # oracle descriptors: positions
     result = revisit_recall(embeddings, run.positions, run.timestamps / 1e6, 3.0, 30.0)
     assert result.num_revisits == 2 and result.recall_at_1 == 100.0  # scans 5 and 7 revisit 0
+    out2 = tmp_path / "out2"
+    _ok(monkeypatch, capsys, ["prepare", "kitti", root, "--seq", "00", "--out", out2,
+                              "--position", "velodyne"])  # fmt: skip
+    _, es_v, _ = _sets(out2, "kitti_00")
+    tr = np.vstack([np.reshape(KITTI_TR, (3, 4)), [0, 0, 0, 1]])
+    expected = np.array([[z + tr[2, 3], x + tr[0, 3]] for z, x in KITTI_PATH])
+    assert np.allclose(es_v.runs[0].positions, expected)
+    err = _fails(monkeypatch, capsys, ["prepare", "kitti", root, "--seq", "02", "--out",
+                                       tmp_path / "o3", "--position", "velodyne"])  # fmt: skip
+    assert "calib.txt: no Tr line" in err
+    assert "--position must be camera or velodyne" in _fails(
+        monkeypatch,
+        capsys,
+        ["prepare", "kitti", root, "--out", tmp_path / "o4", "--position", "gps"],
+    )
+    assert "dataset 'kitti' takes no --preprocess" in _fails(
+        monkeypatch, capsys, ["prepare", "kitti", root, "--out", tmp_path / "o5",
+                              "--preprocess", "incloud"]
+    )  # fmt: skip
+
+
+def test_kitti_semantickitti_poses_and_a_reverse_loop_at_3_m(tmp_path, monkeypatch, capsys):
+    """SemanticKITTI's sequences/<seq>/poses.txt wins over poses/<seq>.txt; a reverse-direction
+    pass exactly 3 m from the outbound one is a revisit (<= 3 m), 3.01 m is not."""
+    path = [(0, 0), (10, 0), (20, 0), (30, 0), (30, 3.0), (20, 3.0), (10, 3.01), (0, 3.0)]
+    root = write_kitti(tmp_path / "dataset", "08", path=path)
+    rows = [[1, 0, 0, x, 0, 1, 0, 0.25, 0, 0, 1, z] for z, x in path]  # refined: x as given
+    (root / "sequences/08/poses.txt").write_text(
+        "".join(" ".join(f"{v:.6e}" for v in r) + "\n" for r in rows)
+    )
+    (root / "poses/08.txt").write_text(  # the odometry file: 1 m off, must not be used
+        "".join(" ".join(f"{v:.6e}" for v in r[:3] + [r[3] + 1.0] + r[4:]) + "\n" for r in rows)
+    )
+    out = tmp_path / "out"
+    log = _ok(monkeypatch, capsys, ["prepare", "kitti", root, "--seq", "08", "--out", out])
+    assert "SemanticKITTI sequences/<seq>/poses.txt" in log
+    _, es, _ = _sets(out, "kitti_08")
+    run = es.runs[0]
+    assert np.allclose(run.positions, path)
+    from clpr.eval.retrieval import revisit_recall
+
+    emb = np.asarray(run.positions, np.float32)
+    r = revisit_recall(emb, run.positions, run.timestamps / 1e6, 3.0, 30.0, inclusive=True)
+    # scans 10 s apart, window 30 s: scan 5 (20, 3) is 3 m from scan 2 (20, 0) -> revisit;
+    # scan 6 (10, 3.01) is 3.01 m from scan 1 -> not; scan 7 (0, 3) is 3 m from scan 0 -> revisit
+    assert r.num_revisits == 2
+    strict = revisit_recall(emb, run.positions, run.timestamps / 1e6, 3.0, 30.0)
+    assert strict.num_revisits == 0  # with < 3 m, neither
 
 
 def test_kitti_bad_inputs(tmp_path, monkeypatch, capsys):
@@ -419,3 +467,20 @@ def test_mulran_order_matched_rows_must_be_nearest_to_their_scan(tmp_path):
     run_dir, _ = _logg3d_style_run(tmp_path / "far", shift_ns=3_000_000_000)  # 3 s off
     with pytest.raises(ClprError, match="within 1 s of its scan"):
         list_raw_run(run_dir)
+
+
+def test_dataset_options_are_recorded_and_decide_reuse(mulran_root, mulran_prepared, tmp_path,
+                                                        monkeypatch, capsys):  # fmt: skip
+    from clpr.data.prepare import is_fresh
+
+    index = read_index(mulran_prepared)
+    assert index["environments"]["dcc"]["options"] == {"preprocess": "clpr"}
+    assert is_fresh(mulran_prepared, mulran_root, ["dcc"], {"preprocess": "clpr"})
+    assert not is_fresh(mulran_prepared, mulran_root, ["dcc"], {"preprocess": "incloud"})
+    err = _fails(monkeypatch, capsys, ["prepare", "mulran", mulran_root, "--out",
+                                       tmp_path / "o", "--preprocess", "pnv"])  # fmt: skip
+    assert "--preprocess must be clpr or incloud, got 'pnv'" in err
+    err = _fails(monkeypatch, capsys, ["prepare", "mulran", mulran_root, "--out",
+                                       tmp_path / "o", "--position", "camera"])  # fmt: skip
+    assert "dataset 'mulran' takes no --position" in err
+    assert not (tmp_path / "o").exists()

@@ -84,3 +84,15 @@ def test_single_session_database_includes_the_first_scan_inside_the_window():
     emb = pos.astype(np.float32)
     r = revisit_recall(emb, pos, t, 3.0, 30.0)
     assert r.num_revisits == 1 and r.recall_at_1 == 100.0
+
+
+def test_revisit_flags_count_what_revisit_recall_counts():
+    from clpr.eval.retrieval import revisit_flags, revisit_recall
+
+    rng = np.random.default_rng(4)
+    t = np.sort(rng.uniform(0, 600, 300))
+    pos = np.cumsum(rng.normal(0, 2, (300, 2)), axis=0)
+    for inclusive in (False, True):
+        flags = revisit_flags(pos, t, 3.0, 30.0, inclusive)
+        r = revisit_recall(pos.astype(np.float32), pos, t, 3.0, 30.0, inclusive=inclusive)
+        assert flags.sum() == r.num_revisits > 0

@@ -24,12 +24,16 @@ class Thresholds:
     train_negative_m: float | None  # training negative: farther than this
     test_m: float  # a retrieved place is correct when closer than this
     time_window_s: float | None = None  # single-session: database = scans older than this
+    # correct (and a revisit) at exactly test_m too: LoGG3D-Net's KITTI ``<= 3`` (InCloud's
+    # MulRan and the multi-session sets use ``<``)
+    test_inclusive: bool = False
 
 
 # The paper's per-family thresholds (KDF Sec. V-A; InCloud 4-step.yaml; LoGG3D-Net KITTI eval).
 OXFORD_THRESHOLDS = Thresholds(10.0, 50.0, 25.0)  # Oxford and In-house
 MULRAN_THRESHOLDS = Thresholds(10.0, 20.0, 10.0, 90.0)  # DCC and Riverside
-KITTI_THRESHOLDS = Thresholds(None, None, 3.0, 30.0)  # generalisation only, never trained on
+# KITTI: generalisation only, never trained on
+KITTI_THRESHOLDS = Thresholds(None, None, 3.0, 30.0, test_inclusive=True)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -50,6 +50,9 @@ class PrepareRequest:
     sequences: list[str] | None = None  # --seq (KITTI)
     workers: int = 2
     progress: bool = True
+    # Dataset-specific choices that change the artifacts (recorded per environment, so a
+    # --reuse with other choices rebuilds): MulRan ``preprocess``, KITTI ``position``.
+    options: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,7 @@ class PreparedEnvironment:
     evaluation: tuple | None
     root: Path
     source: Path | None = None  # the raw dataset a converted environment came from
+    options: dict = field(default_factory=dict)  # the choices it was built with
 
 
 def _runs(root: Path, layout: EnvironmentLayout, runs, folder: str, csv: str):
@@ -129,6 +133,8 @@ def _entry(tmp: Path, env: str, prepared: PreparedEnvironment, root: Path, datas
     entry: dict = {"dataset": dataset, "root": str(root)}
     if prepared.source is not None:
         entry["source"] = str(Path(prepared.source).resolve())
+    if prepared.options:
+        entry["options"] = dict(prepared.options)
     if prepared.train is not None:
         ts, csvs, digest = prepared.train
         save_training_set(tmp / f"{env}.train.npz", ts, csvs, digest)
@@ -228,9 +234,11 @@ def _move_into(tmp: Path, out: Path, env: str) -> None:
         os.replace(scans, target)
 
 
-def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
+def is_fresh(
+    out: Path, root: Path, envs: Iterable[str] | None = None, options: dict | None = None
+) -> bool:
     """True when every artifact in ``out`` loads, matches its inputs, and was made from
-    ``root`` (read in place, or converted from it)."""
+    ``root`` (read in place, or converted from it) with the same ``options``."""
     try:
         index = read_index(out)
         source = str(Path(root).resolve())
@@ -241,6 +249,8 @@ def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
             env_root = environment_root(index, env)
             if entry.get("source", str(env_root)) != source:
                 return False
+            if envs is not None and env in envs and entry.get("options", {}) != (options or {}):
+                return False
             if "train" in entry:
                 load_training_set(Path(out) / entry["train"], env_root)
             if "eval" in entry:
@@ -248,6 +258,29 @@ def is_fresh(out: Path, root: Path, envs: Iterable[str] | None = None) -> bool:
     except (OSError, KeyError, ClprError):
         return False
     return True
+
+
+def resolve_options(dataset: str, given: dict, valid: dict[str, tuple]) -> dict:
+    """``given`` checked against ``valid`` (option -> choices, the first the default)."""
+    for key, value in given.items():
+        if key not in valid:
+            raise ClprError(f"dataset '{dataset}' takes no --{key}")
+        if value not in valid[key]:
+            raise ClprError(
+                f"dataset '{dataset}': --{key} must be {' or '.join(valid[key])}, got '{value}'"
+            )
+    return {key: given.get(key, choices[0]) for key, choices in valid.items()}
+
+
+def _effective_options(dataset: str, preparer, request: PrepareRequest) -> dict:
+    """The dataset's choices with their defaults filled in (a dataset without choices refuses
+    any), so that a reuse check compares like with like."""
+    resolve = getattr(preparer, "options", None)
+    if resolve is None:
+        if request.options:
+            raise ClprError(f"dataset '{dataset}' takes no --{next(iter(request.options))}")
+        return {}
+    return resolve(request)
 
 
 def prepare_dataset(
@@ -266,9 +299,10 @@ def prepare_dataset(
     from clpr.io.atomic import refuse_existing
 
     preparer = registry.get("datasets", dataset)()
+    request = replace(request, options=_effective_options(dataset, preparer, request))
     names = preparer.environments(request)
     out = Path(out)
-    if reuse and out.exists() and is_fresh(out, request.root, names):
+    if reuse and out.exists() and is_fresh(out, request.root, names, request.options):
         return read_index(out), names, True
     if add and out.exists():
         refuse_clashes(read_index(out), names, out, force)

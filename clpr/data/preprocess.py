@@ -34,11 +34,15 @@ class PreprocessConfig:
     voxel_growth: float = 1.03  # multiplicative, instead of InCloud's +0.01 m steps (fewer passes)
     normalise: Literal["mean_distance", "max_abs"] = "max_abs"
     ransac_iterations: int = 64
+    # "incloud": InCloud's MulRan script step by step instead (clpr.data.preprocess_incloud;
+    # the fields above are then unused)
+    recipe: Literal["clpr", "incloud"] = "clpr"
 
 
 # Raw spinning-LiDAR scans (MulRan Ouster, KITTI Velodyne, the synthetic campus/riverside/unseen
 # sensors, user scans given to `clpr index`): InCloud's MulRan recipe.
 RAW_SCAN_PREPROCESS = PreprocessConfig(min_range_m=0.1, max_range_m=80.0, crop_radius_m=25.0)
+INCLOUD_PREPROCESS = PreprocessConfig(recipe="incloud")  # clpr prepare mulran --preprocess incloud
 
 
 def range_filter(points: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -167,6 +171,10 @@ def preprocess(
     points: np.ndarray, cfg: PreprocessConfig, rng: np.random.Generator, source: str = "scan"
 ) -> np.ndarray:
     """Raw sensor-frame points (M, >=3) -> (num_points, 3) float64 cloud in [-1, 1]."""
+    if cfg.recipe == "incloud":
+        from clpr.data.preprocess_incloud import preprocess_incloud
+
+        return preprocess_incloud(points, rng, source)
     pts = np.asarray(points, dtype=np.float64)[:, :3]
     pts = pts[np.isfinite(pts).all(axis=1)]
     pts = range_filter(pts, cfg.min_range_m, cfg.max_range_m)

@@ -5,14 +5,17 @@ poses, unpacked into one ``dataset`` folder = ROOT)::
 
     ROOT/sequences/00/velodyne/000000.bin   float32 (x, y, z, reflectance) rows
     ROOT/sequences/00/times.txt             seconds, one line per scan
-    ROOT/sequences/00/calib.txt             ``Tr:`` velodyne -> camera 0 (used when present)
-    ROOT/poses/00.txt                       3x4 camera-0 poses, one line per scan
+    ROOT/sequences/00/calib.txt             ``Tr:`` velodyne -> camera 0 (--position velodyne)
+    ROOT/sequences/00/poses.txt             SemanticKITTI's refined poses (used when present)
+    ROOT/poses/00.txt                       else the odometry 3x4 camera-0 poses
 
 Each scan is preprocessed exactly as MulRan's (``clpr.data.preprocess``). The position of a scan
-is the Velodyne origin in the first camera frame, ``pose @ Tr``; its horizontal coordinates are
+is, as LoGG3D-Net defines revisits, the camera position of SemanticKITTI's ``poses.txt``
+(``--position velodyne``: the Velodyne origin ``pose @ Tr``); its horizontal coordinates are
 (x, z) (the camera's y axis points down), stored as [northing, easting] = [z, x]. Environments
-``kitti_<seq>``, evaluation only: single-session revisits, correct within 3 m, database = scans
-at least 30 s older (LoGG3D-Net's loop-closure evaluation, the paper's "within 3 m").
+``kitti_<seq>``, evaluation only: single-session revisits, correct within 3 m inclusive (LoGG3D's
+``<= 3``), database = scans at least 30 s older and the first one newer (``[:tt + 1]``), the
+paper's sequences 00 02 07 08 by default (LoGG3D-Net's: ``--seq 00 02 05 06 07 08``).
 """
 
 from __future__ import annotations
@@ -29,7 +32,12 @@ from clpr.data.convert import (
     read_number_table,
 )
 from clpr.data.layout import KITTI_THRESHOLDS, EnvironmentLayout
-from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
+from clpr.data.prepare import (
+    PreparedEnvironment,
+    PrepareRequest,
+    prepare_environment,
+    resolve_options,
+)
 from clpr.data.preprocess import RAW_SCAN_PREPROCESS
 from clpr.errors import ClprError
 from clpr.registry import register
@@ -66,7 +74,43 @@ def scan_positions(poses: np.ndarray, tr: np.ndarray | None) -> np.ndarray:
     return np.stack([origin[:, 2], origin[:, 0]], axis=1)
 
 
-def list_sequence(root: Path, seq: str) -> tuple[list[RawScan], str]:
+POSITIONS = ("camera", "velodyne")
+
+
+def pose_file(root: Path, seq: str) -> tuple[Path, str]:
+    """SemanticKITTI's ``sequences/<seq>/poses.txt`` (the refined poses LoGG3D-Net uses) when
+    present, else the odometry benchmark's ``poses/<seq>.txt``."""
+    semantic = Path(root) / "sequences" / seq / "poses.txt"
+    if semantic.is_file():
+        return semantic, "SemanticKITTI sequences/<seq>/poses.txt"
+    return Path(root) / "poses" / f"{seq}.txt", "odometry poses/<seq>.txt"
+
+
+def sequence_positions(
+    root: Path, seq: str, position: str = "camera"
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """([northing, easting] per scan, microsecond timestamps, how): from the poses and
+    ``times.txt`` alone (no scans needed: ``benchmarks/kitti_revisits.py`` uses it too).
+
+    ``camera``: the camera-0 position (LoGG3D-Net's revisit definition; its (x, z) here, its
+    height y is not kept: positions are 2-D throughout clpr); ``velodyne``: the Velodyne origin
+    ``pose @ Tr`` (calib.txt)."""
+    seq_dir = Path(root) / "sequences" / seq
+    path, source = pose_file(root, seq)
+    _, times = read_number_table(seq_dir / "times.txt", 1, "scan time (s)")
+    _, poses = read_number_table(path, 12, "3x4 camera pose")
+    if len(times) != len(poses):
+        raise ClprError(f"{path}: {len(poses)} poses rows for {len(times)} times.txt rows")
+    tr = read_calib_tr(seq_dir / "calib.txt") if position == "velodyne" else None
+    if position == "velodyne" and tr is None:
+        raise ClprError(f"{seq_dir / 'calib.txt'}: no Tr line (needed for --position velodyne)")
+    xy = scan_positions(poses, tr)
+    stamps = np.round(times[:, 0] * 1e6).astype(np.int64)
+    how = f"{source}, {'Velodyne origin (pose @ Tr)' if tr is not None else 'camera position'}"
+    return xy, stamps, how
+
+
+def list_sequence(root: Path, seq: str, position: str = "camera") -> tuple[list[RawScan], str]:
     seq_dir = Path(root) / "sequences" / seq
     velodyne = seq_dir / "velodyne"
     if not velodyne.is_dir():
@@ -75,24 +119,20 @@ def list_sequence(root: Path, seq: str) -> tuple[list[RawScan], str]:
     if not files:
         raise ClprError(f"{velodyne}: no .bin scans")
     _, times = read_number_table(seq_dir / "times.txt", 1, "scan time (s)")
-    _, poses = read_number_table(Path(root) / "poses" / f"{seq}.txt", 12, "3x4 camera pose")
-    for what, table, path in (
-        ("times", times, seq_dir / "times.txt"),
-        ("poses", poses, Path(root) / "poses" / f"{seq}.txt"),
-    ):
+    path, _ = pose_file(root, seq)
+    _, poses = read_number_table(path, 12, "3x4 camera pose")
+    for what, table, where in (("times", times, seq_dir / "times.txt"), ("poses", poses, path)):
         if len(table) != len(files):
             raise ClprError(
-                f"{path}: {len(table)} {what} rows for {len(files)} scans in {velodyne}"
+                f"{where}: {len(table)} {what} rows for {len(files)} scans in {velodyne}"
             )
     expected = [f"{i:06d}" for i in range(len(files))]
     odd = [f for f, e in zip(files, expected) if f.stem != e]
     if odd:
         raise ClprError(f"{odd[0]}: scans must be numbered 000000.. without gaps ({odd[0].stem})")
-    tr = read_calib_tr(seq_dir / "calib.txt")
-    xy = scan_positions(poses, tr)
-    stamps = np.round(times[:, 0] * 1e6).astype(np.int64)
+    xy, stamps, how = sequence_positions(root, seq, position)
     scans = [RawScan(f, int(t), (float(p[0]), float(p[1]))) for f, t, p in zip(files, stamps, xy)]
-    return scans, "poses @ calib Tr" if tr is not None else "poses (no calib.txt Tr: camera origin)"
+    return scans, how
 
 
 def _layout(env: str, seq: str) -> EnvironmentLayout:
@@ -112,6 +152,9 @@ class KittiDataset:
     def environments(self, req: PrepareRequest) -> list[str]:
         return [f"kitti_{s}" for s in self._sequences(req)]
 
+    def options(self, req: PrepareRequest) -> dict:
+        return resolve_options("kitti", req.options, {"position": POSITIONS})
+
     def prepare(self, req: PrepareRequest, scans_dir: Path) -> dict[str, PreparedEnvironment]:
         root = Path(req.root)
         if not (root / "sequences").is_dir():
@@ -119,7 +162,7 @@ class KittiDataset:
         out = {}
         for seq in self._sequences(req):
             env = f"kitti_{seq}"
-            scans, how = list_sequence(root, seq)
+            scans, how = list_sequence(root, seq, req.options.get("position", "camera"))
             if req.progress:
                 print(f"{env}: {len(scans)} scans, positions from {how}")
             convert_run(
@@ -133,5 +176,7 @@ class KittiDataset:
                 req.progress,
             )
             prepared = prepare_environment(scans_dir, _layout(env, seq))
-            out[env] = PreparedEnvironment(None, prepared.evaluation, scans_dir, root)
+            out[env] = PreparedEnvironment(
+                None, prepared.evaluation, scans_dir, root, dict(req.options)
+            )
         return out

@@ -31,8 +31,13 @@ from clpr.data.convert import (
     read_number_table,
 )
 from clpr.data.layout import MULRAN_THRESHOLDS, EnvironmentLayout
-from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
-from clpr.data.preprocess import RAW_SCAN_PREPROCESS
+from clpr.data.prepare import (
+    PreparedEnvironment,
+    PrepareRequest,
+    prepare_environment,
+    resolve_options,
+)
+from clpr.data.preprocess import INCLOUD_PREPROCESS, RAW_SCAN_PREPROCESS
 from clpr.errors import ClprError
 from clpr.registry import register
 
@@ -175,8 +180,14 @@ class MulRanDataset:
             raise ClprError(f"unknown MulRan environment '{unknown[0]}'; valid: DCC, Riverside")
         return names
 
+    def options(self, req: PrepareRequest) -> dict:
+        return resolve_options("mulran", req.options, {"preprocess": ("clpr", "incloud")})
+
     def prepare(self, req: PrepareRequest, scans_dir: Path) -> dict[str, PreparedEnvironment]:
         root = Path(req.root)
+        recipe = (
+            INCLOUD_PREPROCESS if req.options["preprocess"] == "incloud" else RAW_SCAN_PREPROCESS
+        )
         if not root.is_dir():
             raise ClprError(f"{root}: dataset root not found; expected {EXPECTED}")
         out = {}
@@ -191,11 +202,13 @@ class MulRanDataset:
                     scans_dir,
                     env,
                     f"run_{run}",
-                    RAW_SCAN_PREPROCESS,
+                    recipe,
                     0,
                     req.workers,
                     req.progress,
                 )
             prepared = prepare_environment(scans_dir, _layout(env))
-            out[env] = PreparedEnvironment(prepared.train, prepared.evaluation, scans_dir, root)
+            out[env] = PreparedEnvironment(
+                prepared.train, prepared.evaluation, scans_dir, root, dict(req.options)
+            )
         return out

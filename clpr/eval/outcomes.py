@@ -105,6 +105,7 @@ def revisit_outcomes(
     radius_m: float,
     time_window_s: float,
     run: int = 0,
+    inclusive: bool = False,
 ) -> Outcomes:
     """Chronological queries of one sequence; the database of each is that of
     ``retrieval.database_sizes`` (indices in the sequence's own order)."""
@@ -122,11 +123,12 @@ def revisit_outcomes(
         feat = np.linalg.norm(emb[candidates] - emb[q], axis=1)
         top = int(candidates[np.argmin(feat)])
         geo = np.linalg.norm(pos[candidates] - pos[q], axis=1)
-        revisit = geo < radius_m
+        within = np.less_equal if inclusive else np.less
+        revisit = within(geo, radius_m)
         if not revisit.any():
             outcome = NO_MATCH
         else:
-            outcome = CORRECT if np.linalg.norm(pos[top] - pos[q]) < radius_m else WRONG
+            outcome = CORRECT if within(np.linalg.norm(pos[top] - pos[q]), radius_m) else WRONG
         rows["query"].append(int(q))
         rows["match"].append(top)
         nearest = int(np.argmin(geo))
@@ -155,7 +157,13 @@ def environment_outcomes(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Out
     return Outcomes.concat(
         [
             revisit_outcomes(
-                e, run.positions, run.timestamps / 1e6, th.test_m, th.time_window_s or 0.0, k
+                e,
+                run.positions,
+                run.timestamps / 1e6,
+                th.test_m,
+                th.time_window_s or 0.0,
+                k,
+                th.test_inclusive,
             )
             for k, (e, run) in enumerate(zip(embeddings, eval_set.runs))
         ]

@@ -113,6 +113,26 @@ def database_sizes(sorted_t: np.ndarray, time_window_s: float) -> np.ndarray:
     return np.where(eligible, np.minimum(older + 1, np.arange(len(sorted_t))), 0)
 
 
+def revisit_flags(
+    positions: np.ndarray,
+    timestamps_s: np.ndarray,
+    radius_m: float,
+    time_window_s: float,
+    inclusive: bool = False,
+) -> np.ndarray:
+    """(N,) bool in the sequence's own order: whether scan q is a true revisit (some scan of its
+    database, ``database_sizes``, within the radius) — what ``revisit_recall`` counts."""
+    order = np.argsort(timestamps_s, kind="stable")
+    pos = np.asarray(positions, np.float64)[order]
+    sizes = database_sizes(np.asarray(timestamps_s, np.float64)[order], time_window_s)
+    within = np.less_equal if inclusive else np.less
+    flags = np.zeros(len(pos), bool)
+    for rank in np.flatnonzero(sizes):
+        geo = np.linalg.norm(pos[: sizes[rank]] - pos[rank], axis=1)
+        flags[order[rank]] = bool(within(geo, radius_m).any())
+    return flags
+
+
 def revisit_recall(
     embeddings: np.ndarray,
     positions: np.ndarray,
@@ -120,8 +140,11 @@ def revisit_recall(
     radius_m: float,
     time_window_s: float,
     chunk: int = 1024,
+    inclusive: bool = False,
 ) -> RevisitRecall:
-    """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s)."""
+    """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s); ``inclusive``:
+    within means <= radius (LoGG3D-Net's KITTI), else < (InCloud's MulRan)."""
+    within = np.less_equal if inclusive else np.less
     order = np.argsort(timestamps_s, kind="stable")
     emb = np.asarray(embeddings, np.float64)[order]
     pos, t = np.asarray(positions, np.float64)[order], np.asarray(timestamps_s, np.float64)[order]
@@ -136,10 +159,10 @@ def revisit_recall(
         width = int(n_candidates[q].max())
         valid = np.arange(width)[None, :] < n_candidates[q][:, None]
         geo = np.linalg.norm(pos[q][:, None, :] - pos[None, :width, :], axis=2)
-        is_revisit = (np.where(valid, geo, np.inf) < radius_m).any(axis=1)
+        is_revisit = within(np.where(valid, geo, np.inf), radius_m).any(axis=1)
         feat = sq_norm[q][:, None] + sq_norm[None, :width] - 2.0 * emb[q] @ emb[:width].T
         top1 = np.argmin(np.where(valid, feat, np.inf), axis=1)
         revisits += int(is_revisit.sum())
-        correct += int((is_revisit & (geo[np.arange(len(q)), top1] < radius_m)).sum())
+        correct += int((is_revisit & within(geo[np.arange(len(q)), top1], radius_m)).sum())
     recall = 100.0 * correct / revisits if revisits else float("nan")
     return RevisitRecall(recall, revisits, correct)

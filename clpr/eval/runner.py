@@ -69,7 +69,14 @@ def score_environment(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Enviro
             eval_set.env, eval_set.style, r.recall_at_1, r.recall_at_1pct, r.num_queries, db
         )
     results = [
-        revisit_recall(e, run.positions, run.timestamps / 1e6, th.test_m, th.time_window_s or 0.0)
+        revisit_recall(
+            e,
+            run.positions,
+            run.timestamps / 1e6,
+            th.test_m,
+            th.time_window_s or 0.0,
+            inclusive=th.test_inclusive,
+        )
         for e, run in zip(embeddings, eval_set.runs)
     ]
     results = [r for r in results if r.num_revisits > 0]
