@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -318,8 +319,15 @@ def sweep(
     ),
     backbone: Optional[list[str]] = typer.Option(None, help="run only these backbones"),
     prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: the sweep's]"),
+    threads: int = typer.Option(0, min=0, help="torch threads per cell [default: cores / jobs]"),
+    background: bool = typer.Option(
+        False, help="beside other work: nice 19 and one torch thread per cell process"
+    ),
 ) -> None:
-    """Run every cell of a sweep not finished yet (re-run to continue), render the tables."""
+    """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
+
+    Beside other work on a small machine use --background: two torch processes with 2 threads
+    each on 2 cores were measured to slow a step 80x (OpenMP spin-waiting)."""
     from clpr.sweep.runner import commands, run_sweep, write_cell_configs
     from clpr.sweep.spec import load_sweep
 
@@ -337,7 +345,12 @@ def sweep(
         for line in commands(spec, folder, sweep_file):
             print(line)
         return
-    rendered = run_sweep(spec, folder, jobs, echo=console.print, render_only=render_only)
+    if background:
+        os.nice(19)  # inherited by the worker processes
+        threads = 1
+    rendered = run_sweep(
+        spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads
+    )
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
         print(text, flush=True)  # Markdown rows unwrapped whatever the width (logs, `| tee`)

@@ -66,7 +66,9 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     )
 
 
-def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo, progress=None) -> None:
+def _run_all(
+    batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, threads: int = 0
+) -> None:
     if not batch:
         return
     progress = progress or (lambda running: None)
@@ -77,10 +79,12 @@ def _run_all(batch: list[Cell], spec, prepared, jobs: int, echo, progress=None) 
         for cell in batch:
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
-            run_cell(cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), 0, True)
+            run_cell(
+                cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads, True
+            )
             echo(f"[sweep] {cell.name}: done")
         return
-    threads = max(1, (os.cpu_count() or 1) // jobs)
+    threads = threads or max(1, (os.cpu_count() or 1) // jobs)
     # spawn, not fork: forking a process that has run torch threads can deadlock
     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
         futures = {
@@ -131,6 +135,7 @@ def run_sweep(
     jobs: int = 1,
     echo: Callable[[str], None] = print,
     render_only: bool = False,
+    threads: int = 0,
 ) -> dict[str, str]:
     out = Path(out)
     cells = build_cells(spec, out)
@@ -138,10 +143,12 @@ def run_sweep(
     prepared = _prepared(spec, cells)
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out, "sweep folder"):  # one sweep process per folder
-        return _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only)
+        return _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only, threads)
 
 
-def _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only) -> dict[str, str]:
+def _run_locked(
+    spec, out, cells, total, prepared, jobs, echo, render_only, threads=0
+) -> dict[str, str]:
     write_text(out / "sweep.yaml", yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
     if not render_only:
         states = {c.name: state(c, total) for c in cells}
@@ -153,8 +160,9 @@ def _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only) -> d
         def progress(running: set[str]) -> None:
             echo(progress_line(cells, total, running, jobs))
 
-        _run_all([c for c in todo if c.leader is None], spec, prepared, jobs, echo, progress)
-        _run_all([c for c in todo if c.leader is not None], spec, prepared, jobs, echo, progress)
+        for leaders in (True, False):  # leaders first: the others start from their step 1
+            batch = [c for c in todo if (c.leader is None) == leaders]
+            _run_all(batch, spec, prepared, jobs, echo, progress, threads)
     return render(spec, cells, total, out)
 
 
