@@ -26,7 +26,6 @@ from clpr.losses.distillation import distribution_kd_loss, ranking_kd_loss  # no
 from clpr.losses.triplet import TripletLoss  # noqa: E402
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher  # noqa: E402
 from clpr.models.build import build_backbone  # noqa: E402
-from clpr.models.precision import resolve_precision, set_precision  # noqa: E402
 
 
 class _Batch:
@@ -52,7 +51,10 @@ def main() -> None:
     torch.manual_seed(0)
     batch = _Batch(load_clouds(args.batch))
     model = build_backbone(args.backbone)
-    set_precision(model, resolve_precision(args.precision, torch.device("cpu")))
+    if args.precision != "fp32":  # lazily: an older clpr tree (--against-style) has fp32 only
+        from clpr.models.precision import resolve_precision, set_precision
+
+        set_precision(model, resolve_precision(args.precision, torch.device("cpu")))
     teacher = freeze_as_teacher(copy.deepcopy(model))
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
     triplet = TripletLoss(0.2, True, "all")

@@ -7,7 +7,10 @@
 # 4096-point cloud for the backward pass, measured peak RSS 16.9 GB at batch 113; batch 158 went past
 # 19 GB and 256 would need ~36 GB, more than the 24 GB machine has.
 # Otherwise as configs/synth-small-minkloc3d.yaml (lr 1e-3, memory 64 pairs, batch-all).
+# precision auto: bf16 autocast where the CPU has native bf16 (1.69x faster fwd+bwd here, recall
+# within noise on the demo protocol: docs/benchmarks.md#precision-and-speed-issue-17).
 protocol: synth-4step
+precision: auto
 backbone: {name: pointnetvlad}
 memory: {pairs: 64}
 optim:
