@@ -45,11 +45,18 @@ def _retrieval_figures(runs: list[RunSummary]) -> list[tuple[str, str, bytes, li
 
 
 def write_report(
-    run_dirs: list[Path], out: Path, title: str = "clpr report", force: bool = False
+    run_dirs: list[Path],
+    out: Path,
+    title: str = "clpr report",
+    force: bool = False,
+    labels: list[str] | None = None,
 ) -> tuple[tables.Table, list[RunSummary]]:
+    """``labels``: one per run folder (a sweep's row titles), else the method and its params."""
     if not run_dirs:
         raise ClprError("report: give at least one run folder")
     runs = [load_run(Path(d)) for d in run_dirs]
+    for run, label in zip(runs, labels or []):
+        run.label = label
     labels = [r.label for r in runs]
     for run in runs:  # same method twice (other backbone/seed/setting): say which folder
         if labels.count(run.label) > 1:

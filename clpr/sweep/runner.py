@@ -168,12 +168,13 @@ def _run_locked(
 
 def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[str, str]:
     done: dict = {}
-    finished = []
+    finished, titles = [], []
     for cell in cells:
         if state(cell, total) == "done":
             run = load_run(cell.folder)
             done.setdefault((cell.method.title(), cell.backbone.name), []).append(run)
             finished.append(cell.folder)
+            titles.append(cell.method.title())  # rows with overrides share a method name
     rendered = {}
     for name in spec.tables:
         builder = tables.methods_table if name == "methods" else tables.generalization_table
@@ -182,6 +183,6 @@ def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[st
         write_text(out / f"table-{name}.csv", csv_text)
         rendered[name] = md
     if finished:  # per-environment final recall of every finished cell, heat-maps, HTML
-        table, _ = write_report(finished, out / "report", title=spec.name)
+        table, _ = write_report(finished, out / "report", title=spec.name, labels=titles)
         rendered["final recall per environment"] = to_markdown(table)
     return rendered
