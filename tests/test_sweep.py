@@ -107,7 +107,7 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     rendered = run_sweep(spec, out, echo=messages.append)
     assert any("finetune/seed0: finished earlier, skipped" in m for m in messages)
     # the progress line: counts, and an estimate from the finished leader's measured epochs
-    line = next(m for m in messages if m.startswith("[sweep] 1 done, 1 running"))
+    line = next(m for m in messages if m.startswith("[sweep] 1 done, 1 running or queued"))
     assert "unknown" not in line and "(from 1 finished cells)" in line
     assert (leader.folder / "recall_matrix.json").stat().st_mtime_ns == stamp
     assert state(follower, 2) == "done"

@@ -61,7 +61,7 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     done = sum(v == "done" for v in states.values())
     measured = sum(map(len, finished.values()))
     return (
-        f"[sweep] {done} done, {len(running)} running, {len(left)} left; about "
+        f"[sweep] {done} done, {len(running)} running or queued, {len(left)} left; about "
         f"{seeds.format_duration(estimate)} of training left (from {measured} finished cells)"
     )
 
