@@ -5,9 +5,9 @@ Usage: python benchmarks/kitti_revisits.py ROOT [--seq 00 02 05 06 07 08]
 
 ROOT holds ``sequences/<seq>/poses.txt`` (SemanticKITTI) or ``poses/<seq>.txt`` (odometry), with
 ``sequences/<seq>/times.txt`` (``--assume-hz`` instead when a copy has no times) and ``calib.txt``
-for ``--position velodyne``. Positions come from ``clpr.datasets.kitti`` (the code ``clpr prepare
-kitti`` uses), revisits from ``clpr.eval.retrieval.revisit_flags`` with the KITTI thresholds
-(3 m inclusive, database >= 30 s older plus the first newer scan). No scans are needed.
+for ``--position velodyne``. Positions come from ``clpr.datasets.kitti.positions_from`` (the code
+``clpr prepare kitti`` uses), revisits from ``clpr.eval.retrieval.revisit_flags`` with the KITTI
+thresholds (3 m inclusive, database >= 30 s older plus the first newer scan). No scans needed.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 
 from clpr.data.convert import read_number_table
 from clpr.data.layout import KITTI_THRESHOLDS
-from clpr.datasets.kitti import pose_file, read_calib_tr, scan_positions
+from clpr.datasets.kitti import pose_file, positions_from
 from clpr.eval.retrieval import revisit_flags
 
 # LoGG3D-Net's config/kitti_tuples/is_revisit_D-3_T-30.json: true revisits per sequence
@@ -30,19 +30,18 @@ LOGG3D_REVISITS = {"00": 777, "02": 296, "05": 425, "06": 268, "07": 28, "08": 3
 def sequence_flags(root: Path, seq: str, position: str, assume_hz: float | None):
     path, source = pose_file(root, seq)
     _, poses = read_number_table(path, 12, "3x4 camera pose")
-    times_path = root / "sequences" / seq / "times.txt"
-    if times_path.is_file():
-        _, times = read_number_table(times_path, 1, "scan time (s)")
+    seq_dir = root / "sequences" / seq
+    if (seq_dir / "times.txt").is_file():
+        _, times = read_number_table(seq_dir / "times.txt", 1, "scan time (s)")
         t, how_t = times[:, 0], "times.txt"
     elif assume_hz:
         t, how_t = np.arange(len(poses)) / assume_hz, f"assumed {assume_hz:g} Hz"
     else:
-        raise SystemExit(f"{times_path}: not found (pass --assume-hz to assume a scan rate)")
-    tr = read_calib_tr(root / "sequences" / seq / "calib.txt") if position == "velodyne" else None
-    xy = scan_positions(poses, tr)
+        raise SystemExit(f"{seq_dir / 'times.txt'}: not found (pass --assume-hz to assume a rate)")
+    xy, stamps, how = positions_from(poses, t, seq_dir, position, source)
     th = KITTI_THRESHOLDS
-    flags = revisit_flags(xy, t, th.test_m, th.time_window_s, th.test_inclusive)
-    return flags, f"{source}, {how_t}"
+    flags = revisit_flags(xy, stamps / 1e6, th.test_m, th.time_window_s, th.test_inclusive)
+    return flags, f"{how}, {how_t}"
 
 
 def main() -> None:

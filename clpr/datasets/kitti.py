@@ -86,26 +86,20 @@ def pose_file(root: Path, seq: str) -> tuple[Path, str]:
     return Path(root) / "poses" / f"{seq}.txt", "odometry poses/<seq>.txt"
 
 
-def sequence_positions(
-    root: Path, seq: str, position: str = "camera"
+def positions_from(
+    poses: np.ndarray, times_s: np.ndarray, seq_dir: Path, position: str, source: str
 ) -> tuple[np.ndarray, np.ndarray, str]:
-    """([northing, easting] per scan, microsecond timestamps, how): from the poses and
-    ``times.txt`` alone (no scans needed: ``benchmarks/kitti_revisits.py`` uses it too).
+    """([northing, easting] per scan, microsecond timestamps, how) from read pose rows and scan
+    times (``benchmarks/kitti_revisits.py`` passes assumed times when a copy has none).
 
     ``camera``: the camera-0 position (LoGG3D-Net's revisit definition; its (x, z) here, its
     height y is not kept: positions are 2-D throughout clpr); ``velodyne``: the Velodyne origin
     ``pose @ Tr`` (calib.txt)."""
-    seq_dir = Path(root) / "sequences" / seq
-    path, source = pose_file(root, seq)
-    _, times = read_number_table(seq_dir / "times.txt", 1, "scan time (s)")
-    _, poses = read_number_table(path, 12, "3x4 camera pose")
-    if len(times) != len(poses):
-        raise ClprError(f"{path}: {len(poses)} poses rows for {len(times)} times.txt rows")
     tr = read_calib_tr(seq_dir / "calib.txt") if position == "velodyne" else None
     if position == "velodyne" and tr is None:
         raise ClprError(f"{seq_dir / 'calib.txt'}: no Tr line (needed for --position velodyne)")
     xy = scan_positions(poses, tr)
-    stamps = np.round(times[:, 0] * 1e6).astype(np.int64)
+    stamps = np.round(np.asarray(times_s) * 1e6).astype(np.int64)
     how = f"{source}, {'Velodyne origin (pose @ Tr)' if tr is not None else 'camera position'}"
     return xy, stamps, how
 
@@ -119,7 +113,7 @@ def list_sequence(root: Path, seq: str, position: str = "camera") -> tuple[list[
     if not files:
         raise ClprError(f"{velodyne}: no .bin scans")
     _, times = read_number_table(seq_dir / "times.txt", 1, "scan time (s)")
-    path, _ = pose_file(root, seq)
+    path, source = pose_file(root, seq)
     _, poses = read_number_table(path, 12, "3x4 camera pose")
     for what, table, where in (("times", times, seq_dir / "times.txt"), ("poses", poses, path)):
         if len(table) != len(files):
@@ -130,7 +124,7 @@ def list_sequence(root: Path, seq: str, position: str = "camera") -> tuple[list[
     odd = [f for f, e in zip(files, expected) if f.stem != e]
     if odd:
         raise ClprError(f"{odd[0]}: scans must be numbered 000000.. without gaps ({odd[0].stem})")
-    xy, stamps, how = sequence_positions(root, seq, position)
+    xy, stamps, how = positions_from(poses, times[:, 0], seq_dir, position, source)
     scans = [RawScan(f, int(t), (float(p[0]), float(p[1]))) for f, t, p in zip(files, stamps, xy)]
     return scans, how
 

@@ -115,6 +115,7 @@ def revisit_outcomes(
     sorted_t = t[order]
     rows = {k: [] for k in ("query", "match", "truth", "outcome", "distance", "truth_distance")}
     sizes = database_sizes(sorted_t, time_window_s)
+    within = np.less_equal if inclusive else np.less
     for rank, q in enumerate(order):
         n = int(sizes[rank])
         if n == 0:
@@ -123,7 +124,6 @@ def revisit_outcomes(
         feat = np.linalg.norm(emb[candidates] - emb[q], axis=1)
         top = int(candidates[np.argmin(feat)])
         geo = np.linalg.norm(pos[candidates] - pos[q], axis=1)
-        within = np.less_equal if inclusive else np.less
         revisit = within(geo, radius_m)
         if not revisit.any():
             outcome = NO_MATCH
