@@ -323,6 +323,11 @@ def sweep(
     background: bool = typer.Option(
         False, help="beside other work: nice 19 and one torch thread per cell process"
     ),
+    reuse_from: Optional[list[Path]] = typer.Option(
+        None,
+        help="folders of other sweeps: a cell equal to a finished run there is that run, and a "
+        "step 1 trained there is not trained again (repeatable)",
+    ),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
@@ -339,6 +344,7 @@ def sweep(
         spec.backbones = [e for e in spec.backbones if e.name in backbone]
     if prepared is not None:
         spec.prepared = str(prepared)
+    spec.reuse_from = [str(p) for p in reuse_from or []]
     folder = out or Path("runs") / "sweeps" / spec.name
     if print_commands:
         write_cell_configs(spec, folder)

@@ -149,3 +149,48 @@ def test_sweep_tables_are_printed_unwrapped_when_stdout_is_not_a_terminal(tmp_pa
     assert any(long in row for row in rows)
     assert all(row.endswith("|") for row in rows)  # no row folded mid-way
     assert max(len(row) for row in rows) > 80
+
+
+def _fake_finished_run(folder, cfg, steps):
+    """A run folder as a finished run leaves it (the files reuse looks at)."""
+    (folder / "checkpoints").mkdir(parents=True)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(), sort_keys=False))
+    for k in range(1, steps + 1):
+        (folder / "checkpoints" / f"step_{k}.pt").write_bytes(b"")
+    rows = [f"step {k}" for k in range(1, steps + 1)]
+    (folder / "recall_matrix.json").write_text(json.dumps({"steps": rows}))
+
+
+def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_path, tiny_prepared):
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    other = tmp_path / "other"
+    theirs = {c.method.name: c for c in build_cells(spec, other)}
+    # their KDF spelled its defaults out: the same run as ours ({} params)
+    kdf = theirs["kdf"].config.model_copy(deep=True)
+    kdf.method.params = {"divergence": "skl", "tau": 0.01}
+    _fake_finished_run(theirs["kdf"].folder, kdf, steps=2)
+    _fake_finished_run(theirs["finetune"].folder, theirs["finetune"].config, steps=2)
+    mine = {
+        "methods": [
+            {"name": "kdf", "label": "KDF"},
+            {"name": "kdf", "params": {"divergence": "kl"}, "label": "KL"},
+        ]
+    }
+    spec = load_sweep(_file(tmp_path, tiny_prepared, **mine))
+    spec.reuse_from = [str(other)]
+    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out", total_steps=2)}
+    assert cells["KDF"].reused and cells["KDF"].folder == theirs["kdf"].folder
+    assert state(cells["KDF"], 2) == "done"
+    assert not cells["KL"].reused and cells["KL"].folder.parent.parent.parent.name == "out"
+    assert cells["KL"].config.initial_from in {str(theirs[m].folder) for m in theirs}
+    lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
+    assert len(lines) == 1 and "# after" in lines[0]  # only KL trains, from their step 1
+    # another seed: nothing to reuse, its own step 1
+    spec.seeds = [1]
+    cells = build_cells(spec, tmp_path / "out", total_steps=2)
+    assert not any(c.reused for c in cells) and cells[0].leader is None
+    # a folder of ours that exists is ours, never replaced by theirs
+    spec.seeds = [0]
+    ours = tmp_path / "out" / "minkloc3d" / "kdf" / "seed0"
+    ours.mkdir(parents=True)
+    assert not {c.method.label: c for c in build_cells(spec, tmp_path / "out", 2)}["KDF"].reused

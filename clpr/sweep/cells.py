@@ -11,6 +11,8 @@ from typing import Optional
 from clpr.config import ComponentConfig, RunConfig, load_config
 from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
+from clpr.protocol import load_protocol, prepared_folder
+from clpr.sweep.reuse import finished_runs, run_key
 from clpr.sweep.spec import BackboneEntry, MethodEntry, SweepSpec
 
 
@@ -22,6 +24,7 @@ class Cell:
     folder: Path
     config: RunConfig
     leader: Optional["Cell"] = None  # the cell whose step 1 this one starts from
+    reused: bool = False  # a finished run of another folder (``--reuse-from``), not trained here
 
     @property
     def name(self) -> str:
@@ -31,14 +34,38 @@ class Cell:
 def _step_one_config(cfg) -> str:
     """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
     a row's overrides ...) but the method and what only a continual step reads."""
-    data = cfg.model_dump(exclude={"method": True, "teacher": True, "memory": {"share"}})
+    data = cfg.model_dump(
+        exclude={"method": True, "teacher": True, "memory": {"share"}, "initial_from": True}
+    )
     return json.dumps(data, sort_keys=True, default=str)
 
 
-def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
-    """Leaders (cells that train their step 1) come before the cells that share it."""
+def _comparable(cfg: RunConfig, protocol: str) -> RunConfig:
+    """``prepared`` as the run resolves it (a run records the absolute folder it read)."""
+    folder = prepared_folder(load_protocol(protocol), cfg.prepared)
+    return cfg.model_copy(update={"prepared": str(folder.resolve())})
+
+
+def _reusable(spec: SweepSpec, total_steps: int):
+    """(finished runs by whole config, runs by step-1 config and loss kind) of ``reuse_from``."""
+    whole, first = {}, {}
+    runs = finished_runs([Path(r) for r in spec.reuse_from], total_steps)
+    # a run that trained its step 1 itself first: its step_1.pt holds its own method's state
+    for run in sorted(runs, key=lambda r: r.config.initial_from is not None):
+        cfg = _comparable(run.config, spec.protocol)
+        if run.complete:
+            whole.setdefault(run_key(cfg), run)
+        first.setdefault((_step_one_config(cfg), run.place_kind), run)
+    return whole, first
+
+
+def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
+    """Leaders (cells that train their step 1) come before the cells that share it. With
+    ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
+    there is not trained again (``total_steps``: the protocol's, to tell finished runs)."""
     common = [f"protocol={spec.protocol}", *spec.overrides]
     bases = {id(m): load_config(spec.config_path(), common + m.overrides) for m in spec.methods}
+    whole, first = _reusable(spec, total_steps) if spec.reuse_from else ({}, {})
     cells, leaders = [], {}
     for backbone in spec.backbones:
         for seed in spec.seeds:
@@ -53,6 +80,18 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
                 cell = Cell(method, backbone, seed, folder, cfg)
                 kind = build_method(method.name, method.params).place_kind
                 key = (_step_one_config(cfg), kind)
+                if whole or first:
+                    same = _comparable(cfg, spec.protocol)
+                    found = whole.get(run_key(same)) if not folder.exists() else None
+                    if found is not None:  # the same run, finished elsewhere
+                        cell.folder, cell.reused = found.folder, True
+                        cells.append(cell)
+                        leaders.setdefault(key, cell)
+                        continue
+                    source = first.get((_step_one_config(same), kind))
+                    if spec.share_initial and key not in leaders and source is not None:
+                        # a step 1 trained by another sweep
+                        leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
                 if spec.share_initial and key in leaders:
                     cell.leader = leaders[key]
                     cell.config.initial_from = str(cell.leader.folder)

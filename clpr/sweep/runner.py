@@ -114,7 +114,10 @@ def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
     """One ``clpr train`` command per cell for a cluster scheduler; leaders first (the others
     start from their step 1)."""
     lines = []
-    for cell in build_cells(spec, out):
+    total = len(load_protocol(spec.protocol).steps)
+    for cell in build_cells(spec, out, total):
+        if cell.reused:
+            continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
         lines.append(
             f"clpr train --config {cfg} --out {cell.folder}"
@@ -124,7 +127,10 @@ def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
 
 
 def write_cell_configs(spec: SweepSpec, out: Path) -> None:
-    for cell in build_cells(spec, out):
+    total = len(load_protocol(spec.protocol).steps)
+    for cell in build_cells(spec, out, total):
+        if cell.reused:
+            continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
         write_text(cfg, yaml.safe_dump(cell.config.model_dump(), sort_keys=False))
 
@@ -138,8 +144,8 @@ def run_sweep(
     threads: int = 0,
 ) -> dict[str, str]:
     out = Path(out)
-    cells = build_cells(spec, out)
     total = len(load_protocol(spec.protocol).steps)
+    cells = build_cells(spec, out, total)
     prepared = _prepared(spec, cells)
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out, "sweep folder"):  # one sweep process per folder
@@ -153,7 +159,9 @@ def _run_locked(
     if not render_only:
         states = {c.name: state(c, total) for c in cells}
         for cell in cells:
-            if states[cell.name] == "done":
+            if cell.reused:
+                echo(f"[sweep] {cell.name}: reused from {cell.folder}")
+            elif states[cell.name] == "done":
                 echo(f"[sweep] {cell.name}: finished earlier, skipped")
         todo = [c for c in cells if states[c.name] != "done"]
 

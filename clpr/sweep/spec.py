@@ -69,6 +69,8 @@ class SweepSpec(_Strict):
     share_initial: bool = True
     # The row the paired differences are taken to (a method's label/title; default: the last).
     reference: Optional[str] = None
+    # Sweep (or run) folders whose finished runs are reused (``clpr sweep --reuse-from``).
+    reuse_from: list[str] = Field(default_factory=list)
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
 
     @field_validator("tables")

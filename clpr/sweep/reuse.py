@@ -1,0 +1,59 @@
+"""Finished runs of other sweep folders that a sweep can reuse instead of training again.
+
+A cell whose whole config equals a finished run's (``initial_from`` aside: a shared step 1 gives
+the same result as one trained in place) is that run; a cell that would train its own step 1
+starts from a run whose step 1 is the same. Seeds then pair across sweeps (Table IV's and V's
+cells share Table II's step 1) and no cell is paid twice.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from clpr.config import RunConfig
+from clpr.errors import ClprError
+from clpr.io.yamlfile import read_yaml_mapping
+from clpr.methods.base import build_method
+
+
+@dataclass
+class FinishedRun:
+    folder: Path
+    config: RunConfig
+    place_kind: str
+    complete: bool  # every protocol step recorded (otherwise step 1 at least)
+
+
+def run_key(cfg: RunConfig) -> str:
+    """The whole config with the method's parameters resolved to their values (``{}`` and the
+    defaults spelled out are the same run) and without ``initial_from``."""
+    data = cfg.model_dump(exclude={"initial_from"})
+    method = build_method(cfg.method.name, cfg.method.params)
+    data["method"] = {"name": cfg.method.name, "params": asdict(method.params)}
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+def _steps_recorded(folder: Path) -> int:
+    path = folder / "recall_matrix.json"
+    return len(json.loads(path.read_text())["steps"]) if path.is_file() else 0
+
+
+def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
+    """Run folders under ``roots`` that finished step 1 at least (checkpoint on disk)."""
+    runs = []
+    for root in roots:
+        if not Path(root).is_dir():
+            raise ClprError(f"--reuse-from {root}: not a folder")
+        for config_file in sorted(Path(root).rglob("config.yaml")):
+            folder = config_file.parent
+            if not (folder / "checkpoints" / "step_1.pt").is_file():
+                continue
+            cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
+            complete = _steps_recorded(folder) == total_steps and (
+                folder / "checkpoints" / f"step_{total_steps}.pt"
+            ).is_file()
+            kind = build_method(cfg.method.name, cfg.method.params).place_kind
+            runs.append(FinishedRun(folder, cfg, kind, complete))
+    return runs

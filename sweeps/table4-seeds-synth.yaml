@@ -1,0 +1,17 @@
+# Paper Table IV on the embedded benchmark with seeds (issue 16): KDF's distribution distillation
+# with symmetric KL, KL and Jensen-Shannon divergence, on the demo schedule of
+# sweeps/table2-seeds-synth.yaml. Run with `--reuse-from runs/sweeps/table2-seeds`: the SKL row
+# is Table II's KDF (the same runs) and every cell starts from Table II's step 1 of its seed, so
+# the paired differences pair across the tables.
+name: table4-seeds-synth
+protocol: synth-4step
+config: ../configs/demo.yaml
+methods:
+  - {name: kdf, params: {divergence: kl}, label: KDF (KL)}
+  - {name: kdf, params: {divergence: js}, label: KDF (JS)}
+  - {name: kdf, params: {divergence: skl}, label: KDF (SKL)}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1, 2]
+reference: KDF (SKL)
+tables: [methods]

@@ -1,0 +1,21 @@
+# Paper Table V on the embedded benchmark with seeds (issue 16): L_RKD, L_DKD and knowledge
+# fusion added to "Base" (the place loss with the replay memory, paper-notes 9), on the demo
+# schedule of sweeps/table2-seeds-synth.yaml. Run with `--reuse-from runs/sweeps/table2-seeds`:
+# the last row is Table II's KDF and every cell starts from Table II's step 1 of its seed.
+name: table5-seeds-synth
+protocol: synth-4step
+config: ../configs/demo.yaml
+methods:
+  - {name: finetune, params: {replay: true}, label: Base}
+  - {name: kdf, params: {dkd: false, fusion: false}, label: Base + RKD}
+  - {name: kdf, params: {rkd: false, fusion: false}, label: Base + DKD}
+  - {name: kdf, params: {fusion: false}, label: Base + RKD + DKD}
+  - {name: kdf, params: {rkd: false, dkd: false}, label: Base + fusion}
+  - {name: kdf, params: {dkd: false}, label: Base + RKD + fusion}
+  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
+  - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1, 2]
+reference: Base + RKD + DKD + fusion (KDF)
+tables: [methods]
