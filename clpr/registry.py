@@ -1,4 +1,5 @@
-"""Names users type, mapped to factories: backbones, methods, datasets, protocols.
+"""Names users type, mapped to factories: backbones, methods, datasets, protocols, memory
+policies.
 
 A plain dict per kind plus a decorator. Modules register themselves on import; ``load_all``
 imports every module of the registering packages (pkgutil), so adding a component never means
@@ -13,7 +14,7 @@ from typing import Callable
 
 from clpr.errors import ClprError
 
-KINDS = ("backbones", "methods", "datasets", "protocols")
+KINDS = ("backbones", "methods", "datasets", "protocols", "memory_policies")
 _REGISTRY: dict[str, dict[str, object]] = {kind: {} for kind in KINDS}
 # Packages whose modules register components; those not written yet are simply absent.
 _PACKAGES = {
@@ -21,14 +22,20 @@ _PACKAGES = {
     "methods": "clpr.methods",
     "datasets": "clpr.datasets",
     "protocols": "clpr.protocols",
+    "memory_policies": "clpr.data.memory_policies",
 }
+_SINGULAR = {"memory_policies": "memory policy"}
+
+
+def _one(kind: str) -> str:
+    return _SINGULAR.get(kind, kind[:-1])
 
 
 def register(kind: str, name: str) -> Callable:
     def decorator(obj):
         table = _REGISTRY[kind]
         if name in table and table[name] is not obj:
-            raise RuntimeError(f"{kind[:-1]} '{name}' registered twice")
+            raise RuntimeError(f"{_one(kind)} '{name}' registered twice")
         table[name] = obj
         return obj
 
@@ -57,7 +64,7 @@ def get(kind: str, name: str):
     table = _REGISTRY[kind]
     if name not in table:
         valid = ", ".join(sorted(table)) or "(none registered)"
-        raise ClprError(f"unknown {kind[:-1]} '{name}'; valid: {valid}")
+        raise ClprError(f"unknown {_one(kind)} '{name}'; valid: {valid}")
     return table[name]
 
 

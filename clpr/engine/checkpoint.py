@@ -126,8 +126,18 @@ def load_initial(cfg: RunConfig, method) -> dict:
     raw = yaml.safe_load((source / "config.yaml").read_text())
     # validated: keys added to clpr since that run was made compare as their defaults
     other, mine = RunConfig.model_validate(raw).model_dump(), cfg.model_dump()
-    # memory.share only shapes the batches of later steps
-    other["memory"].pop("share", None), mine["memory"].pop("share", None)
+    policy = other["memory"]["policy"]
+    other["memory_policy_chosen"] = None if policy == "random" else policy
+    # memory.share only shapes the batches of later steps; a memory policy other than the
+    # shared step's chooses again from the loaded model (clpr.engine.memory_update)
+    for key in ("share", "policy", "policy_params"):
+        theirs, ours = other["memory"].pop(key, None), mine["memory"].pop(key, None)
+        if key != "share" and other["memory_policy_chosen"] and theirs != ours:
+            raise ClprError(
+                f"initial_from: {source} chose its memory with policy "
+                f"{other['memory_policy_chosen']}; this run's memory.{key} differs (start from "
+                f"a run with the random policy, whose draw every policy can redo)"
+            )
     for key in ("seed", "protocol", "backbone", "memory", "batch", "loss", "augment"):
         if other.get(key) != mine[key]:
             raise ClprError(

@@ -26,6 +26,7 @@ from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
 from clpr.data.memory import ReplayMemory
+from clpr.data.memory_policies import build_policy
 from clpr.data.mixing import Environment, batch_source, step_data
 from clpr.data.prepare import environment_root, read_index
 from clpr.data.records import TrainingSet
@@ -35,6 +36,7 @@ from clpr.engine import distributed as ddp
 from clpr.engine import footprint, rundir
 from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
+from clpr.engine.memory_update import MemoryUpdater
 from clpr.errors import ClprError
 from clpr.eval.runner import evaluate_with_outcomes
 from clpr.io.lock import FolderLock, refuse_if_locked
@@ -65,6 +67,13 @@ def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environm
             evals.append((load_eval_set(prepared / entries[s]["eval"], root), root))
         out[name] = Environment(name, ts, clouds, evals)
     return out
+
+
+def _memory_policy(cfg: RunConfig):
+    try:
+        return build_policy(cfg.memory.policy, cfg.memory.policy_params)
+    except ClprError as exc:
+        raise ClprError(f"config key 'memory.policy': {exc}") from None
 
 
 def evaluate(
@@ -184,6 +193,9 @@ class ContinualRun:
         self.memory = ReplayMemory(cfg.memory.pairs)
         self.loss_fn = TripletLoss(cfg.loss.margin, cfg.loss.swap, cfg.loss.mining)
         self.augment = AugmentConfig(**cfg.augment.model_dump())
+        self.memory_updater = MemoryUpdater(
+            _memory_policy(cfg), cfg.seed, self.augment, cfg.eval.batch
+        )
         self.names = protocol.evaluated_environments()
         self.recall = np.full((len(protocol.steps), len(self.names)), np.nan)
         self.recall_pct = self.recall.copy()
@@ -217,8 +229,9 @@ class ContinualRun:
         step = self._begin_step(t, mid_step)
         for epoch in range(step.first_epoch, step.epochs):
             self._epoch(step, epoch)
-        for name in step.spec.train:
-            self.memory.update(name, self.envs[name].train, self.rng)
+        self.memory_updater.after_step(
+            self.memory, step.spec.train, self.envs, self.model, self.device, t, self.rng
+        )
         for name in step.spec.evaluate:
             k = self.names.index(name)
             self.recall[t, k], self.recall_pct[t, k] = evaluate(
@@ -377,7 +390,14 @@ class ContinualRun:
     def _take_initial(self, initial: dict) -> None:
         """Step 1 from another run: the same state after it as if trained here."""
         self.model.load_state_dict(initial["model"])
-        self.memory.load_state_dict(initial["memory"])
+        self.memory.load_state_dict(initial["memory"])  # the random draw, and the rng after it
+        if self.memory_updater.policy.needs_embeddings:  # this run's policy chooses again
+            chosen = ReplayMemory(self.cfg.memory.pairs)
+            for k, name in enumerate(self.protocol.steps[0].train):
+                chosen = self.memory_updater.choose(
+                    chosen, name, self.envs, self.model, self.device, (0, k)
+                )
+            self.memory.load_state_dict(chosen.state_dict())
         self.method.load_state_dict(initial["method"])
         ckpt.set_rng_state(initial["rng"], self.rng, self.generator)
         self.recall[0] = np.array(initial["recall"][0], dtype=float)

@@ -35,7 +35,12 @@ def _step_one_config(cfg) -> str:
     """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
     a row's overrides ...) but the method and what only a continual step reads."""
     data = cfg.model_dump(
-        exclude={"method": True, "teacher": True, "memory": {"share"}, "initial_from": True}
+        exclude={
+            "method": True,
+            "teacher": True,
+            "memory": {"share", "policy", "policy_params"},  # choices made after step 1
+            "initial_from": True,
+        }
     )
     return json.dumps(data, sort_keys=True, default=str)
 
@@ -55,7 +60,8 @@ def _reusable(spec: SweepSpec, total_steps: int):
         cfg = _comparable(run.config, spec.protocol)
         if run.complete:
             whole.setdefault(run_key(cfg), run)
-        first.setdefault((_step_one_config(cfg), run.place_kind), run)
+        if cfg.memory.policy == "random":  # a random draw every policy can redo
+            first.setdefault((_step_one_config(cfg), run.place_kind), run)
     return whole, first
 
 
@@ -80,6 +86,10 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
                 cell = Cell(method, backbone, seed, folder, cfg)
                 kind = build_method(method.name, method.params).place_kind
                 key = (_step_one_config(cfg), kind)
+                if cfg.memory.policy != "random" and key not in leaders:
+                    # its step 1 ends with its own memory choice: a leader only for its policy
+                    # (a random-policy step 1 serves every policy, see load_initial)
+                    key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
                 if whole or first:
                     same = _comparable(cfg, spec.protocol)
                     found = whole.get(run_key(same)) if not folder.exists() else None

@@ -1,0 +1,81 @@
+"""The replay memory's update after a step, with the configured policy (``memory.policy``,
+``clpr.data.memory_policies``).
+
+The random draw of ``ReplayMemory.update`` always runs first on the engine's generator, so the
+engine's random stream advances alike under every policy (a run with another policy can start
+from a shared step 1 and get what it would have got training step 1 itself); a policy other than
+``random`` then replaces that draw with its own choice, made with a generator of its own seeded by
+(seed, step, environment) from the embeddings of the model that has just learnt the step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from clpr.data.augment import AugmentConfig, augment_batch
+from clpr.data.memory import ReplayMemory
+from clpr.data.memory_policies import Candidates, MemoryPolicy
+
+
+def embed(model, clouds: np.ndarray, device, batch: int, augment=None, generator=None):
+    """(N, D) float32 embeddings in eval mode; with ``augment`` of an augmented copy."""
+    was_training = model.training
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(clouds), batch):
+            x = torch.from_numpy(clouds[start : start + batch])
+            if augment is not None:
+                x = augment_batch(x, augment, generator)
+            out.append(model(x.to(device)).embedding.float().cpu().numpy())
+    model.train(was_training)
+    return np.concatenate(out) if out else np.zeros((0, 0), np.float32)
+
+
+class MemoryUpdater:
+    def __init__(self, policy: MemoryPolicy, seed: int, augment: AugmentConfig, batch: int):
+        self.policy, self.seed, self.augment, self.batch = policy, seed, augment, batch
+
+    def after_step(self, memory: ReplayMemory, names, envs, model, device, step: int, rng):
+        """``memory`` updated in place with the step's environments ``names``."""
+        for k, name in enumerate(names):
+            before = ReplayMemory(memory.capacity, list(memory.pairs), list(memory.envs))
+            memory.update(name, envs[name].train, rng)  # the shared random stream
+            if self.policy.needs_embeddings:
+                chosen = self.choose(before, name, envs, model, device, (step, k))
+                memory.pairs, memory.envs = chosen.pairs, chosen.envs
+
+    def choose(self, before: ReplayMemory, name: str, envs, model, device, where) -> ReplayMemory:
+        """``before`` with ``name`` added by the policy: older environments cut to their new
+        quotas (``policy.keep``), ``name``'s quota filled (``policy.select``)."""
+        rng = np.random.default_rng([self.seed, *where])
+        generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
+        envs_now = before.envs + [name]
+        quota = before.quotas(envs_now)
+        kept = []
+        for e in before.envs:
+            mine = [p for p in before.pairs if p.env == e]
+            if len(mine) > quota[e]:
+                emb, aug = self._pair_embeddings(mine, envs[e].clouds, model, device, generator)
+                mine = self.policy.keep(mine, quota[e], emb, aug, rng)
+            kept += mine
+        stored = None
+        if kept:
+            clouds = np.stack([envs[p.env].clouds[i] for p in kept for i in (p.anchor, p.positive)])
+            stored = embed(model, clouds, device, self.batch)
+        clouds = envs[name].clouds
+        cand = Candidates(name, envs[name].train, embed(model, clouds, device, self.batch))
+        if self.policy.needs_augmented:
+            cand.augmented = embed(model, clouds, device, self.batch, self.augment, generator)
+        new = self.policy.select(cand, quota[name], stored, rng)
+        return ReplayMemory(before.capacity, kept + new, envs_now)
+
+    def _pair_embeddings(self, pairs, clouds, model, device, generator):
+        flat = np.stack([clouds[i] for p in pairs for i in (p.anchor, p.positive)])
+        emb = embed(model, flat, device, self.batch).reshape(len(pairs), 2, -1)
+        aug = None
+        if self.policy.needs_augmented:
+            aug = embed(model, flat, device, self.batch, self.augment, generator)
+            aug = aug.reshape(len(pairs), 2, -1)
+        return emb, aug
