@@ -14,7 +14,9 @@ from clpr.errors import ClprError
 def _places(positions):
     """A training set from (N, 2) positions (positives within 10 m, negatives beyond 50 m)."""
     n = len(positions)
-    run = RunScans("r", [f"e/{i}.bin" for i in range(n)], np.arange(n), np.asarray(positions, float))
+    run = RunScans(
+        "r", [f"e/{i}.bin" for i in range(n)], np.arange(n), np.asarray(positions, float)
+    )
     return build_training_set("e", [run], OXFORD_THRESHOLDS)
 
 
@@ -30,7 +32,9 @@ def _check_valid(ts, pairs):
 
 
 def test_unknown_policy_and_parameter_are_named():
-    with pytest.raises(ClprError, match="unknown memory policy 'best'; valid: coverage, loss_aware"):
+    with pytest.raises(
+        ClprError, match="unknown memory policy 'best'; valid: coverage, loss_aware"
+    ):
         build_policy("best", {})
     with pytest.raises(ClprError, match="memory policy 'loss_aware': unknown parameter.*floorr"):
         build_policy("loss_aware", {"floorr": 1})

@@ -28,7 +28,9 @@ def _memory(run):
 def test_a_policy_run_from_a_random_step_1_equals_the_run_trained_whole(tiny_prepared, tmp_path):
     random_run = tmp_path / "random"
     _two_step(tiny_prepared, random_run, "method.name=kdf")
-    full = _two_step(tiny_prepared, tmp_path / "full", "method.name=kdf", "memory.policy=loss_aware")
+    full = _two_step(
+        tiny_prepared, tmp_path / "full", "method.name=kdf", "memory.policy=loss_aware"
+    )
     shared = _two_step(
         tiny_prepared,
         tmp_path / "shared",

@@ -51,9 +51,10 @@ def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
             if not (folder / "checkpoints" / "step_1.pt").is_file():
                 continue
             cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
-            complete = _steps_recorded(folder) == total_steps and (
-                folder / "checkpoints" / f"step_{total_steps}.pt"
-            ).is_file()
+            complete = (
+                _steps_recorded(folder) == total_steps
+                and (folder / "checkpoints" / f"step_{total_steps}.pt").is_file()
+            )
             kind = build_method(cfg.method.name, cfg.method.params).place_kind
             runs.append(FinishedRun(folder, cfg, kind, complete))
     return runs

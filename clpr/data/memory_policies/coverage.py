@@ -11,9 +11,10 @@ What clpr does differently (docs/methods.md): the memory term *rewards novelty* 
 similarity to what is already chosen or stored) where LifelongPR's code adds the similarity, and
 it is updated after every pick; the quota is filled greedily by base score + novelty over all
 kept candidates rather than round-robin (a cluster of near-duplicates would give a duplicate at
-each of its turns; novelty keeps duplicates out while distinct places are left); the partner is a random free positive (LifelongPR's histogram heuristic aside); pruning
-drops, one at a time, the stored pair with the lowest diversity + uncertainty. Similarities are
-cosines mapped to [0, 1] as in LifelongPR.
+each of its turns; novelty keeps duplicates out while distinct places are left); the partner
+is a random free positive (LifelongPR's histogram heuristic aside); pruning drops, one at a time,
+the stored pair with the lowest diversity + uncertainty. Similarities are cosines mapped to
+[0, 1] as in LifelongPR.
 """
 
 from __future__ import annotations
@@ -102,7 +103,9 @@ class Coverage(MemoryPolicy):
                 out += pair
                 chosen += [x[pair[0].anchor], x[pair[0].positive]]
         if len(out) < count:  # the kept candidates ran out: the rest at random
-            out += take_pairs(cand.env, ts, rng.permutation(anchors), count - len(out), partner, used)
+            out += take_pairs(
+                cand.env, ts, rng.permutation(anchors), count - len(out), partner, used
+            )
         return out
 
     @staticmethod
