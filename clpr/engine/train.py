@@ -343,6 +343,9 @@ class ContinualRun:
                 self.teacher.load_state_dict(mid_step["teacher"])
             freeze_as_teacher(self.teacher, cfg.teacher.mode)
         epochs, milestones = cfg.optim.schedule(t)
+        # epochs after the step's own (a method consolidating what it learnt, e.g. kdf-compact);
+        # the hooks' context keeps ``epochs`` = the step's own, so they can tell the two apart
+        extra = self.method.consolidation_epochs(t) if t > 0 else 0
         replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
         data, clouds, _ = step_data(self.envs, spec.train, replayed)
         n_new = sum(len(self.envs[n].train) for n in spec.train)
@@ -373,7 +376,9 @@ class ContinualRun:
         params += [p for m in self.method.trainable_modules() for p in m.parameters()]
         optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
         scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
-        step = Step(t, spec, data, clouds, n_new, sampler, optimizer, scheduler, epochs, 0, base)
+        step = Step(
+            t, spec, data, clouds, n_new, sampler, optimizer, scheduler, epochs + extra, 0, base
+        )
         if mid_step is not None:
             self._restore_mid_step(step, mid_step)
         return step

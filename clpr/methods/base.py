@@ -10,6 +10,8 @@
 * ``loss_terms(batch, out, ctx)`` — named extra loss terms for one batch (the engine adds the
   place-recognition loss, sums, and does the only backward/step);
 * ``after_update(ctx)`` — after each optimizer step (e.g. a momentum encoder's update);
+* ``consolidation_epochs(step)`` — epochs the engine runs after a step's own (0 by default; the
+  context's ``epoch`` then counts on past ``epochs``, ``ctx.consolidating`` is true);
 * ``describe(model, teacher, clouds)`` — the retrieval descriptor (fusion methods override it);
 * ``state_dict()`` / ``load_state_dict()`` — for checkpoints.
 """
@@ -49,6 +51,11 @@ class StepContext:
     # batch statistics, running statistics left unchanged); see ``freeze_as_teacher``.
     teacher_mode: str = "eval"
 
+    @property
+    def consolidating(self) -> bool:
+        """In the epochs a method asked for after the step's own (``consolidation_epochs``)."""
+        return self.epoch >= self.epochs
+
 
 class Method:
     # Which place-recognition loss step 1 trains with: runs may share a step 1 (``initial_from``)
@@ -78,6 +85,9 @@ class Method:
 
     def after_update(self, ctx: StepContext) -> None:
         return None
+
+    def consolidation_epochs(self, step: int) -> int:
+        return 0
 
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         return {}

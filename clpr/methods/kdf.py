@@ -74,9 +74,13 @@ class KDF(Method):
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         if ctx.teacher is None:
             return {}
+        return self.distillation_terms(out, teacher_embedding(ctx, batch), ctx)
+
+    def distillation_terms(self, out, old: torch.Tensor, ctx: StepContext) -> dict:
+        """L_RKD and L_DKD against the teacher's embedding ``old`` of the same batch (variants
+        that need ``old`` for terms of their own reuse the one teacher pass)."""
         p = self.params
         factor = p.weight * (relaxation(ctx.epoch, ctx.epochs) if p.decay else 1.0)
-        old = teacher_embedding(ctx, batch)
         terms = {}
         if p.rkd:
             terms["rkd"] = factor * ranking_kd_loss(

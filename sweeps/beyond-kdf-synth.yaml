@@ -1,0 +1,20 @@
+# Beyond KDF (issue 18) on the embedded benchmark, demo schedule, seeds 0-2, against KDF on the
+# same runs: run with `--reuse-from runs/sweeps/table2-seeds` (KDF is Table II's cells; every cell
+# starts from Table II's step 1 of its seed, so seeds pair). Memory policies (loss-aware: KDF+'s
+# sampling; coverage: LifelongPR's selection), KDF+'s rehearsal enhancement, both together (the
+# KDF+ configuration), and fusion at a constant descriptor size (kdf-compact).
+name: beyond-kdf-synth
+protocol: synth-4step
+config: ../configs/demo.yaml
+methods:
+  - {name: kdf, overrides: [memory.policy=loss_aware], label: KDF + loss-aware memory}
+  - {name: kdf, overrides: [memory.policy=coverage], label: KDF + coverage memory}
+  - {name: kdf-plus, label: KDF + rehearsal}
+  - {name: kdf-plus, overrides: [memory.policy=loss_aware], label: KDF+ (loss-aware + rehearsal)}
+  - {name: kdf-compact, label: KDF compact fusion}
+  - {name: kdf, label: KDF}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1, 2]
+reference: KDF
+tables: [methods]
