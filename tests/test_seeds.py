@@ -99,3 +99,18 @@ def test_time_left_from_finished_cells_of_each_kind():
     assert seeds.estimate_left_s({True: [], False: []}, [True]) is None
     assert seeds.format_duration(None) == "unknown"
     assert seeds.format_duration(250.0) == "4 min" and seeds.format_duration(4000) == "1 h 07 min"
+
+
+def test_the_mean_matrix_of_a_cells_seeds_for_its_heat_map():
+    runs = _done()[("FT", "bb")]
+    mean = seeds.mean_matrix_run(runs, "FT, mean of 3 seeds")
+    np.testing.assert_allclose(
+        mean.recall_at_1, [[80, N], [(60 + 58 + 64) / 3, (70 + 74 + 70) / 3]]
+    )
+    assert mean.seed == -1 and mean.label == "FT, mean of 3 seeds"
+    assert mean.mean_recall == pytest.approx(np.mean([r.mean_recall for r in runs]))  # linear
+    assert mean.forgetting == pytest.approx(80 - 182 / 3)  # the mean matrix's own F
+    other = _run("FT", 3, 80, 60, 70)
+    other.environments = ["a", "c"]
+    with pytest.raises(ValueError, match="differ"):
+        seeds.mean_matrix_run([runs[0], other], "x")

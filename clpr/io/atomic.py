@@ -79,6 +79,11 @@ def write_text(path: str | Path, text: str) -> None:
         handle.write(text)
 
 
+def write_bytes(path: str | Path, data: bytes) -> None:
+    with atomic_write(path, "wb") as handle:
+        handle.write(data)
+
+
 def refuse_existing(path: Path, force: bool) -> None:
     """Never overwrite what a user made unless they asked with ``--force``."""
     if path.exists() and not force:

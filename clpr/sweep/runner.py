@@ -14,9 +14,10 @@ from typing import Callable
 import yaml
 
 from clpr.errors import ClprError
-from clpr.io.atomic import write_text
+from clpr.io.atomic import write_bytes, write_text
 from clpr.io.lock import FolderLock
 from clpr.protocol import load_protocol, prepared_folder
+from clpr.report.figures import heatmaps_png
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
 from clpr.report.tables import to_markdown
@@ -183,10 +184,19 @@ def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[st
             done.setdefault((cell.method.title(), cell.backbone.name), []).append(run)
             finished.append(cell.folder)
             titles.append(cell.method.title())  # rows with overrides share a method name
+    means = [
+        seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
+        for (title, backbone), runs in done.items()
+        if len(runs) > 1
+    ]
+    if means:  # with several seeds: the per-seed mean recall matrix of every cell
+        write_bytes(out / "heatmaps-mean.png", heatmaps_png(means))
     rendered = {}
     for name in spec.tables:
         builder = tables.methods_table if name == "methods" else tables.generalization_table
         md, csv_text = builder(spec, done)
+        if means and name == "methods":
+            md += "\n![recall matrices, mean over seeds](heatmaps-mean.png)\n"
         write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
         write_text(out / f"table-{name}.csv", csv_text)
         rendered[name] = md

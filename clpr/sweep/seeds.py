@@ -83,3 +83,23 @@ def format_duration(seconds: float | None) -> str:
         return "unknown"
     minutes = int(round(seconds / 60))
     return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
+
+
+def mean_matrix_run(runs: list, label: str):
+    """One ``RunSummary`` whose recall matrices are the element-wise means over ``runs`` (the
+    seeds of one table cell), for the heat-maps; seed -1. Its mR@1 equals the mean of the
+    seeds' (mR@1 is linear in the last row); its F is the mean matrix's (F takes a maximum)."""
+    import dataclasses
+    import warnings
+
+    first = runs[0]
+    shapes = {r.recall_at_1.shape for r in runs}
+    if len(shapes) != 1 or any(r.environments != first.environments for r in runs):
+        raise ValueError(f"{label}: the seeds' recall matrices differ in shape or environments")
+    with warnings.catch_warnings():  # an all-NaN entry (not evaluated) stays NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        recall = np.nanmean(np.stack([r.recall_at_1 for r in runs]), axis=0)
+        pct = np.nanmean(np.stack([r.recall_at_1pct for r in runs]), axis=0)
+    return dataclasses.replace(
+        first, label=label, seed=-1, recall_at_1=recall, recall_at_1pct=pct, path=first.path
+    )
