@@ -46,7 +46,7 @@ def test_the_fused_target_ranks_like_the_fused_descriptor_at_one_models_scale():
     assert float(relational_distance_loss(old, target)) > 1e-3
 
 
-ARGS = ["optim.epochs=2", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
+ARGS = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
 
 
 def _run(prepared, out, *extra):
@@ -71,9 +71,9 @@ def test_kdf_compact_consolidates_describes_at_one_width_and_resumes_exactly(
     full = _run(tiny_prepared, tmp_path / "full", *extra)
     rows = _terms(tmp_path / "full")
     step2 = [(e, t) for s, e, t in rows if s == 2]
-    assert [e for e, _ in step2] == [1, 2, 3, 4]  # the step's 2 epochs, then 2 consolidating
-    assert all("rkd" in t and "fusion_rank" not in t for e, t in step2 if e <= 2)
-    assert all(t["fusion_rank"] > 0 and t["fusion_distance"] > 0 for e, t in step2 if e > 2)
+    assert [e for e, _ in step2] == [1, 2, 3]  # the step's own epoch, then 2 consolidating
+    assert all("rkd" in t and "fusion_rank" not in t for e, t in step2 if e == 1)
+    assert all(t["fusion_rank"] > 0 and t["fusion_distance"] > 0 for e, t in step2 if e > 1)
     method = build_method("kdf-compact", {})
     model = torch.nn.Linear(3, 5)
 
@@ -88,7 +88,7 @@ def test_kdf_compact_consolidates_describes_at_one_width_and_resumes_exactly(
     original = engine.ContinualRun._epoch
 
     def crash(self, step, epoch):
-        if step.t == 1 and epoch == 3:
+        if step.t == 1 and epoch == 2:  # after the first consolidation epoch's checkpoint
             raise KeyboardInterrupt
         return original(self, step, epoch)
 
