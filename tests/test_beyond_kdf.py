@@ -33,7 +33,7 @@ def test_rehearsal_asks_each_replayed_pair_to_beat_its_old_loss_by_a_share():
     better = torch.tensor([[0.0], [0.3], [1.5], [3.0]])  # positives closer, negatives farther
     assert float(rehearsal_loss(better, old, positives, negatives, replayed, 0.2, 0.1)) == 0.0
     nothing = torch.zeros(4, dtype=torch.bool)  # no replayed anchor in the batch
-    assert float(rehearsal_loss(new, old, positives, negatives, nothing, 0.2, 0.1)) == 0.0
+    assert float(rehearsal_loss(new, old, positives, negatives, nothing, 0.2, 0.1).detach()) == 0.0
 
 
 def test_the_fused_target_ranks_like_the_fused_descriptor_at_one_models_scale():
