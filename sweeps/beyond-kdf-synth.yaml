@@ -9,6 +9,10 @@ config: ../configs/demo.yaml
 methods:
   - {name: kdf, overrides: [memory.policy=loss_aware], label: KDF + loss-aware memory}
   - {name: kdf, overrides: [memory.policy=coverage], label: KDF + coverage memory}
+  # one spatial region per pair: does spatial coverage explain the loss-aware memory's forgetting?
+  - name: kdf
+    overrides: [memory.policy=loss_aware, memory.policy_params.pairs_per_region=1]
+    label: KDF + loss-aware memory (region per pair)
   - {name: kdf-plus, label: KDF + rehearsal}
   - {name: kdf-plus, overrides: [memory.policy=loss_aware], label: KDF+ (loss-aware + rehearsal)}
   - {name: kdf-compact, label: KDF compact fusion}
