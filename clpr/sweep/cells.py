@@ -12,7 +12,7 @@ from clpr.config import ComponentConfig, RunConfig, load_config
 from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
-from clpr.sweep.reuse import finished_runs, run_key
+from clpr.sweep.reuse import finished_runs, is_complete, run_key
 from clpr.sweep.spec import BackboneEntry, MethodEntry, SweepSpec
 
 
@@ -113,13 +113,9 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
 
 def state(cell: Cell, total_steps: int) -> str:
     """``done`` (every step recorded and checkpointed), ``partial`` or ``todo``."""
-    matrix = cell.folder / "recall_matrix.json"
     if not cell.folder.exists():
         return "todo"
-    if matrix.is_file() and (cell.folder / "checkpoints" / f"step_{total_steps}.pt").is_file():
-        if len(json.loads(matrix.read_text())["steps"]) == total_steps:
-            return "done"
-    return "partial"
+    return "done" if is_complete(cell.folder, total_steps) else "partial"
 
 
 RUN_FOLDER_ENTRIES = {

@@ -35,9 +35,12 @@ def run_key(cfg: RunConfig) -> str:
     return json.dumps(data, sort_keys=True, default=str)
 
 
-def _steps_recorded(folder: Path) -> int:
-    path = folder / "recall_matrix.json"
-    return len(json.loads(path.read_text())["steps"]) if path.is_file() else 0
+def is_complete(folder: Path, total_steps: int) -> bool:
+    """Every step recorded in the recall matrix and checkpointed."""
+    matrix = folder / "recall_matrix.json"
+    if not (matrix.is_file() and (folder / "checkpoints" / f"step_{total_steps}.pt").is_file()):
+        return False
+    return len(json.loads(matrix.read_text())["steps"]) == total_steps
 
 
 def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
@@ -51,10 +54,7 @@ def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
             if not (folder / "checkpoints" / "step_1.pt").is_file():
                 continue
             cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
-            complete = (
-                _steps_recorded(folder) == total_steps
-                and (folder / "checkpoints" / f"step_{total_steps}.pt").is_file()
-            )
+            complete = is_complete(folder, total_steps)
             kind = build_method(cfg.method.name, cfg.method.params).place_kind
             runs.append(FinishedRun(folder, cfg, kind, complete))
     return runs
