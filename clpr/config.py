@@ -94,6 +94,11 @@ class CheckpointConfig(_Section):
 
 class EvalConfig(_Section):
     batch: int = Field(32, ge=1)
+    # Learning curves: Recall@1 after every N epochs of a step (0: off), of the environments
+    # trained so far (seen) or of the step's own (current); learning_curve.csv in the run folder.
+    # Evaluation changes nothing the training reads: a run with curves equals one without.
+    curve_every: int = Field(0, ge=0)
+    curve_environments: Literal["seen", "current"] = "seen"
 
 
 class RunConfig(_Section):

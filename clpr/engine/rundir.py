@@ -183,6 +183,12 @@ class ScalarLog:
             self.writer.add_scalar(f"{prefix}/{name}", float(row[name]), global_step)
         self.writer.flush()
 
+    def curve(self, recalls: dict[str, float], global_epoch: int) -> None:
+        """A learning-curve point (``clpr.engine.curve``) at the epochs trained so far."""
+        for env, value in recalls.items():
+            self.writer.add_scalar(f"curve/recall_at_1/{env}", value, global_epoch)
+        self.writer.flush()
+
     def recall(self, step: int, recalls: dict[str, float]) -> None:
         for env, value in recalls.items():
             self.recall_writer.add_scalar(f"recall_at_1/{env}", value, step)

@@ -33,7 +33,7 @@ from clpr.data.records import TrainingSet
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
 from clpr.engine import distributed as ddp
-from clpr.engine import footprint, rundir
+from clpr.engine import curve, footprint, rundir
 from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.engine.memory_update import MemoryUpdater
@@ -203,6 +203,7 @@ class ContinualRun:
         self.descriptors = DescriptorCache()
         self.global_epoch = 0
         self.log: rundir.ScalarLog | None = None
+        self.curve: curve.CurveLog | None = None
 
     # -- the protocol ------------------------------------------------------------------------
     def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
@@ -212,6 +213,8 @@ class ContinualRun:
             keep=ckpt.logged_rows(resume),
             resumed_at=None if resume is None else (self.global_epoch, first_step),
         )
+        if self.cfg.eval.curve_every and self.world.main:
+            self.curve = curve.CurveLog(self.run_dir, keep=ckpt.logged_rows(resume))
         if resume is None:  # so that a run killed in its first epoch can be resumed too
             ckpt.save_last(self.run_dir, self._state(0))
         try:
@@ -245,7 +248,34 @@ class ContinualRun:
                 self.descriptors,
                 self._outcome_writer(t, name),
             )
+        if self.cfg.eval.curve_every:  # the step's end is its curve's last point
+            chosen = curve.curve_environments(self.protocol, t, self.cfg.eval.curve_environments)
+            row = {e: self.recall[t, self.names.index(e)] for e in chosen}
+            self._write_curve(t, step.epochs, row)
         self.descriptors.advance()  # this step's model is the next step's teacher
+
+    def _curve_point(self, step: Step, epoch: int) -> None:
+        """Recall@1 within the step (``eval.curve_every``), without the descriptor cache: the
+        cache records only each step's final descriptors."""
+        chosen = curve.curve_environments(self.protocol, step.t, self.cfg.eval.curve_environments)
+        row = {
+            e: evaluate(
+                self.method,
+                self.model,
+                self.teacher,
+                self.envs[e],
+                self.device,
+                self.cfg.eval.batch,
+                self.world,
+            )[0]
+            for e in chosen
+        }
+        self._write_curve(step.t, epoch + 1, row)
+
+    def _write_curve(self, t: int, epoch: int, row: dict[str, float]) -> None:
+        if self.curve is not None:
+            self.curve.write(t + 1, epoch, self.global_epoch, row)
+            self.log.curve(row, self.global_epoch)
 
     def _outcome_writer(self, t: int, env: str):
         """Saves each evaluation set's query outcomes (the retrieval maps) on the main rank."""
@@ -297,6 +327,8 @@ class ContinualRun:
         means = {k: v / count for k, v in sums.items()}
         self.log.write(row, means, self.global_epoch, {k: v / count for k, v in nonzero.items()})
         self.global_epoch += 1
+        if curve.due(cfg.eval.curve_every, epoch, step.epochs):
+            self._curve_point(step, epoch)
         if share < cfg.batch.expansion_threshold:
             size = int(step.sampler.batch_size * cfg.batch.expansion_rate)
             step.sampler.batch_size = min(size, cfg.batch.max)

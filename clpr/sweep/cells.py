@@ -39,9 +39,14 @@ def _step_one_config(cfg) -> str:
             "method": True,
             "teacher": True,
             "memory": {"share", "policy", "policy_params"},  # choices made after step 1
+            "eval": {"curve_every", "curve_environments"},  # curves do not change training
             "initial_from": True,
+            "optim": True,  # only its step-1 part below: later steps' epochs are not step 1's
         }
     )
+    epochs, milestones = cfg.optim.schedule(0)
+    keep = cfg.optim.model_dump(include={"lr", "weight_decay", "gamma"})
+    data["optim"] = {**keep, "step_1": [epochs, milestones]}
     return json.dumps(data, sort_keys=True, default=str)
 
 

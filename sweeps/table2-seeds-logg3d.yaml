@@ -1,0 +1,25 @@
+# Paper Table II, LoGG3D-Net column on the embedded benchmark (issue 16 item 5): one seed, the
+# demo schedule of the MinkLoc3D seeds table (10 + 3 x 3 epochs), bf16 where the CPU has it.
+# Fine-tuning and KDF come first so that the key pair is measured first when the column is spread
+# over sessions (`clpr sweep ... --reuse-from` resumes it; docs/benchmarks.md has the cost).
+# batch.max 64: beside a PointNetVLAD sweep on the 24 GB machine (LoGG3D-Net keeps ~40-55 MB per
+# cloud for its backward pass; the batch stays at 16 while batch-all has >= 30 % non-zero triplets).
+name: table2-seeds-logg3d
+protocol: synth-4step
+config: ../configs/demo.yaml
+overrides: [precision=auto, batch.max=64]
+methods:
+  - {name: finetune, label: Fine-tuning}
+  - {name: kdf, label: KDF}
+  - {name: incloud, label: InCloud}
+  - {name: lwf, label: LwF}
+  - {name: ewc, label: EWC}
+  - {name: micl, label: MICL-T}
+  - {name: ccl, label: CCL, group: contrastive}
+  - {name: micl, params: {place: contrastive}, label: MICL-C, group: contrastive}
+  - {name: kdf-c, label: KDF-C, group: contrastive}
+backbones:
+  - {name: logg3d}
+seeds: [0]
+reference: KDF
+tables: [methods, generalization]

@@ -1,0 +1,80 @@
+"""Learning curves (eval.curve_every): points where asked, the step's end equal to the recall
+matrix, a run with curves trains exactly as one without, a resumed run keeps only the points of
+the epochs its checkpoint includes."""
+
+import numpy as np
+import torch
+from conftest import TINY_2STEP
+
+from clpr.config import load_config
+from clpr.engine import curve
+from clpr.engine.train import run_protocol
+from clpr.protocol import load_protocol
+
+ARGS = [
+    "method.name=kdf",
+    "optim.initial_epochs=2",
+    "optim.epochs=2",
+    "optim.milestones=[1]",
+    "batch.initial=8",
+    "memory.pairs=8",
+    "eval.batch=64",
+]
+
+
+def _run(tiny_prepared, run, *extra):
+    cfg = load_config(None, [*ARGS, *extra])
+    return run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
+
+
+def test_curves_are_recorded_without_changing_the_training(tiny_prepared, tmp_path):
+    plain = _run(tiny_prepared, tmp_path / "plain")
+    curved = _run(tiny_prepared, tmp_path / "curved", "eval.curve_every=1")
+    np.testing.assert_array_equal(plain, curved)
+    for name in ("step_1.pt", "step_2.pt"):
+        a = torch.load(tmp_path / "plain" / "checkpoints" / name, weights_only=False)["model"]
+        b = torch.load(tmp_path / "curved" / "checkpoints" / name, weights_only=False)["model"]
+        assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not (tmp_path / "plain" / curve.CURVE_FILE).exists()
+
+    rows = curve.read_curve(tmp_path / "curved")
+    points = [(r["step"], r["epoch"], r["global_epoch"], r["environment"]) for r in rows]
+    assert points == [
+        (1, 1, 1, "urban"),
+        (1, 2, 2, "urban"),  # the step's end
+        (2, 1, 3, "urban"),
+        (2, 1, 3, "campus"),
+        (2, 2, 4, "urban"),
+        (2, 2, 4, "campus"),  # unseen is never trained: not on the curve
+    ]
+    ends = {(r["step"], r["environment"]): r["recall_at_1"] for r in rows if r["epoch"] == 2}
+    names = load_protocol(TINY_2STEP).evaluated_environments()
+    assert ends[(1, "urban")] == round(curved[0, names.index("urban")], 4)
+    assert ends[(2, "campus")] == round(curved[1, names.index("campus")], 4)
+    assert all(0.0 <= r["recall_at_1"] <= 100.0 for r in rows)
+
+
+def test_seen_and_current_environments_of_a_step():
+    protocol = load_protocol("synth-4step")
+    assert curve.curve_environments(protocol, 0, "seen") == ["urban"]
+    # step 3 evaluates every environment; the curve follows the trained ones only
+    assert curve.curve_environments(protocol, 2, "seen") == ["urban", "campus", "riverside"]
+    assert curve.curve_environments(protocol, 2, "current") == ["riverside"]
+
+
+def test_due_skips_the_last_epoch_and_off():
+    assert [e for e in range(6) if curve.due(2, e, 6)] == [1, 3]
+    assert not any(curve.due(0, e, 6) for e in range(6))
+    assert [e for e in range(3) if curve.due(1, e, 3)] == [0, 1]
+
+
+def test_a_resumed_log_keeps_only_the_checkpointed_epochs(tmp_path):
+    log = curve.CurveLog(tmp_path)
+    log.write(1, 1, 1, {"urban": 10.0})
+    log.write(1, 2, 2, {"urban": 20.0})
+    log.write(2, 1, 3, {"urban": 15.0, "campus": 30.0})
+    # a checkpoint after epoch 2 of step 1: the step-2 point is trained again, so it goes
+    curve.CurveLog(tmp_path, keep=lambda s, e: s < 1 or (s == 1 and e <= 2))
+    assert [(r["step"], r["epoch"]) for r in curve.read_curve(tmp_path)] == [(1, 1), (1, 2)]
+    curve.CurveLog(tmp_path)  # a fresh run (no checkpoint) in the same folder starts over
+    assert curve.read_curve(tmp_path) == []
