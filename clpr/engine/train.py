@@ -32,8 +32,8 @@ from clpr.data.prepare import environment_root, read_index
 from clpr.data.records import TrainingSet
 from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.engine import checkpoint as ckpt
-from clpr.engine import distributed as ddp
 from clpr.engine import curve, footprint, rundir
+from clpr.engine import distributed as ddp
 from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.engine.memory_update import MemoryUpdater
