@@ -79,6 +79,24 @@ def test_report_writes_every_file_and_re_renders_in_place(tmp_path):
     write_report(runs, out)  # its own report: replaced without --force
 
 
+def test_a_run_with_learning_curves_gets_their_figure(tmp_path):
+    from clpr.engine.curve import CurveLog
+
+    ft, kdf = _run(tmp_path / "ft", "finetune", FT), _run(tmp_path / "kdf", "kdf", KDF)
+    log = CurveLog(kdf)
+    for epoch, value in ((1, 30.0), (2, 60.0)):
+        log.write(1, epoch, epoch, {"urban": value})
+    log.write(2, 1, 3, {"urban": 55.0, "campus": 75.0})
+    out = tmp_path / "report"
+    write_report([ft, kdf], out)
+    assert (out / "learning-curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "learning-curves.png" in (out / "results.md").read_text()
+    assert (out / "report.html").read_text().count("data:image/png;base64,") == 3
+    write_report([ft, kdf], out)  # still its own report: re-rendered in place
+    write_report([ft], tmp_path / "plain")
+    assert not (tmp_path / "plain" / "learning-curves.png").exists()
+
+
 def test_report_refuses_a_user_folder_and_a_non_run(tmp_path):
     runs = [_run(tmp_path / "ft", "finetune", FT)]
     mine = tmp_path / "mine"

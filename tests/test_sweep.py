@@ -84,6 +84,28 @@ def test_a_row_override_that_changes_step_1_gets_its_own_step_1(tmp_path, tiny_p
     assert cells["kdf bf16"].leader is cells["bf16"]
 
 
+def test_later_steps_schedule_and_curves_do_not_change_step_1(tmp_path, tiny_prepared):
+    methods = [
+        {"name": "finetune", "label": "short"},
+        {
+            "name": "kdf",
+            "label": "long",  # step 1 as the others' (1 epoch, drop at 30), later steps 3
+            "overrides": [
+                "optim.initial_epochs=1",
+                "optim.initial_milestones=[30]",
+                "optim.epochs=3",
+                "optim.milestones=[2]",
+            ],
+        },
+        {"name": "kdf", "label": "curves", "overrides": ["eval.curve_every=1"]},
+        {"name": "kdf", "label": "own", "overrides": ["optim.initial_epochs=2"]},
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods))
+    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
+    assert cells["long"].leader is cells["short"] and cells["curves"].leader is cells["short"]
+    assert cells["own"].leader is None  # step 1's own epochs differ
+
+
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     path = _file(tmp_path, tiny_prepared)
     out = tmp_path / "out"

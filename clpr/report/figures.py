@@ -1,5 +1,6 @@
 """PNG figures with matplotlib (Agg backend, no display): recall-matrix heat-maps side by side
-(the paper's Fig. 4) and each environment's Recall@1 across steps."""
+(the paper's Fig. 4), each environment's Recall@1 across steps, and learning curves within the
+steps (``eval.curve_every``)."""
 
 from __future__ import annotations
 
@@ -81,3 +82,33 @@ def curves_png(runs: list[RunSummary]) -> bytes:
     axes[0][0].set_ylabel("Recall@1 (%)")
     axes[0][-1].legend(fontsize=7, loc="best")
     return _png(fig)
+
+
+def learning_curves_png(curves: list[tuple[str, list[dict]]]) -> bytes:
+    """One panel per run (label, rows of ``clpr.engine.curve.read_curve``): Recall@1 of each
+    environment against the epochs trained, step boundaries dashed."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(
+        1, len(curves), figsize=(4.2 * len(curves), 3.0), squeeze=False, sharey=True
+    )
+    for ax, (label, rows) in zip(axes[0], curves):
+        envs = list(dict.fromkeys(r["environment"] for r in rows))
+        for env in envs:
+            points = [
+                (r["global_epoch"], r["recall_at_1"]) for r in rows if r["environment"] == env
+            ]
+            ax.plot(*zip(*points), marker=".", label=env)
+        ends = sorted({r["global_epoch"] for r in rows if _is_step_end(r, rows)})
+        for x in ends[:-1]:
+            ax.axvline(x, color="grey", linestyle="--", linewidth=0.8)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("epochs trained")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    axes[0][0].set_ylabel("Recall@1 (%)")
+    return _png(fig)
+
+
+def _is_step_end(row: dict, rows: list[dict]) -> bool:
+    """The last point of its step."""
+    return row["epoch"] == max(r["epoch"] for r in rows if r["step"] == row["step"])

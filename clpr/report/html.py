@@ -43,8 +43,19 @@ def _retrieval_html(sections) -> str:
 
 
 def report_html(
-    title: str, table: Table, heatmaps: bytes, curves: bytes, notes: str = "", retrieval=()
+    title: str,
+    table: Table,
+    heatmaps: bytes,
+    curves: bytes,
+    notes: str = "",
+    retrieval=(),
+    learning: bytes | None = None,
 ) -> str:
+    within = (
+        ""
+        if learning is None
+        else f"<h2>Learning curves within the steps</h2>{_img(learning, 'learning curves')}"
+    )
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>
@@ -59,6 +70,7 @@ the trained environments. Best per column in bold.</p>
 {_table_html(table)}
 <h2>Recall matrices</h2>{_img(heatmaps, "recall matrices")}
 <h2>Recall@1 across steps</h2>{_img(curves, "recall curves")}
+{within}
 {_retrieval_html(retrieval)}
 <p>{html.escape(notes)}</p>
 </body></html>

@@ -5,17 +5,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from clpr.engine.curve import read_curve
 from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir
 from clpr.report import figures, html, maps, tables
 from clpr.report.summary import RunSummary, load_run
 
 FILES = ("results.md", "results.csv", "heatmaps.png", "curves.png", "report.html")
+OPTIONAL_FILES = ("learning-curves.png",)  # runs trained with eval.curve_every
 
 
 def _is_report(folder: Path) -> bool:
     def ours(name: str) -> bool:
-        return name in FILES or (name.startswith(("map-", "matches-")) and name.endswith(".png"))
+        return name in FILES + OPTIONAL_FILES or (
+            name.startswith(("map-", "matches-")) and name.endswith(".png")
+        )
 
     return (
         folder.is_dir()
@@ -71,6 +75,11 @@ def write_report(
         markdown += f"\n## {run.label} — {run.backbone}\n\n" + tables.matrix_markdown(run)
     markdown += "\n![recall matrices](heatmaps.png)\n\n![recall curves](curves.png)\n"
     heat, curves = figures.heatmaps_png(runs), figures.curves_png(runs)
+    within = [(r.label, read_curve(r.path)) for r in runs]
+    within = [(label, rows) for label, rows in within if rows]
+    learning = figures.learning_curves_png(within) if within else None
+    if learning is not None:
+        markdown += "\n![learning curves within the steps](learning-curves.png)\n"
     retrieval = _retrieval_figures(runs)
     for name, file, _, views in retrieval:
         markdown += f"\n## Retrieval after the last step: {name}\n\n![{name}]({file})\n"
@@ -84,8 +93,10 @@ def write_report(
         (tmp / "results.csv").write_text(tables.to_csv(table))
         (tmp / "heatmaps.png").write_bytes(heat)
         (tmp / "curves.png").write_bytes(curves)
+        if learning is not None:
+            (tmp / "learning-curves.png").write_bytes(learning)
         sections = [(name, png, [v for _, v in views]) for name, _, png, views in retrieval]
         (tmp / "report.html").write_text(
-            html.report_html(title, table, heat, curves, retrieval=sections)
+            html.report_html(title, table, heat, curves, retrieval=sections, learning=learning)
         )
     return table, runs
