@@ -97,6 +97,8 @@ def test_time_left_from_finished_cells_of_each_kind():
     assert seeds.estimate_left_s(finished, [True, False, False]) == 250.0
     assert seeds.estimate_left_s({True: [120.0], False: []}, [False]) == 120.0  # borrowed
     assert seeds.estimate_left_s({True: [], False: []}, [True]) is None
+    # a running cell 100 s into a 150 s kind; one past its kind's mean counts 0, not negative
+    assert seeds.estimate_left_s(finished, [True, True], [100.0, 400.0]) == 50.0
     assert seeds.format_duration(None) == "unknown"
     assert seeds.format_duration(250.0) == "4 min" and seeds.format_duration(4000) == "1 h 07 min"
 

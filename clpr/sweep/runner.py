@@ -46,17 +46,20 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     times (cells that train their own step 1 and cells that share one apart)."""
     states = {c.name: state(c, total) for c in cells}
     finished: dict[bool, list[float]] = {True: [], False: []}
-    left = []
+    left, unfinished, spent = [], [], []
     for c in cells:
         if states[c.name] == "done":
             seconds = _training_seconds(c.folder)
             if seconds is not None:
                 finished[c.leader is None].append(seconds)
-        elif c.name not in running:
+            continue
+        if c.name not in running:
             left.append(c.leader is None)
-    # a running cell counts as a whole cell still to do (an upper bound)
-    unfinished = left + [c.leader is None for c in cells if c.name in running]
-    estimate = seeds.estimate_left_s(finished, unfinished)
+        # a running or interrupted cell: what it trained already is off its estimate
+        unfinished.append(c.leader is None)
+        partial = states[c.name] == "partial"
+        spent.append((_training_seconds(c.folder) or 0.0) if partial else 0.0)
+    estimate = seeds.estimate_left_s(finished, unfinished, spent)
     if estimate is not None:
         estimate /= max(1, jobs)
     done = sum(v == "done" for v in states.values())

@@ -67,15 +67,22 @@ def paired(row: dict[int, float], reference: dict[int, float]) -> Paired:
     return Paired(d, agree, seeds)
 
 
-def estimate_left_s(finished_s: dict[bool, list[float]], left: list[bool]) -> float | None:
+def estimate_left_s(
+    finished_s: dict[bool, list[float]], left: list[bool], spent_s: list[float] | None = None
+) -> float | None:
     """Seconds the cells left will take, from the measured times of finished cells of the same
     kind (``True``: a cell that trains its own step 1, ``False``: one that starts from a shared
-    one); a kind with no finished cell borrows the other kind's mean. None: nothing measured."""
+    one); a kind with no finished cell borrows the other kind's mean. ``spent_s``: what each of
+    ``left`` has trained already (a running or interrupted cell), taken off its share, never
+    below 0. None: nothing measured."""
     means = {k: float(np.mean(v)) for k, v in finished_s.items() if v}
     if not means:
         return None
     fallback = float(np.mean(list(means.values())))
-    return float(sum(means.get(kind, fallback) for kind in left))
+    spent_s = spent_s or [0.0] * len(left)
+    return float(
+        sum(max(0.0, means.get(kind, fallback) - spent) for kind, spent in zip(left, spent_s))
+    )
 
 
 def format_duration(seconds: float | None) -> str:
