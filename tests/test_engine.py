@@ -85,6 +85,13 @@ def test_a_run_started_from_another_runs_step_1_ends_bit_identical(tiny_prepared
         tiny_prepared, tmp_path / "shared", "method.name=kdf", f"initial_from={tmp_path / 'full'}"
     )
     np.testing.assert_array_equal(full, shared)  # RNG, memory and weights restored exactly
+    import torch
+
+    def epochs(run):
+        path = tmp_path / run / "checkpoints" / "step_2.pt"
+        return torch.load(path, weights_only=False)["global_epoch"]
+
+    assert epochs("shared") == epochs("full") == 2  # step 1's epoch counts in both
     scalars = (tmp_path / "shared" / "scalars.csv").read_text().splitlines()
     assert all(not line.startswith("1,") for line in scalars[1:])  # step 1 was not retrained
 

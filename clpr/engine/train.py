@@ -437,6 +437,8 @@ class ContinualRun:
             self.memory.load_state_dict(chosen.state_dict())
         self.method.load_state_dict(initial["method"])
         ckpt.set_rng_state(initial["rng"], self.rng, self.generator)
+        # epochs count from the start of the protocol (TensorBoard, learning curves)
+        self.global_epoch = initial.get("global_epoch", self.global_epoch)
         self.recall[0] = np.array(initial["recall"][0], dtype=float)
         pct = initial.get("recall_at_1pct") or [[np.nan] * len(self.names)]
         self.recall_pct[0] = np.array(pct[0], dtype=float)
