@@ -54,7 +54,8 @@ def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):
     assert by["finetune"].leader is None and by["kdf"].leader is by["finetune"]
     assert by["ccl"].leader is None  # another place-recognition loss: its own step 1
     lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
-    assert len(lines) == 3 and "# after" in lines[-1]
+    # the file's order: each leader before the cells that share its step 1
+    assert len(lines) == 3 and "# after" in lines[1] and "# after" not in lines[2]
 
 
 def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
@@ -104,6 +105,23 @@ def test_later_steps_schedule_and_curves_do_not_change_step_1(tmp_path, tiny_pre
     cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
     assert cells["long"].leader is cells["short"] and cells["curves"].leader is cells["short"]
     assert cells["own"].leader is None  # step 1's own epochs differ
+
+
+def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
+    tmp_path, tiny_prepared, monkeypatch
+):
+    import clpr.sweep.runner as runner
+
+    monkeypatch.setattr(runner, "STEP_ONE_POLL_S", 0.2)
+    overrides = [*SPEC["overrides"], "optim.initial_epochs=1", "optim.epochs=2"]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, overrides=overrides))
+    assert [c.leader is None for c in build_cells(spec, tmp_path / "out")] == [True, False]
+    messages = []
+    run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1)
+    events = [m for m in messages if not m.startswith("[sweep] 0") and "[sweep] 1 done" not in m]
+    started = events.index("[sweep] minkloc3d/kdf/seed0: running in a worker")
+    assert started < events.index("[sweep] minkloc3d/finetune/seed0: done")
+    assert all(state(c, 2) == "done" for c in build_cells(spec, tmp_path / "out"))
 
 
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):

@@ -71,7 +71,8 @@ def _reusable(spec: SweepSpec, total_steps: int):
 
 
 def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
-    """Leaders (cells that train their step 1) come before the cells that share it. With
+    """Cells in the sweep file's order (backbone, seed, method); a leader (the cell that trains
+    a step 1) comes before the cells that share it. With
     ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
     there is not trained again (``total_steps``: the protocol's, to tell finished runs)."""
     common = [f"protocol={spec.protocol}", *spec.overrides]
@@ -113,7 +114,7 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
                 else:
                     leaders[key] = cell
                 cells.append(cell)
-    return sorted(cells, key=lambda c: c.leader is not None)
+    return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
 
 
 def state(cell: Cell, total_steps: int) -> str:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import csv
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Callable
@@ -89,29 +89,38 @@ def _run_all(
             echo(f"[sweep] {cell.name}: done")
         return
     threads = threads or max(1, (os.cpu_count() or 1) // jobs)
+    pending, running = list(batch), {}
     # spawn, not fork: forking a process that has run torch threads can deadlock
     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-        futures = {
-            pool.submit(
-                run_cell,
-                c.config.model_dump(),
-                spec.protocol,
-                prepared,
-                str(c.folder),
-                threads,
-                False,
-            ): c
-            for c in batch
-        }
-        for cell in futures.values():
-            echo(f"[sweep] {cell.name}: running in a worker")
-        running = {c.name for c in futures.values()}
-        progress(running)
-        for future, cell in futures.items():
-            future.result()
-            running.discard(cell.name)
-            echo(f"[sweep] {cell.name}: done")
-            progress(running)
+        while pending or running:
+            # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
+            # when its leader's whole cell is done: the workers stay busy
+            for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
+                config = cell.config.model_dump()
+                args = (config, spec.protocol, prepared, str(cell.folder), threads, False)
+                running[pool.submit(run_cell, *args)] = cell
+                pending.remove(cell)
+                echo(f"[sweep] {cell.name}: running in a worker")
+                progress({c.name for c in running.values()})
+            if not running:
+                raise ClprError(
+                    f"[sweep] {pending[0].name}: its step 1 ({pending[0].leader.folder}) "
+                    f"was not trained; run the sweep again"
+                )
+            finished, _ = wait(list(running), timeout=STEP_ONE_POLL_S, return_when=FIRST_COMPLETED)
+            for future in finished:
+                cell = running.pop(future)
+                future.result()
+                echo(f"[sweep] {cell.name}: done")
+                progress({c.name for c in running.values()})
+
+
+STEP_ONE_POLL_S = 15.0
+
+
+def _can_start(cell: Cell) -> bool:
+    """A leader, or a cell whose leader has checkpointed step 1."""
+    return cell.leader is None or (cell.leader.folder / "checkpoints" / "step_1.pt").is_file()
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
@@ -172,9 +181,7 @@ def _run_locked(
         def progress(running: set[str]) -> None:
             echo(progress_line(cells, total, running, jobs))
 
-        for leaders in (True, False):  # leaders first: the others start from their step 1
-            batch = [c for c in todo if (c.leader is None) == leaders]
-            _run_all(batch, spec, prepared, jobs, echo, progress, threads)
+        _run_all(todo, spec, prepared, jobs, echo, progress, threads)
     return render(spec, cells, total, out)
 
 
