@@ -36,6 +36,9 @@ def test_curves_are_recorded_without_changing_the_training(tiny_prepared, tmp_pa
         b = torch.load(tmp_path / "curved" / "checkpoints" / name, weights_only=False)["model"]
         assert all(torch.equal(a[k], b[k]) for k in a)
     assert not (tmp_path / "plain" / curve.CURVE_FILE).exists()
+    from clpr.sweep.cells import is_run_folder
+
+    assert is_run_folder(tmp_path / "curved")  # a sweep continues such a cell
 
     rows = curve.read_curve(tmp_path / "curved")
     points = [(r["step"], r["epoch"], r["global_epoch"], r["environment"]) for r in rows]

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Optional
 
 from clpr.config import ComponentConfig, RunConfig, load_config
+from clpr.engine.curve import CURVE_FILE
 from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
@@ -133,6 +134,7 @@ RUN_FOLDER_ENTRIES = {
     "recall_matrix.csv",
     "metrics.json",
     "scalars.csv",
+    CURVE_FILE,  # eval.curve_every
     "tensorboard",
     "report",
     "retrieval",
