@@ -12,6 +12,16 @@ from clpr.data import pointnetvlad as pnv
 # The cheapest continual protocols, for tests that only need "a protocol with two steps".
 TINY_2STEP = str(Path(__file__).parent / "protocols" / "tiny-2step.yaml")
 TINY_JOINT = str(Path(__file__).parent / "protocols" / "tiny-joint.yaml")
+# What the engine's free-memory check sees in tests: an idle CI machine's (24 GB), not whatever
+# the host has free at the moment (a sweep beside the suite made a batch.max=256 test warn, and
+# the suite turns warnings into errors). tests/test_footprint.py checks the real reading.
+TEST_FREE_BYTES = 20 * 2**30
+
+
+@pytest.fixture(autouse=True)
+def _fixed_free_memory(request, monkeypatch):
+    if request.module.__name__.rsplit(".", 1)[-1] != "test_footprint":
+        monkeypatch.setattr("clpr.engine.footprint.available_bytes", lambda device: TEST_FREE_BYTES)
 
 
 @pytest.fixture(scope="session")
