@@ -12,10 +12,9 @@ time; a resumed run keeps the rows of the epochs its checkpoint includes, like `
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
-from clpr.io.atomic import write_text
+from clpr.io.epoch_csv import keep_epochs
 
 CURVE_FILE = "learning_curve.csv"
 HEADER = ["step", "epoch", "global_epoch", "environment", "recall_at_1"]
@@ -42,20 +41,10 @@ class CurveLog:
 
     def __init__(self, run_dir: Path, keep=None) -> None:
         self.path = run_dir / CURVE_FILE
-        if keep is not None and self.path.is_file():
-            with self.path.open(newline="") as handle:
-                rows = list(csv.DictReader(handle))
-            kept = [r for r in rows if keep(int(r["step"]), int(r["epoch"]))]
-            self._rewrite(kept)
-        elif keep is None and self.path.is_file():
+        if keep is not None:
+            keep_epochs(self.path, keep)
+        elif self.path.is_file():
             self.path.unlink()  # a fresh run in a --force'd folder
-
-    def _rewrite(self, rows: list[dict]) -> None:
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, HEADER)
-        writer.writeheader()
-        writer.writerows(rows)
-        write_text(self.path, buf.getvalue())
 
     def write(self, step: int, epoch: int, global_epoch: int, recalls: dict[str, float]) -> None:
         """One evaluation: ``step`` and ``epoch`` 1-based (epochs of the step done)."""

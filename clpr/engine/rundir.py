@@ -23,6 +23,7 @@ from clpr.eval.continual import (
     mean_incremental_recall,
 )
 from clpr.io.atomic import atomic_write, refuse_existing, write_json, write_text
+from clpr.io.epoch_csv import keep_epochs
 
 
 def create(run_dir: Path, config: dict, protocol: dict, force: bool) -> None:
@@ -141,16 +142,8 @@ class ScalarLog:
         events written after it (its purge step), so a resumed run shows each epoch once."""
         from torch.utils.tensorboard import SummaryWriter
 
-        self.path, self.header = run_dir / "scalars.csv", None
-        if keep is not None and self.path.is_file():
-            with self.path.open(newline="") as handle:
-                rows = list(csv.reader(handle))
-            if rows:
-                self.header = rows[0]
-                kept = [r for r in rows[1:] if keep(int(r[0]), int(r[1]))]
-                buf = io.StringIO()
-                csv.writer(buf).writerows([self.header, *kept])
-                write_text(self.path, buf.getvalue())
+        self.path = run_dir / "scalars.csv"
+        self.header = None if keep is None else keep_epochs(self.path, keep)
         epoch, steps = (None, None) if resumed_at is None else (resumed_at[0], resumed_at[1] + 1)
         board = run_dir / "tensorboard"
         self.writer = SummaryWriter(log_dir=str(board / "train"), purge_step=epoch)
