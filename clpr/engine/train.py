@@ -38,7 +38,7 @@ from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.engine.memory_update import MemoryUpdater
 from clpr.errors import ClprError
-from clpr.eval.runner import evaluate_with_outcomes
+from clpr.eval.runner import evaluate_environment, evaluate_with_outcomes
 from clpr.io.lock import FolderLock, refuse_if_locked
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
@@ -113,9 +113,11 @@ def evaluate(
     results = []
     with torch.no_grad():
         for es, root in env.evals:
+            if record is None:  # e.g. a learning-curve point: the metrics only
+                results.append(evaluate_environment(es, root, describe, batch))
+                continue
             result, outcomes = evaluate_with_outcomes(es, root, describe, batch)
-            if record is not None:
-                record(es, root, result, outcomes)
+            record(es, root, result, outcomes)
             results.append(result)
     model.train()
     if teacher_was_training:
