@@ -98,8 +98,10 @@ def learning_curves_png(curves: list[tuple[str, list[dict]]]) -> bytes:
                 (r["global_epoch"], r["recall_at_1"]) for r in rows if r["environment"] == env
             ]
             ax.plot(*zip(*points), marker=".", label=env)
-        ends = sorted({r["global_epoch"] for r in rows if _is_step_end(r, rows)})
-        for x in ends[:-1]:
+        last = {}  # each step's last point: the step boundaries
+        for r in rows:
+            last[r["step"]] = max(last.get(r["step"], 0), r["global_epoch"])
+        for x in sorted(last.values())[:-1]:
             ax.axvline(x, color="grey", linestyle="--", linewidth=0.8)
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("epochs trained")
@@ -107,8 +109,3 @@ def learning_curves_png(curves: list[tuple[str, list[dict]]]) -> bytes:
         ax.legend(fontsize=7, loc="best")
     axes[0][0].set_ylabel("Recall@1 (%)")
     return _png(fig)
-
-
-def _is_step_end(row: dict, rows: list[dict]) -> bool:
-    """The last point of its step."""
-    return row["epoch"] == max(r["epoch"] for r in rows if r["step"] == row["step"])
