@@ -20,6 +20,7 @@ import torch
 import yaml
 
 from clpr.config import OptimConfig, RunConfig
+from clpr.engine.rundir import step_checkpoint
 from clpr.errors import ClprError
 from clpr.io.atomic import atomic_write
 
@@ -120,7 +121,7 @@ def check_weights(model: torch.nn.Module, step: int, epoch: int, run_dir: Path) 
 def load_initial(cfg: RunConfig, method) -> dict:
     """The step-1 checkpoint of ``cfg.initial_from``, checked to match this run's step 1."""
     source = Path(cfg.initial_from)
-    path = source / "checkpoints" / "step_1.pt"
+    path = step_checkpoint(source, 1)
     if not path.is_file():
         raise ClprError(f"initial_from: {path} not found (is it a finished step 1 of a run?)")
     raw = yaml.safe_load((source / "config.yaml").read_text())

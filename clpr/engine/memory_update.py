@@ -53,17 +53,21 @@ class MemoryUpdater:
         generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
         envs_now = before.envs + [name]
         quota = before.quotas(envs_now)
-        kept = []
+        kept, kept_embeddings = [], []
         for e in before.envs:
             mine = [p for p in before.pairs if p.env == e]
-            if len(mine) > quota[e]:
-                emb, aug = self._pair_embeddings(mine, envs[e].clouds, model, device, generator)
+            if not mine:
+                continue
+            trim = len(mine) > quota[e]
+            emb, aug = self._pair_embeddings(mine, envs[e].clouds, model, device, generator, trim)
+            if trim:
+                row = {id(p): j for j, p in enumerate(mine)}  # keep returns a subset of mine
                 mine = self.policy.keep(mine, quota[e], emb, aug, rng)
+                emb = emb[[row[id(p)] for p in mine]]
             kept += mine
-        stored = None
-        if kept:
-            clouds = np.stack([envs[p.env].clouds[i] for p in kept for i in (p.anchor, p.positive)])
-            stored = embed(model, clouds, device, self.batch)
+            kept_embeddings.append(emb.reshape(-1, emb.shape[-1]))  # anchor, positive, ...
+        # the kept pairs' embeddings are the ones keep used: each stored cloud is embedded once
+        stored = np.concatenate(kept_embeddings) if kept else None
         clouds = envs[name].clouds
         cand = Candidates(name, envs[name].train, embed(model, clouds, device, self.batch))
         if self.policy.needs_augmented:
@@ -71,11 +75,11 @@ class MemoryUpdater:
         new = self.policy.select(cand, quota[name], stored, rng)
         return ReplayMemory(before.capacity, kept + new, envs_now)
 
-    def _pair_embeddings(self, pairs, clouds, model, device, generator):
+    def _pair_embeddings(self, pairs, clouds, model, device, generator, augmented: bool):
         flat = np.stack([clouds[i] for p in pairs for i in (p.anchor, p.positive)])
         emb = embed(model, flat, device, self.batch).reshape(len(pairs), 2, -1)
         aug = None
-        if self.policy.needs_augmented:
+        if augmented and self.policy.needs_augmented:
             aug = embed(model, flat, device, self.batch, self.augment, generator)
             aug = aug.reshape(len(pairs), 2, -1)
         return emb, aug

@@ -69,8 +69,13 @@ def versions() -> dict:
     }
 
 
+def step_checkpoint(run_dir: Path, step: int) -> Path:
+    """Where a run folder keeps the model after ``step`` (1-based, as in the protocol)."""
+    return Path(run_dir) / "checkpoints" / f"step_{step}.pt"
+
+
 def save_checkpoint(run_dir: Path, step: int, state: dict) -> Path:
-    path = run_dir / "checkpoints" / f"step_{step + 1}.pt"
+    path = step_checkpoint(run_dir, step + 1)
     with atomic_write(path, "wb") as handle:
         torch.save(state, handle)
     return path

@@ -34,7 +34,7 @@ class PlaceRecognizer:
     def from_run(cls, run_dir: str | Path, step: int | None = None, device: str = "auto"):
         """The model after ``step`` (default: the last) of a finished run folder."""
         from clpr.engine.checkpoint import safe_load
-        from clpr.engine.rundir import load_definition
+        from clpr.engine.rundir import load_definition, step_checkpoint
 
         run_dir = Path(run_dir)
         cfg, protocol = load_definition(run_dir)
@@ -42,7 +42,7 @@ class PlaceRecognizer:
         step = steps if step is None else step
         if not 1 <= step <= steps:
             raise ClprError(f"{run_dir}: step must be in 1..{steps}, got {step}")
-        path = run_dir / "checkpoints" / f"step_{step}.pt"
+        path = step_checkpoint(run_dir, step)
         if not path.is_file():
             raise ClprError(f"{path}: not found (is the run finished up to step {step}?)")
         state = safe_load(path, path)

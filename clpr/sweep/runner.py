@@ -13,6 +13,7 @@ from typing import Callable
 
 import yaml
 
+from clpr.engine.rundir import step_checkpoint
 from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
 from clpr.io.lock import FolderLock
@@ -120,7 +121,7 @@ STEP_ONE_POLL_S = 15.0
 
 def _can_start(cell: Cell) -> bool:
     """A leader, or a cell whose leader has checkpointed step 1."""
-    return cell.leader is None or (cell.leader.folder / "checkpoints" / "step_1.pt").is_file()
+    return cell.leader is None or step_checkpoint(cell.leader.folder, 1).is_file()
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
