@@ -19,7 +19,16 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     help="Continual LiDAR place recognition (KDF and baselines), CPU first.",
 )
-console = Console()
+
+
+def _console() -> Console:
+    """The terminal's width on a terminal; in a log or a pipe no line is folded (a path longer
+    than 80 columns stays on one line) and tables are not squeezed."""
+    terminal = Console()
+    return terminal if terminal.is_terminal else Console(soft_wrap=True, width=200)
+
+
+console = _console()
 
 
 @app.command("list")
@@ -303,8 +312,7 @@ def report(
             raise ClprError("report: --out is required for more than one run")
         out = runs[0] / "report"
     table, _ = write_report(runs, out, title, force)
-    wide = console if console.is_terminal else Console(width=200)  # logs: never truncate cells
-    wide.print(to_rich(table, title))
+    console.print(to_rich(table, title))
     console.print(f"report -> {out / 'report.html'}")
 
 
@@ -328,6 +336,12 @@ def sweep(
         help="folders of other sweeps: a cell equal to a finished run there is that run, and a "
         "step 1 trained there is not trained again (repeatable)",
     ),
+    ledger: Path = typer.Option(
+        Path("results"), help="results ledger: finished cells are recorded there, recorded "
+        "cells skipped (commit it: a table can be finished over days and machines)",
+    ),
+    no_ledger: bool = typer.Option(False, "--no-ledger", help="neither read nor write a ledger"),
+    rerun: bool = typer.Option(False, help="train cells recorded in the ledger again"),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
@@ -355,12 +369,48 @@ def sweep(
         os.nice(19)  # inherited by the worker processes
         threads = 1
     rendered = run_sweep(
-        spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads
-    )
+        spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
+        ledger=None if no_ledger else ledger, rerun=rerun,
+    )  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
         print(text, flush=True)  # Markdown rows unwrapped whatever the width (logs, `| tee`)
     console.print(f"sweep -> {folder}   report: {folder / 'report' / 'report.html'}")
+
+
+@app.command()
+def results(
+    sources: Optional[list[Path]] = typer.Argument(
+        None, help="ledgers (folders of <sweep>/sweep.yaml) or sweep folders [default: results]"
+    ),
+    out: Optional[Path] = typer.Option(None, help="write results.md, CSVs and heat-maps here"),
+    docs: Optional[Path] = typer.Option(None, help="rewrite this page's generated block"),
+    check: Optional[Path] = typer.Option(
+        None, help="exit 1 if this page's generated block differs from the records"
+    ),
+) -> None:
+    """Tables of the paper's layouts from result records: mean ± std over seeds, paired
+    differences to the reference row, the sweep files' claims, mean recall matrices.
+
+    Example: clpr results results --docs docs/results.md"""
+    from clpr.results.runner import check_docs, collect, markdown, update_docs, write
+
+    found = collect(list(sources or [Path("results")]))
+    if check is not None:  # the page's heat-maps lie in img/ beside it
+        diff = check_docs(found, check, check.parent / "img")
+        if diff:
+            print("\n".join(diff[:40]))
+            raise typer.Exit(1)
+        console.print(f"{check}: current with the records")
+        return
+    if docs is not None:
+        update_docs(found, docs, docs.parent / "img")
+        console.print(f"{docs}: generated block rewritten from {len(found)} sweep(s)")
+    if out is not None:
+        write(found, out)
+        console.print(f"results -> {out / 'results.md'}")
+    if docs is None and out is None:
+        print(markdown(found, "img"), flush=True)
 
 
 @app.command()

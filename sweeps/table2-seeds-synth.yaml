@@ -1,4 +1,4 @@
-# Paper Table II on the embedded benchmark with seeds (issue 16): every method on MinkLoc3D,
+# Paper Table II on the embedded benchmark with seeds: every method on MinkLoc3D,
 # seeds 0, 1, 2, on the demo schedule (10 + 3 x 3 epochs; what it trades against the measured
 # 40 + 3 x 12: docs/benchmarks.md). Cells of one seed and loss kind share step 1, so seeds pair;
 # the paired differences are to KDF. The joint bound: sweeps/joint-seeds-synth.yaml.
@@ -20,3 +20,14 @@ backbones:
 seeds: [0, 1, 2]
 reference: KDF
 tables: [methods, generalization]
+description: >
+  Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, demo schedule
+  (10 + 3 x 3 epochs: step 1 has not plateaued). Command:
+  `clpr sweep sweeps/table2-seeds-synth.yaml --background --jobs 2`.
+claims:
+  - "F[KDF] <= 0.17 * F[Fine-tuning]"
+  - "mR@1[KDF] >= mR@1[InCloud]"
+  - "mR@1[LwF] >= mR@1[Fine-tuning]"
+  - "mR@1[EWC] >= mR@1[Fine-tuning]"
+  - "mR@1[KDF-C] >= mR@1[CCL]"
+  - "mR@1[KDF-C] >= mR@1[MICL-C]"

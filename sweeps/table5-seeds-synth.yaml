@@ -1,4 +1,4 @@
-# Paper Table V on the embedded benchmark with seeds (issue 16): L_RKD, L_DKD and knowledge
+# Paper Table V on the embedded benchmark with seeds: L_RKD, L_DKD and knowledge
 # fusion added to "Base" (the place loss with the replay memory, paper-notes 9), on the demo
 # schedule of sweeps/table2-seeds-synth.yaml. Run with `--reuse-from runs/sweeps/table2-seeds`:
 # the last row is Table II's KDF and every cell starts from Table II's step 1 of its seed.
@@ -19,3 +19,12 @@ backbones:
 seeds: [0, 1, 2]
 reference: Base + RKD + DKD + fusion (KDF)
 tables: [methods]
+description: >
+  Table V (ablation of KDF's parts) on the demo schedule of table2-seeds-synth. Command:
+  `clpr sweep sweeps/table5-seeds-synth.yaml --reuse-from runs/sweeps/table2-seeds-synth
+  --background --jobs 2`.
+claims:
+  - "mR@1[Base + RKD] >= mR@1[Base]"
+  - "mR@1[Base + DKD] >= mR@1[Base]"
+  - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base + DKD + fusion]"
+  - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base]"

@@ -17,6 +17,9 @@ SMALL = {"pointnetvlad": {"num_points": 1024}}  # PointNetVLAD's pooling is size
 # (lr, mining) that trains each backbone on 36 tiny clouds in 3 epochs. PointNetVLAD's 19.8 M
 # parameters diverge at lr 1e-3 here (its authors used 5e-6 .. 1e-4); the paper's 1e-4 works.
 RECIPE = {"pointnetvlad": (1e-4, "hard")}
+# Points per cloud in the short training: 1024, TransLoc3D 512 (its attention makes 3 epochs at
+# 1024 points take 37 s on one AVX2 core; at 512 the loss still falls to 3 % of its start).
+STRIDE = {"transloc3d": 8}
 
 
 def _model(name, **extra):
@@ -80,7 +83,7 @@ def _hard_triplet_loss(model, batches):
 @pytest.mark.parametrize("name", BACKBONES)
 def test_short_training_lowers_triplet_loss(name, tiny_prepared, tiny_root):
     ts = load_training_set(tiny_prepared / "urban.train.npz", tiny_root)
-    clouds = load_training_clouds(ts, tiny_root)[:, ::4].copy()  # 1024 points: fast on CPU
+    clouds = load_training_clouds(ts, tiny_root)[:, :: STRIDE.get(name, 4)].copy()
     sampler = PairBatchSampler(ts, 12, np.random.default_rng(0))
     model = _model(name)
     lr, mining = RECIPE.get(name, (1e-3, "all"))

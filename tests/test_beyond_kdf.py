@@ -5,9 +5,8 @@ import math
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, tiny_config
 
-from clpr.config import load_config
 from clpr.engine import train as engine
 from clpr.engine.train import resume_protocol, run_protocol
 from clpr.losses.fusion import fused_target, relational_distance_loss
@@ -46,11 +45,8 @@ def test_the_fused_target_ranks_like_the_fused_descriptor_at_one_models_scale():
     assert float(relational_distance_loss(old, target)) > 1e-3
 
 
-ARGS = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
-
-
 def _run(prepared, out, *extra):
-    cfg = load_config(None, [*ARGS, *extra])
+    cfg = tiny_config(*extra)
     return run_protocol(cfg, load_protocol(TINY_2STEP), prepared, out, progress=False)
 
 
@@ -65,11 +61,14 @@ def _terms(run):
 
 
 def test_kdf_compact_consolidates_describes_at_one_width_and_resumes_exactly(
-    tiny_prepared, tmp_path, monkeypatch
+    trained_run, tiny_prepared, tmp_path, monkeypatch
 ):
-    extra = ["method.name=kdf-compact", "method.params.consolidation=2"]
-    full = _run(tiny_prepared, tmp_path / "full", *extra)
-    rows = _terms(tmp_path / "full")
+    # step 2 only, from the session's triplet step 1 (the same as one trained in place)
+    first = f"initial_from={trained_run('method.name=finetune')}"
+    extra = ["method.name=kdf-compact", "method.params.consolidation=2", first]
+    full_run = trained_run(*extra)
+    full = np.array(torch.load(full_run / "checkpoints" / "step_2.pt")["recall"], dtype=float)
+    rows = _terms(full_run)
     step2 = [(e, t) for s, e, t in rows if s == 2]
     assert [e for e, _ in step2] == [1, 2, 3]  # the step's own epoch, then 2 consolidating
     assert all("rkd" in t and "fusion_rank" not in t for e, t in step2 if e == 1)
@@ -100,8 +99,10 @@ def test_kdf_compact_consolidates_describes_at_one_width_and_resumes_exactly(
     np.testing.assert_array_equal(full, resumed)
 
 
-def test_kdf_plus_logs_its_rehearsal_term_beside_kdfs(tiny_prepared, tmp_path):
-    _run(tiny_prepared, tmp_path / "plus", "method.name=kdf-plus", "memory.policy=loss_aware")
+def test_kdf_plus_logs_its_rehearsal_term_beside_kdfs(trained_run, tiny_prepared, tmp_path):
+    first = f"initial_from={trained_run('method.name=finetune')}"  # a random-policy step 1
+    _run(tiny_prepared, tmp_path / "plus", "method.name=kdf-plus", "memory.policy=loss_aware",
+         first)  # fmt: skip
     step2 = [t for s, _, t in _terms(tmp_path / "plus") if s == 2]
     assert all({"place", "rkd", "dkd", "rehearsal"} <= set(t) for t in step2)
     assert any(t["rehearsal"] > 0 for t in step2) and all(

@@ -4,38 +4,28 @@ the epochs its checkpoint includes."""
 
 import numpy as np
 import torch
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, tiny_config
 
-from clpr.config import load_config
 from clpr.engine import curve
 from clpr.engine.train import run_protocol
 from clpr.protocol import load_protocol
 
-ARGS = [
-    "method.name=kdf",
-    "optim.initial_epochs=2",
-    "optim.epochs=2",
-    "optim.milestones=[1]",
-    "batch.initial=8",
-    "memory.pairs=8",
-    "eval.batch=64",
-]
+# Two epochs per step with a learning-rate drop after the first: curve points inside a step and
+# at its end, on both sides of the drop.
+ARGS = ["method.name=kdf", "optim.epochs=2", "optim.milestones=[1]"]
 
 
-def _run(tiny_prepared, run, *extra):
-    cfg = load_config(None, [*ARGS, *extra])
-    return run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
-
-
-def test_curves_are_recorded_without_changing_the_training(tiny_prepared, tmp_path):
-    plain = _run(tiny_prepared, tmp_path / "plain")
-    curved = _run(tiny_prepared, tmp_path / "curved", "eval.curve_every=1")
-    np.testing.assert_array_equal(plain, curved)
+def test_curves_are_recorded_without_changing_the_training(trained_run, tiny_prepared, tmp_path):
+    plain = trained_run(*ARGS)
+    cfg = tiny_config(*ARGS, "eval.curve_every=1")
+    protocol = load_protocol(TINY_2STEP)
+    curved = run_protocol(cfg, protocol, tiny_prepared, tmp_path / "curved", progress=False)
     for name in ("step_1.pt", "step_2.pt"):
-        a = torch.load(tmp_path / "plain" / "checkpoints" / name, weights_only=False)["model"]
-        b = torch.load(tmp_path / "curved" / "checkpoints" / name, weights_only=False)["model"]
-        assert all(torch.equal(a[k], b[k]) for k in a)
-    assert not (tmp_path / "plain" / curve.CURVE_FILE).exists()
+        a = torch.load(plain / "checkpoints" / name, weights_only=False)
+        b = torch.load(tmp_path / "curved" / "checkpoints" / name, weights_only=False)
+        assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])
+        np.testing.assert_array_equal(np.array(a["recall"]), np.array(b["recall"]))
+    assert not (plain / curve.CURVE_FILE).exists()
     from clpr.sweep.cells import is_run_folder
 
     assert is_run_folder(tmp_path / "curved")  # a sweep continues such a cell

@@ -24,22 +24,25 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, TINY_ARGS
 
 from clpr.engine.distributed import World, gather_rows, shard
 
-ARGS = ["--protocol", TINY_2STEP, "optim.epochs=2", "optim.initial_epochs=2",
-        "batch.initial=8", "memory.pairs=8", "checkpoint.every_epochs=0"]  # fmt: skip
+# The one-process side is the session's run of the same config (conftest.trained_run): KDF as
+# tests/test_resume.py's (two epochs in step 1, the batch grown after the first), CCL with the
+# contract test's (one epoch per step).
+SCHEDULE = {
+    "kdf": ("optim.initial_epochs=2", "batch.expansion_threshold=0.9"),
+    "ccl": (),
+}
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def _train(prepared, out, method, processes):
-    launcher = [sys.executable, "-m", "clpr.cli"]
-    if processes > 1:
-        launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone",
-                    f"--nproc_per_node={processes}", "-m", "clpr.cli"]  # fmt: skip
-    cmd = [*launcher, "train", *ARGS, f"method.name={method}", "--prepared", str(prepared),
-           "--out", str(out)]  # fmt: skip
+def _train_two_processes(prepared, out, method):
+    launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone",
+                "--nproc_per_node=2", "-m", "clpr.cli"]  # fmt: skip
+    args = ["--protocol", TINY_2STEP, *TINY_ARGS, *SCHEDULE[method], f"method.name={method}"]
+    cmd = [*launcher, "train", *args, "--prepared", str(prepared), "--out", str(out)]
     done = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
 
@@ -63,19 +66,21 @@ CONTRASTIVE_GAP = (
 )
 
 
+@pytest.mark.two_cores
 @pytest.mark.parametrize(
     "method",
     ["kdf", pytest.param("ccl", marks=pytest.mark.xfail(strict=True, reason=CONTRASTIVE_GAP))],
 )
-def test_two_gloo_processes_match_one_process(method, tiny_prepared, tmp_path):
-    _train(tiny_prepared, tmp_path / "one", method, 1)
-    _train(tiny_prepared, tmp_path / "two", method, 2)
-    one, two = _losses(tmp_path / "one"), _losses(tmp_path / "two")
+def test_two_gloo_processes_match_one_process(method, trained_run, tiny_prepared, tmp_path):
+    one_run = trained_run(*SCHEDULE[method], f"method.name={method}")
+    _train_two_processes(tiny_prepared, tmp_path / "two", method)
+    one, two = _losses(one_run), _losses(tmp_path / "two")
     assert len(one) == len(two) and set(one[-1]) == set(two[-1])
     for a, b in zip(one, two):
         for term in a:
             assert b[term] == pytest.approx(a[term], rel=2e-3, abs=5e-4), term
-    np.testing.assert_allclose(_matrix(tmp_path / "two"), _matrix(tmp_path / "one"), atol=2.5)
+    assert len(one) == (3 if method == "kdf" else 2)
+    np.testing.assert_allclose(_matrix(tmp_path / "two"), _matrix(one_run), atol=2.5)
     assert not list(tmp_path.glob("clpr-rank*"))  # the other rank's scratch folder is gone
 
 
@@ -115,6 +120,7 @@ def _bn_worker(rank, world_size, port, out_dir):
     dist.destroy_process_group()
 
 
+@pytest.mark.two_cores
 def test_global_batch_norm_equals_batch_norm_of_the_whole_batch(tmp_path):
     import torch.multiprocessing as mp
 
@@ -182,6 +188,7 @@ def _fixture():
     return model, projector, clouds
 
 
+@pytest.mark.two_cores
 def test_data_parallel_gradient_equals_one_process_in_float64(tmp_path):
     import torch.multiprocessing as mp
 
@@ -216,6 +223,7 @@ def _rows_worker(rank, world_size, port, out_dir):
     dist.destroy_process_group()
 
 
+@pytest.mark.two_cores
 def test_evaluation_descriptors_are_computed_in_shards_and_shared(tmp_path):
     import torch.multiprocessing as mp
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, tiny_config
 
 from clpr.config import load_config
 from clpr.data.artifacts import load_training_set
@@ -25,6 +25,7 @@ def test_finetune_runs_the_4step_protocol_and_writes_a_self_describing_run(tiny_
             "memory.pairs=16",
             "eval.batch=64",
             "method.params.replay=true",
+            "backbone.params.voxel_size=0.03",
         ],
     )
     run = tmp_path / "run"
@@ -72,26 +73,26 @@ def test_memory_items_are_positive_only_to_their_partner(tiny_prepared, tiny_roo
 
 
 def _two_step(tiny_prepared, run, *extra):
-    cfg = load_config(
-        None,
-        ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64", *extra],
-    )
+    cfg = tiny_config(*extra)
     return run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
 
 
-def test_a_run_started_from_another_runs_step_1_ends_bit_identical(tiny_prepared, tmp_path):
-    full = _two_step(tiny_prepared, tmp_path / "full", "method.name=kdf")
-    shared = _two_step(
-        tiny_prepared, tmp_path / "shared", "method.name=kdf", f"initial_from={tmp_path / 'full'}"
-    )
-    np.testing.assert_array_equal(full, shared)  # RNG, memory and weights restored exactly
-    import torch
+def _final(run):
+    return torch.load(run / "checkpoints" / "step_2.pt", weights_only=False)
 
-    def epochs(run):
-        path = tmp_path / run / "checkpoints" / "step_2.pt"
-        return torch.load(path, weights_only=False)["global_epoch"]
 
-    assert epochs("shared") == epochs("full") == 2  # step 1's epoch counts in both
+def test_a_run_started_from_another_runs_step_1_ends_bit_identical(
+    trained_run, tiny_prepared, tmp_path
+):
+    full = trained_run("method.name=kdf")  # trained its own step 1
+    run = tmp_path / "shared"
+    shared = _two_step(tiny_prepared, run, "method.name=kdf", f"initial_from={full}")
+    # RNG, memory and weights restored exactly
+    np.testing.assert_array_equal(np.array(_final(full)["recall"], dtype=float), shared)
+    mine = _final(tmp_path / "shared")
+    for key, value in _final(full)["model"].items():
+        assert torch.equal(mine["model"][key], value), key
+    assert mine["global_epoch"] == _final(full)["global_epoch"] == 2  # step 1's epoch counts
     scalars = (tmp_path / "shared" / "scalars.csv").read_text().splitlines()
     assert all(not line.startswith("1,") for line in scalars[1:])  # step 1 was not retrained
 
@@ -119,16 +120,15 @@ def test_initial_from_refuses_a_different_step_1(tiny_prepared, tmp_path):
     raw = yaml.safe_load((source / "config.yaml").read_text())
     del raw["batch"]["split"]
     (source / "config.yaml").write_text(yaml.safe_dump(raw))
-    args = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
-    cfg = load_config(None, [*args, f"initial_from={source}"])
+    cfg = tiny_config(f"initial_from={source}")
     assert load_initial(cfg, build_method("finetune", {}))["next_step"] == 1
-    chunked = load_config(None, [*args, "batch.split=2", f"initial_from={source}"])
+    chunked = tiny_config("batch.split=2", f"initial_from={source}")
     with pytest.raises(ClprError, match="different 'batch'"):
         load_initial(chunked, build_method("finetune", {}))
 
 
 def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
-    tiny_prepared, tmp_path, monkeypatch
+    trained_run, tiny_prepared, tmp_path, monkeypatch
 ):
     from clpr.methods.finetune import FineTune
 
@@ -144,7 +144,8 @@ def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
         return {}
 
     monkeypatch.setattr(FineTune, "loss_terms", spy)
-    _two_step(tiny_prepared, tmp_path / "run")
+    first = trained_run("method.name=finetune")  # the teacher exists from step 2 on
+    _two_step(tiny_prepared, tmp_path / "run", f"initial_from={first}")
     assert seen and all(s == (False, True, False, False) for s in seen)
 
 
@@ -158,7 +159,7 @@ def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(
     ],
 )
 def test_lwf_and_ewc_are_rehearsal_free_by_default(
-    method, params, replayed, tiny_prepared, tmp_path, monkeypatch
+    method, params, replayed, trained_run, tiny_prepared, tmp_path, monkeypatch
 ):
     from clpr.methods.base import Method
 
@@ -173,23 +174,25 @@ def test_lwf_and_ewc_are_rehearsal_free_by_default(
 
     monkeypatch.setattr(cls, "loss_terms", spy)
     assert issubclass(cls, Method)
-    _two_step(tiny_prepared, tmp_path / "run", f"method.name={method}", f"method.params={params}")
+    first = trained_run("method.name=finetune")  # batches carry memory from step 2 on
+    _two_step(tiny_prepared, tmp_path / "run", f"method.name={method}", f"method.params={params}",
+              f"initial_from={first}")  # fmt: skip
     assert seen and (any(seen) if replayed else not any(seen))
 
 
-def test_a_train_mode_teacher_is_evaluated_with_its_running_statistics(tiny_prepared, tmp_path):
-    eval_mode = _two_step(tiny_prepared, tmp_path / "e", "method.name=kdf")
+def test_a_train_mode_teacher_is_evaluated_with_its_running_statistics(
+    trained_run, tiny_prepared, tmp_path
+):
+    source = trained_run("method.name=kdf")
+    eval_mode = np.array(_final(source)["recall"], dtype=float)
     train_mode = _two_step(
-        tiny_prepared,
-        tmp_path / "t",
-        "method.name=kdf",
-        "teacher.mode=train",
-        f"initial_from={tmp_path / 'e'}",
-    )
+        tiny_prepared, tmp_path / "t", "method.name=kdf", "teacher.mode=train",
+        f"initial_from={source}",
+    )  # fmt: skip
     np.testing.assert_array_equal(eval_mode[0], train_mode[0])  # the same step 1
     assert np.isfinite(train_mode[-1]).all()
     step2 = torch.load(tmp_path / "t" / "checkpoints" / "step_2.pt", weights_only=False)
-    step1 = torch.load(tmp_path / "e" / "checkpoints" / "step_1.pt", weights_only=False)
+    step1 = torch.load(source / "checkpoints" / "step_1.pt", weights_only=False)
     for key, value in step2["teacher"].items():  # the fused teacher half is step 1's model
         if "num_batches_tracked" not in key:
             assert torch.equal(value, step1["model"][key]), key

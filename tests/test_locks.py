@@ -99,7 +99,7 @@ def test_one_sweep_process_per_sweep_folder(tiny_prepared, tmp_path):
     out.mkdir()
     holder = _holder(out)
     try:
-        res = _clpr("sweep", path, "--out", out, "--render-only")
+        res = _clpr("sweep", path, "--out", out, "--render-only", "--no-ledger")
         assert (
             res.returncode == 2
             and f"sweep folder in use by another clpr process (pid {holder.pid})" in res.stderr
@@ -107,4 +107,4 @@ def test_one_sweep_process_per_sweep_folder(tiny_prepared, tmp_path):
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()
-    assert _clpr("sweep", path, "--out", out, "--render-only").returncode == 0
+    assert _clpr("sweep", path, "--out", out, "--render-only", "--no-ledger").returncode == 0

@@ -5,9 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import TINY_2STEP
 
-from clpr.config import load_config
 from clpr.data.layout import Thresholds
 from clpr.data.records import EvalRun, EvalSet, Neighbours
 from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG, environment_outcomes, revisit_outcomes
@@ -58,20 +56,8 @@ def test_revisit_outcomes_by_hand_and_equal_to_revisit_recall():
 
 
 @pytest.fixture(scope="module")
-def two_runs(tiny_prepared, tmp_path_factory):
-    from clpr.engine.train import run_protocol
-    from clpr.protocol import load_protocol
-
-    base = tmp_path_factory.mktemp("maps")
-    args = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
-    runs = []
-    for method in ("finetune", "kdf"):
-        cfg = load_config(None, [*args, f"method.name={method}"])
-        extra = {} if not runs else {"initial_from": str(runs[0])}
-        cfg = cfg.model_copy(update=extra)
-        run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, base / method, progress=False)
-        runs.append(base / method)
-    return runs
+def two_runs(trained_run):
+    return [trained_run("method.name=finetune"), trained_run("method.name=kdf")]  # read only
 
 
 def test_a_run_records_every_query_outcome_consistent_with_its_recall(two_runs):

@@ -4,19 +4,15 @@ started from a random-policy step 1 ends as if it had trained step 1 itself."""
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, tiny_config
 
-from clpr.config import load_config
 from clpr.engine.train import run_protocol
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 
 
 def _two_step(tiny_prepared, run, *extra):
-    cfg = load_config(
-        None,
-        ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64", *extra],
-    )
+    cfg = tiny_config(*extra)
     return run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
 
 
@@ -25,9 +21,10 @@ def _memory(run):
     return state["memory"]["pairs"]
 
 
-def test_a_policy_run_from_a_random_step_1_equals_the_run_trained_whole(tiny_prepared, tmp_path):
-    random_run = tmp_path / "random"
-    _two_step(tiny_prepared, random_run, "method.name=kdf")
+def test_a_policy_run_from_a_random_step_1_equals_the_run_trained_whole(
+    trained_run, tiny_prepared, tmp_path
+):
+    random_run = trained_run("method.name=kdf")
     full = _two_step(
         tiny_prepared, tmp_path / "full", "method.name=kdf", "memory.policy=loss_aware"
     )

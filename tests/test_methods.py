@@ -8,17 +8,15 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from conftest import TINY_2STEP, TINY_JOINT
+import yaml
+from conftest import TINY_JOINT
 
 from clpr import registry
-from clpr.config import load_config
-from clpr.engine.train import run_protocol
 from clpr.errors import ClprError
 from clpr.methods.base import StepContext, build_method, relaxation
 from clpr.methods.incloud import angles, structure_aware_loss
 from clpr.methods.lwf import lwf_loss
 from clpr.models.output import ModelOutput
-from clpr.protocol import load_protocol
 
 
 def test_relaxation_matches_incloud_values():
@@ -100,27 +98,60 @@ def test_unknown_method_and_parameter():
         build_method("kdf", {"divergence": "hellinger"})
 
 
+def step_one_of(trained_run, kind: str):
+    """The session's shared step 1 of a place-recognition loss kind (a shared step 1 ends
+    bit-identical to one trained in place: tests/test_engine.py)."""
+    return trained_run("method.name=finetune" if kind == "triplet" else "method.name=ccl")
+
+
 @pytest.mark.parametrize("name", registry.names("methods"))
-def test_every_method_runs_a_two_step_protocol(name, tiny_prepared, tmp_path):
-    cfg = load_config(
-        None,
-        [
-            "optim.epochs=1",
-            "batch.initial=8",
-            "memory.pairs=8",
-            f"method.name={name}",
-            "eval.batch=64",
-        ],
-    )
-    protocol = TINY_JOINT if name == "joint" else TINY_2STEP  # joint is one step by design
-    matrix = run_protocol(
-        cfg, load_protocol(protocol), tiny_prepared, tmp_path / name, progress=False
-    )
-    assert np.isfinite(matrix[-1]).all()
-    log = (tmp_path / name / "scalars.csv").read_text()
-    assert "nan" not in log.lower()
+def test_every_method_runs_a_two_step_protocol(name, trained_run):
+    import csv
+    import json
+
     method = build_method(name, {})
-    method.load_state_dict(method.state_dict())
+    if name == "joint":  # one step by design
+        run = trained_run("method.name=joint", protocol=TINY_JOINT)
+    elif name in ("finetune", "ccl"):  # they train the shared step 1s themselves
+        run = step_one_of(trained_run, method.place_kind)
+    else:
+        first = step_one_of(trained_run, method.place_kind)
+        run = trained_run(f"method.name={name}", f"initial_from={first}")
+    recall = json.loads((run / "recall_matrix.json").read_text())
+    matrix = np.array([[np.nan if v is None else v for v in r] for r in recall["recall_at_1"]])
+    steps = 1 if name == "joint" else 2
+    assert matrix.shape == (steps, len(recall["environments"])) and np.isfinite(matrix[-1]).all()
+    assert ((matrix[-1] >= 0) & (matrix[-1] <= 100)).all()
+    with (run / "scalars.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    last = [r for r in rows if int(r["step"]) == steps]  # a shared step 1 logs no rows here
+    assert last and {int(r["step"]) for r in rows} <= set(range(1, steps + 1))
+    terms = {k: v for r in last for k, v in json.loads(r["terms"]).items()}
+    fired = {k: v for r in last for k, v in json.loads(r["terms_nonzero"]).items()}
+    assert "place" in terms and all(np.isfinite(v) for v in terms.values()), terms
+    own = set(terms) - {"place"}
+    # every method but fine-tuning and joint training adds a term of its own in step 2, and a
+    # term that never fires is a bug until shown otherwise
+    assert bool(own) == (name not in ("finetune", "joint")), terms
+    assert all(fired[t] > 0 for t in own), fired
+    # the trained method's state (EWC penalties, fusion, projector ...) loads into a fresh
+    # method and comes back unchanged (None: modules built when a step begins keep it pending)
+    state = torch.load(run / "checkpoints" / f"step_{steps}.pt", weights_only=False)["method"]
+    fresh = build_method(name, {})
+    fresh.load_state_dict(state)
+    assert _agrees(fresh.state_dict(), state), name
+
+
+def _agrees(mine, trained) -> bool:
+    if mine is None:
+        return True
+    if isinstance(mine, torch.Tensor) or isinstance(trained, torch.Tensor):
+        return isinstance(trained, torch.Tensor) and torch.equal(mine, trained)
+    if isinstance(mine, dict):
+        return mine.keys() == trained.keys() and all(_agrees(mine[k], trained[k]) for k in mine)
+    if isinstance(mine, (list, tuple)):
+        return len(mine) == len(trained) and all(_agrees(a, b) for a, b in zip(mine, trained))
+    return mine == trained
 
 
 def test_ewc_penalty_by_hand_and_fisher_on_the_given_past_batches():
@@ -273,27 +304,19 @@ MEMORY_TERMS = {"ccl": ["distribution"], "micl": ["mi_seen", "mi_cp"]}
     "name, params",
     [("ccl", "{}"), ("micl", "{}"), ("micl", "{place: contrastive}")],
 )
-def test_memory_terms_fire_on_at_least_95_percent_of_step_2_batches(
-    name, params, tiny_prepared, tmp_path
-):
+def test_memory_terms_fire_on_at_least_95_percent_of_step_2_batches(name, params, trained_run):
     import csv
     import json
 
-    cfg = load_config(
-        None,
-        [
-            "optim.epochs=2",
-            "batch.initial=16",
-            "memory.pairs=8",
-            f"method.name={name}",
-            f"method.params={params}",
-            "eval.batch=64",
-        ],
-    )
-    run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, tmp_path / "r", progress=False)
-    with (tmp_path / "r" / "scalars.csv").open(newline="") as handle:
+    schedule = ("batch.initial=16",)  # one epoch per step
+    given = [] if params == "{}" else [f"method.params={params}"]
+    first = []  # MICL-C starts from CCL's contrastive step 1 (the same as one trained in place)
+    if build_method(name, yaml.safe_load(params)).place_kind == "contrastive" and name != "ccl":
+        first = [f"initial_from={trained_run(*schedule, 'method.name=ccl')}"]
+    run = trained_run(*schedule, f"method.name={name}", *given, *first)
+    with (run / "scalars.csv").open(newline="") as handle:
         rows = [r for r in csv.DictReader(handle) if r["step"] == "2"]
-    assert len(rows) == 2
+    assert len(rows) == 1
     for row in rows:
         fired = json.loads(row["terms_nonzero"])
         for term in MEMORY_TERMS[name]:

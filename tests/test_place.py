@@ -8,7 +8,7 @@ import struct
 
 import numpy as np
 import pytest
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, TINY_ARGS
 
 from clpr.cli import main
 from clpr.data.artifacts import load_eval_set
@@ -29,18 +29,8 @@ def _clpr(monkeypatch, capsys, argv) -> str:
 
 
 @pytest.fixture(scope="module")
-def kdf_run(tiny_prepared, tmp_path_factory):
-    run = tmp_path_factory.mktemp("place") / "kdf"
-    mp = pytest.MonkeyPatch()
-    mp.setattr("sys.argv", ["clpr", "train", "--protocol", TINY_2STEP, "--prepared",
-                            str(tiny_prepared), "--out", str(run), "method.name=kdf",
-                            "optim.epochs=1", "batch.initial=8", "memory.pairs=8"])  # fmt: skip
-    try:
-        main()
-    except SystemExit as exc:
-        assert not exc.code
-    mp.undo()
-    return run
+def kdf_run(trained_run):
+    return trained_run("method.name=kdf")  # the session's (read only)
 
 
 def _eval_set(prepared, env):
@@ -368,7 +358,7 @@ def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
         "eval": ["eval", run, "--prepared", tiny_prepared, "--device", "cpu"],
         "initial_from": ["train", "--protocol", TINY_2STEP, "--prepared", tiny_prepared,
                          "--out", tmp_path / "new", "method.name=kdf", f"initial_from={run}",
-                         "optim.epochs=1", "batch.initial=8", "memory.pairs=8"],
+                         *TINY_ARGS],
     }  # fmt: skip
     for name, argv in commands.items():
         err = _refused(monkeypatch, capsys, argv)

@@ -14,6 +14,9 @@ from clpr.models.sparse import SparseConv3d, pointvoxel, quantize
 
 BACKBONES = registry.names("backbones")
 SMALL = {"pointnetvlad": {"num_points": 1024}}
+# TransLoc3D's attention backward under emulated bf16 (CPUs without AVX512-BF16) takes 22 s at
+# 1024 points and 11 s at 512 on one AVX2 core; the cosine to fp32 is the same (0.99997).
+POINTS = {"transloc3d": 512}
 
 
 def _clouds(batch=4, points=1024, seed=0):
@@ -46,7 +49,7 @@ def test_every_backbone_honours_the_precision(name):
 def test_bf16_forward_and_backward_are_finite_and_close_to_fp32(name):
     torch.manual_seed(0)
     model = build_backbone(name, **SMALL.get(name, {}))
-    clouds = _clouds()
+    clouds = _clouds(points=POINTS.get(name, 1024))
     model.eval()  # batch statistics of 4 clouds would amplify the rounding
     with torch.no_grad():
         ref = model(clouds).embedding

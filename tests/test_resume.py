@@ -10,35 +10,34 @@ import time
 
 import numpy as np
 import pytest
-from conftest import TINY_2STEP
+import torch
+from conftest import TINY_2STEP, TINY_ARGS, tiny_config
 
 from clpr.engine import checkpoint as ckpt
 from clpr.errors import ClprError
 
-ARGS = [
-    "--protocol",
-    TINY_2STEP,
-    "optim.epochs=2",
-    "batch.initial=8",
-    "memory.pairs=8",
-    "eval.batch=64",
-]
-ENV = {**os.environ, "OMP_NUM_THREADS": "2", "MKL_NUM_THREADS": "2"}  # fixed: exact results
+# Two epochs in step 1 (a kill inside it), the batch grown after its first epoch (the size is
+# restored mid-step). The same config as tests/test_distributed.py's KDF runs.
+KDF = ("optim.initial_epochs=2", "batch.expansion_threshold=0.9", "method.name=kdf")
+# CCL from the session's contrastive step 1 (initial_from), two epochs in step 2
+CCL = ("optim.initial_epochs=1", "optim.epochs=2", "method.name=ccl")
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}  # fixed: exact results
 
 
-def _cmd(prepared, out, method, *extra):
+def _cmd(prepared, out, *overrides):
     return [
         sys.executable,
         "-m",
         "clpr.cli",
         "train",
-        *ARGS,
-        f"method.name={method}",
+        "--protocol",
+        TINY_2STEP,
+        *TINY_ARGS,
+        *overrides,
         "--prepared",
         str(prepared),
         "--out",
         str(out),
-        *extra,
     ]
 
 
@@ -52,32 +51,29 @@ def _rows(run):
     return len(path.read_text().splitlines()) - 1 if path.is_file() else 0
 
 
-@pytest.fixture(scope="module")
-def references(tiny_prepared, tmp_path_factory):
-    base = tmp_path_factory.mktemp("reference")
-    out = {}
-    for method in ("kdf", "ccl"):
-        subprocess.run(
-            _cmd(tiny_prepared, base / method, method), check=True, env=ENV, capture_output=True
-        )
-        out[method] = _matrix(base / method)
-    return out
-
-
+# What the killed runs are compared with: the session's uninterrupted runs of the same config
+# (trained in-process: the same code and thread count give the same bits).
 @pytest.mark.parametrize(
     "method, kill_when",
     [
         ("kdf", "rows>=1"),  # during step 1, after its first epoch's checkpoint
         ("kdf", "step_1"),  # between steps: step 1 recorded
-        ("ccl", "rows>=3"),  # during step 2 (momentum encoder, bank, projector state)
+        # a run started from another run's step 1, killed at its step boundary (the projector
+        # it restored is not built yet) and inside step 2 (momentum encoder, bank, projector)
+        ("ccl", "step_1"),
+        ("ccl", "mid-step 2"),
     ],
 )
 def test_killed_run_resumes_to_the_same_matrix(
-    method, kill_when, references, tiny_prepared, tmp_path
+    method, kill_when, trained_run, tiny_prepared, tmp_path
 ):
+    overrides = list(KDF)
+    if method == "ccl":
+        overrides = [*CCL, f"initial_from={trained_run('method.name=ccl')}"]
+    reference = trained_run(*overrides)
     run = tmp_path / "run"
     proc = subprocess.Popen(
-        _cmd(tiny_prepared, run, method),
+        _cmd(tiny_prepared, run, *overrides),
         env=ENV,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -86,6 +82,9 @@ def test_killed_run_resumes_to_the_same_matrix(
     def reached():
         if kill_when == "step_1":
             return (run / "checkpoints" / "step_1.pt").is_file()
+        if kill_when == "mid-step 2":
+            state = ckpt.load_last(run) if ckpt.last_path(run).is_file() else None
+            return state is not None and (state["next_step"], state["epoch"]) == (1, 1)
         return _rows(run) >= int(kill_when.split(">=")[1])
 
     deadline = time.time() + 300
@@ -105,10 +104,12 @@ def test_killed_run_resumes_to_the_same_matrix(
         text=True,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    np.testing.assert_array_equal(_matrix(run), references[method])
+    np.testing.assert_array_equal(_matrix(run), _matrix(reference))
     epochs = [line.split(",")[:2] for line in (run / "scalars.csv").read_text().splitlines()[1:]]
-    assert epochs == [["1", "1"], ["1", "2"], ["2", "1"], ["2", "2"]]  # no epoch twice
-    assert _board_steps(run / "tensorboard" / "train", "lr") == [0, 1, 2, 3]  # nor in TensorBoard
+    schedule = {"kdf": ["11", "12", "21"], "ccl": ["21", "22"]}[method]  # ccl: step 2 only
+    assert ["".join(e) for e in epochs] == schedule  # no epoch twice
+    boards = [0, 1, 2] if method == "kdf" else [1, 2]  # global epochs count step 1's
+    assert _board_steps(run / "tensorboard" / "train", "lr") == boards  # nor in TensorBoard
     assert not ckpt.last_path(run).exists()  # finished: nothing left to resume
 
 
@@ -201,7 +202,6 @@ def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
 ):
     import torch
 
-    from clpr.config import load_config
     from clpr.engine.train import run_protocol
     from clpr.methods.kdf import KDF
     from clpr.protocol import load_protocol
@@ -212,7 +212,7 @@ def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
         return {"rkd": out.embedding.sum() * torch.tensor(float("nan"))}
 
     monkeypatch.setattr(KDF, "loss_terms", poisoned)
-    cfg = load_config(None, ARGS[2:] + ["method.name=kdf"])
+    cfg = tiny_config("method.name=kdf")
     run = tmp_path / "run"
     with pytest.raises(ClprError, match="step 2, epoch 1: loss term 'rkd' is nan"):
         run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
@@ -223,17 +223,18 @@ def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
 
 
 def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
-    tiny_prepared, tmp_path
+    trained_run, tiny_prepared, tmp_path
 ):
+    import shutil
+
     import yaml
 
-    from clpr.config import load_config
-    from clpr.engine.train import ContinualRun, resume_protocol, run_protocol
+    from clpr.engine.train import ContinualRun, resume_protocol
     from clpr.protocol import load_protocol
 
-    cfg = load_config(None, ARGS[2:] + ["optim.epochs=1"])
+    cfg = tiny_config("method.name=finetune")
     run = tmp_path / "run"
-    run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
+    shutil.copytree(trained_run("method.name=finetune"), run)  # a finished run, changed below
     with pytest.raises(ClprError, match="nothing to resume"):
         resume_protocol(run)
     state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, run)._state(1)
@@ -250,7 +251,6 @@ def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
     """A run whose batch outgrew the memory is resumed with a smaller ``batch.max``."""
     import yaml
 
-    from clpr.config import load_config
     from clpr.engine.train import resume_protocol, run_protocol
     from clpr.methods.finetune import FineTune
     from clpr.protocol import load_protocol
@@ -264,7 +264,7 @@ def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
         return {}
 
     overrides = ["batch.initial=8", "batch.expansion_threshold=1.0"]  # grows after every epoch
-    cfg = load_config(None, ARGS[2:] + overrides + ["method.name=finetune"])
+    cfg = tiny_config("optim.epochs=2", *overrides, "method.name=finetune")
     run = tmp_path / "run"
     with monkeypatch.context() as patch:
         patch.setattr(FineTune, "loss_terms", killed_in_step_2_epoch_2)
@@ -280,24 +280,24 @@ def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
 
 
 def test_a_full_disk_stops_in_one_line_keeps_the_last_checkpoint_and_resumes_identically(
-    tiny_prepared, tmp_path, monkeypatch
+    trained_run, tiny_prepared, tmp_path, monkeypatch
 ):
     import errno
 
-    from clpr.config import load_config
     from clpr.engine.train import resume_protocol, run_protocol
     from clpr.io import atomic
     from clpr.protocol import load_protocol
 
-    cfg = load_config(None, ARGS[2:] + ["method.name=kdf"])
+    cfg = tiny_config(*KDF)
     protocol = load_protocol(TINY_2STEP)
-    reference = run_protocol(cfg, protocol, tiny_prepared, tmp_path / "ref", progress=False)
+    final = torch.load(trained_run(*KDF) / "checkpoints" / "step_2.pt")
+    reference = np.array(final["recall"], dtype=float)  # unrounded, as run_protocol returns it
     real_replace, calls = os.replace, []
 
     def full_disk(src, dst):
         if str(dst).endswith("last.pt"):
             calls.append(dst)
-            if len(calls) == 3:  # the third checkpoint finds the disk full
+            if len(calls) == 3:  # the step-boundary checkpoint finds the disk full
                 raise OSError(errno.ENOSPC, "No space left on device")
         return real_replace(src, dst)
 

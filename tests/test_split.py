@@ -92,7 +92,8 @@ def test_an_engine_run_with_split_equals_the_same_chunks_run_with_a_graph(
     from clpr.engine.train import run_protocol
     from clpr.protocol import load_protocol
 
-    args = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"]
+    args = ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64",
+            "backbone.params.voxel_size=0.03"]  # fmt: skip
     split_cfg = load_config(None, args + ["method.name=kdf", "batch.split=3"])
     run_protocol(split_cfg, load_protocol(TINY_2STEP), tiny_prepared, tmp_path / "split",
                  progress=False)  # fmt: skip

@@ -20,7 +20,8 @@ from clpr.sweep.spec import load_sweep
 SPEC = {
     "name": "t",
     "protocol": TINY_2STEP,
-    "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64"],
+    "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64",
+                  "backbone.params.voxel_size=0.03"],  # fmt: skip
     "methods": [{"name": "finetune"}, {"name": "kdf", "label": "KDF"}],
     "backbones": [{"name": "minkloc3d"}],
     "seeds": [0],
@@ -107,6 +108,7 @@ def test_later_steps_schedule_and_curves_do_not_change_step_1(tmp_path, tiny_pre
     assert cells["own"].leader is None  # step 1's own epochs differ
 
 
+@pytest.mark.two_cores
 def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
     tmp_path, tiny_prepared, monkeypatch
 ):
@@ -129,7 +131,8 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "clpr.cli", "sweep", str(path), "--out", str(out)],
+        [sys.executable, "-m", "clpr.cli", "sweep", str(path), "--out", str(out),
+         "--ledger", str(tmp_path / "results")],  # fmt: skip
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         env=env,
@@ -143,8 +146,12 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     proc.wait()
     assert state(leader, 2) == "done" and state(follower, 2) != "done"
     stamp = (leader.folder / "recall_matrix.json").stat().st_mtime_ns
+    ledger = tmp_path / "results" / "t" / "minkloc3d"
+    assert not (ledger / "kdf" / "seed0.json").exists()
     messages = []
-    rendered = run_sweep(spec, out, echo=messages.append)
+    rendered = run_sweep(spec, out, echo=messages.append, ledger=tmp_path / "results")
+    # recorded as each finished (the leader's record if the kill came before it was written)
+    assert all((ledger / row / "seed0.json").is_file() for row in ("finetune", "kdf"))
     assert any("finetune/seed0: finished earlier, skipped" in m for m in messages)
     # the progress line: counts, and an estimate from the finished leader's measured epochs
     line = next(m for m in messages if m.startswith("[sweep] 1 done, 1 running or queued"))
@@ -182,7 +189,7 @@ def test_sweep_tables_are_printed_unwrapped_when_stdout_is_not_a_terminal(tmp_pa
     long = "a method label long enough to push the Markdown table past eighty columns"
     path = _file(tmp_path, tiny_prepared, methods=[{"name": "finetune", "label": long}])
     result = CliRunner().invoke(
-        app, ["sweep", str(path), "--out", str(tmp_path / "out"), "--render-only"]
+        app, ["sweep", str(path), "--out", str(tmp_path / "out"), "--render-only", "--no-ledger"]
     )
     assert result.exit_code == 0, result.output
     rows = [line for line in result.output.splitlines() if line.startswith("|")]
@@ -234,3 +241,50 @@ def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_pa
     ours = tmp_path / "out" / "minkloc3d" / "kdf" / "seed0"
     ours.mkdir(parents=True)
     assert not {c.method.label: c for c in build_cells(spec, tmp_path / "out", 2)}["KDF"].reused
+
+
+def _hand_made(book, cell, step_one="bogus", mr1=10.0):
+    """A record with the cell's definition (as if finished on another machine)."""
+    from clpr.results.collect import definition_of
+    from clpr.results.record import ResultRecord
+
+    definition = definition_of(cell.config.model_dump(), book.protocol, book.prepared)
+    produced = {"environments": ["urban", "campus", "unseen"], "trained": ["urban", "campus"],
+                "steps": ["step 1", "step 2"], "recall_at_1": [[mr1, None, None], [mr1] * 3],
+                "recall_at_1pct": None}  # fmt: skip
+    place = {"sha256": f"{step_one}-{cell.seed}", "place_kind": "triplet", "trained_here": False}
+    return ResultRecord(book.name_of(cell), definition, produced, place, [], {})
+
+
+def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_pair(
+    tmp_path, tiny_prepared
+):
+    from clpr.protocol import load_protocol
+    from clpr.results.ledger import Ledger
+    from clpr.sweep.recorded import SweepLedger
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1]))
+    out, ledger = tmp_path / "out", Ledger(tmp_path / "results")
+    cells = {c.name: c for c in build_cells(spec, out, 2)}
+    book = SweepLedger(ledger, spec, load_protocol(spec.protocol).model_dump(), tiny_prepared)
+    # seed 1 finished elsewhere; seed 0's KDF too, but from a step 1 that is not this one
+    for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1", "minkloc3d/kdf/seed0"):
+        ledger.put(_hand_made(book, cells[name], step_one="theirs", mr1=10.0))
+    messages = []
+    rendered = run_sweep(spec, out, echo=messages.append, ledger=ledger.root)
+    for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1"):
+        assert f"[sweep] {name}: recorded in the ledger" in " ".join(messages)
+        assert not cells[name].folder.exists()  # not trained here
+    assert "[sweep] minkloc3d/kdf/seed0: runs again: its record continued from other step-1 " \
+           "weights than minkloc3d/finetune/seed0 trained here" in messages  # fmt: skip
+    fresh = ledger.get("t", "minkloc3d", "KDF", 0)
+    assert fresh.step_one["sha256"] == ledger.get("t", "minkloc3d", "finetune", 0).step_one[
+        "sha256"]  # fmt: skip
+    assert "| KDF | " in rendered["methods"] and "(seeds [0, 1])" not in rendered["methods"]
+    # a cell left to run whose leader is recorded but has no step 1 here: the leader runs again
+    from clpr.sweep.recorded import needs_step_one
+
+    other = {c.name: c for c in build_cells(spec, tmp_path / "elsewhere", 2)}
+    follower = other["minkloc3d/kdf/seed0"]
+    assert needs_step_one(follower, {"minkloc3d/finetune/seed0"})
+    assert not needs_step_one(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"})

@@ -69,6 +69,28 @@ def versions() -> dict:
     }
 
 
+STEP_LOG = "steps.json"
+
+
+def write_step_log(run_dir: Path, step: int, entry: dict) -> None:
+    """``steps.json``: per finished step (1-based) its evaluation seconds and the machine it
+    ran on (a resumed run may continue on another one); a step trained again replaces its
+    entry."""
+    log = read_step_log(run_dir)
+    log[step] = entry
+    write_json(run_dir / STEP_LOG, {str(k): v for k, v in sorted(log.items())})
+
+
+def read_step_log(run_dir: Path) -> dict[int, dict]:
+    path = Path(run_dir) / STEP_LOG
+    if not path.is_file():
+        return {}
+    try:
+        return {int(k): v for k, v in json.loads(path.read_text()).items()}
+    except (json.JSONDecodeError, ValueError, AttributeError):
+        raise ClprError(f"{path}: not a clpr step log (invalid JSON)") from None
+
+
 def step_checkpoint(run_dir: Path, step: int) -> Path:
     """Where a run folder keeps the model after ``step`` (1-based, as in the protocol)."""
     return Path(run_dir) / "checkpoints" / f"step_{step}.pt"

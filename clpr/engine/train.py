@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from clpr import machine
 from clpr.config import RunConfig, resolve_device
 from clpr.data.artifacts import load_eval_set, load_training_set
 from clpr.data.augment import AugmentConfig
@@ -221,6 +222,7 @@ class ContinualRun:
             ckpt.save_last(self.run_dir, self._state(0))
         try:
             for t in range(first_step, len(self.protocol.steps)):
+                self.eval_seconds = None
                 if t == 0 and initial is not None:
                     self._take_initial(initial)
                 else:
@@ -237,6 +239,7 @@ class ContinualRun:
         self.memory_updater.after_step(
             self.memory, step.spec.train, self.envs, self.model, self.device, t, self.rng
         )
+        start = time.perf_counter()
         for name in step.spec.evaluate:
             k = self.names.index(name)
             self.recall[t, k], self.recall_pct[t, k] = evaluate(
@@ -250,6 +253,7 @@ class ContinualRun:
                 self.descriptors,
                 self._outcome_writer(t, name),
             )
+        self.eval_seconds = round(time.perf_counter() - start, 2)
         if self.cfg.eval.curve_every:  # the step's end is its curve's last point
             chosen = curve.curve_environments(self.protocol, t, self.cfg.eval.curve_environments)
             row = {e: self.recall[t, self.names.index(e)] for e in chosen}
@@ -468,6 +472,9 @@ class ContinualRun:
             n: self.recall[t, k] for k, n in enumerate(self.names) if np.isfinite(self.recall[t, k])
         }
         self.log.recall(t + 1, row)
+        if self.world.main:  # where and how long (a step taken from initial_from: not here)
+            entry = {"eval_s": self.eval_seconds, **machine.describe(self.device)}
+            rundir.write_step_log(self.run_dir, t + 1, entry)
         rundir.write_recall(
             self.run_dir,
             self.recall[: t + 1],

@@ -68,7 +68,9 @@ class LazyProjector:
         return True
 
     def state_dict(self) -> Optional[dict]:
-        return self.module.state_dict() if self.module is not None else None
+        # not built yet: the restored weights it will be built with (a run that started from
+        # another run's step 1 checkpoints its step boundary before step 2 builds the head)
+        return self.module.state_dict() if self.module is not None else self._pending
 
     def load_state_dict(self, state: Optional[dict]) -> None:
         if state is None:

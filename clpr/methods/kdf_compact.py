@@ -1,4 +1,4 @@
-"""KDF with fusion at a constant descriptor size (beyond the paper; issue 18).
+"""KDF with fusion at a constant descriptor size (beyond the paper).
 
 KDF retrieves with old (+) new: a descriptor twice the backbone's width, two backbone passes per
 scan, and after every step the deployed map re-described by both models. ``kdf-compact`` trains

@@ -10,6 +10,7 @@ from typing import Optional
 
 from clpr.config import ComponentConfig, RunConfig, load_config
 from clpr.engine.curve import CURVE_FILE
+from clpr.engine.rundir import STEP_LOG
 from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
@@ -32,7 +33,7 @@ class Cell:
         return f"{self.backbone.name}/{self.method.slug()}/seed{self.seed}"
 
 
-def _step_one_config(cfg) -> str:
+def step_one_config(cfg) -> str:
     """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
     a row's overrides ...) but the method and what only a continual step reads."""
     data = cfg.model_dump(
@@ -67,7 +68,7 @@ def _reusable(spec: SweepSpec, total_steps: int):
         if run.complete:
             whole.setdefault(run_key(cfg), run)
         if cfg.memory.policy == "random":  # a random draw every policy can redo
-            first.setdefault((_step_one_config(cfg), run.place_kind), run)
+            first.setdefault((step_one_config(cfg), run.place_kind), run)
     return whole, first
 
 
@@ -92,7 +93,7 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
                 folder = out / backbone.name / method.slug() / f"seed{seed}"
                 cell = Cell(method, backbone, seed, folder, cfg)
                 kind = build_method(method.name, method.params).place_kind
-                key = (_step_one_config(cfg), kind)
+                key = (step_one_config(cfg), kind)
                 if cfg.memory.policy != "random" and key not in leaders:
                     # its step 1 ends with its own memory choice: a leader only for its policy
                     # (a random-policy step 1 serves every policy, see load_initial)
@@ -105,7 +106,7 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
                         cells.append(cell)
                         leaders.setdefault(key, cell)
                         continue
-                    source = first.get((_step_one_config(same), kind))
+                    source = first.get((step_one_config(same), kind))
                     if spec.share_initial and key not in leaders and source is not None:
                         # a step 1 trained by another sweep
                         leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
@@ -134,6 +135,7 @@ RUN_FOLDER_ENTRIES = {
     "recall_matrix.csv",
     "metrics.json",
     "scalars.csv",
+    STEP_LOG,
     CURVE_FILE,  # eval.curve_every
     "tensorboard",
     "report",

@@ -20,10 +20,11 @@ from clpr.io.lock import FolderLock
 from clpr.protocol import load_protocol, prepared_folder
 from clpr.report.figures import heatmaps_png
 from clpr.report.runner import write_report
-from clpr.report.summary import load_run
 from clpr.report.tables import to_markdown
+from clpr.results.ledger import Ledger
 from clpr.sweep import seeds, tables
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
+from clpr.sweep.recorded import SweepLedger, needs_step_one, stale
 from clpr.sweep.spec import SweepSpec
 
 
@@ -72,11 +73,14 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
 
 
 def _run_all(
-    batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, threads: int = 0
-) -> None:
+    batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, threads: int = 0,
+    finished=None,
+) -> None:  # fmt: skip
+    """``finished(cell)``: called as each cell ends (its record goes to the ledger at once)."""
     if not batch:
         return
     progress = progress or (lambda running: None)
+    finished = finished or (lambda cell: None)
     for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
         if cell.folder.exists() and not is_run_folder(cell.folder):
             raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
@@ -88,6 +92,7 @@ def _run_all(
                 cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads, True
             )
             echo(f"[sweep] {cell.name}: done")
+            finished(cell)
         return
     threads = threads or max(1, (os.cpu_count() or 1) // jobs)
     pending, running = list(batch), {}
@@ -108,11 +113,12 @@ def _run_all(
                     f"[sweep] {pending[0].name}: its step 1 ({pending[0].leader.folder}) "
                     f"was not trained; run the sweep again"
                 )
-            finished, _ = wait(list(running), timeout=STEP_ONE_POLL_S, return_when=FIRST_COMPLETED)
-            for future in finished:
+            ended, _ = wait(list(running), timeout=STEP_ONE_POLL_S, return_when=FIRST_COMPLETED)
+            for future in ended:
                 cell = running.pop(future)
                 future.result()
                 echo(f"[sweep] {cell.name}: done")
+                finished(cell)
                 progress({c.name for c in running.values()})
 
 
@@ -156,57 +162,98 @@ def run_sweep(
     echo: Callable[[str], None] = print,
     render_only: bool = False,
     threads: int = 0,
+    ledger: Path | None = None,
+    rerun: bool = False,
 ) -> dict[str, str]:
+    """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
+    in and recorded cells are skipped from (``rerun``: trained again all the same)."""
     out = Path(out)
     total = len(load_protocol(spec.protocol).steps)
     cells = build_cells(spec, out, total)
     prepared = _prepared(spec, cells)
+    book = None
+    if ledger is not None:
+        protocol = load_protocol(spec.protocol).model_dump()
+        book = SweepLedger(Ledger(ledger), spec, protocol, Path(prepared))
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out, "sweep folder"):  # one sweep process per folder
-        return _run_locked(spec, out, cells, total, prepared, jobs, echo, render_only, threads)
+        dump = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
+        write_text(out / "sweep.yaml", dump)
+        if book is not None and not render_only:
+            book.write_spec()
+        if not render_only:
+            _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun)
+        return render(spec, cells, total, out, book)
 
 
-def _run_locked(
-    spec, out, cells, total, prepared, jobs, echo, render_only, threads=0
-) -> dict[str, str]:
-    write_text(out / "sweep.yaml", yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
-    if not render_only:
-        states = {c.name: state(c, total) for c in cells}
-        for cell in cells:
-            if cell.reused:
-                echo(f"[sweep] {cell.name}: reused from {cell.folder}")
-            elif states[cell.name] == "done":
-                echo(f"[sweep] {cell.name}: finished earlier, skipped")
-        todo = [c for c in cells if states[c.name] != "done"]
-
-        def progress(running: set[str]) -> None:
-            echo(progress_line(cells, total, running, jobs))
-
-        _run_all(todo, spec, prepared, jobs, echo, progress, threads)
-    return render(spec, cells, total, out)
-
-
-def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[str, str]:
-    done: dict = {}
-    finished, titles = [], []
+def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -> None:
+    states = {c.name: state(c, total) for c in cells}
+    skipped: set[str] = set()
     for cell in cells:
-        if state(cell, total) == "done":
-            run = load_run(cell.folder)
-            done.setdefault((cell.method.title(), cell.backbone.name), []).append(run)
+        if cell.reused:
+            echo(f"[sweep] {cell.name}: reused from {cell.folder}")
+        elif states[cell.name] == "done":
+            echo(f"[sweep] {cell.name}: finished earlier, skipped")
+        elif book is not None and not rerun and book.recorded(cell) is not None:
+            skipped.add(cell.name)
+            echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
+    for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
+        if needs_step_one(cell, skipped):
+            skipped.discard(cell.leader.name)
+            echo(f"[sweep] {cell.leader.name}: runs again: {cell.name} needs its step 1, "
+                 f"which is not on this machine")  # fmt: skip
+
+    def finished(cell: Cell) -> None:
+        if book is not None:
+            echo(f"[sweep] {cell.name}: recorded -> {book.put(cell)}")
+
+    def progress(running: set[str]) -> None:
+        echo(progress_line(cells, total, running, jobs))
+
+    todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
+    _run_all(todo, spec, prepared, jobs, echo, progress, threads, finished)
+    if book is None:
+        return
+    for cell in cells:  # finished here before the ledger knew it
+        if states[cell.name] == "done" and not cell.reused and book.recorded(cell) is None:
+            finished(cell)
+    recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped}
+    again = stale(cells, skipped, recorded)
+    for cell in again:
+        echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
+             f"than {cell.leader.name} trained here")  # fmt: skip
+    _run_all(again, spec, prepared, jobs, echo, progress, threads, finished)
+
+
+def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path, book=None) -> dict[str, str]:
+    """The tables from the cells' records (the ledger's, or made from the finished run folders
+    here), the mean heat-maps, and the report of the run folders on this machine."""
+    from clpr.results.collect import record_of_run
+    from clpr.results.render import render as render_records
+
+    records, finished, titles = [], [], []
+    for cell in cells:
+        local = state(cell, total) == "done"
+        record = book.recorded(cell) if book is not None else None
+        if record is None and local:
+            record = record_of_run(cell.folder, _ledger_cell(spec, cell))
+        if record is not None:
+            where = str(book.path(cell)) if book is not None else str(cell.folder)
+            records.append((where, record))
+        if local:
             finished.append(cell.folder)
             titles.append(cell.method.title())  # rows with overrides share a method name
-    means = [
-        seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
-        for (title, backbone), runs in done.items()
-        if len(runs) > 1
-    ]
-    if means:  # with several seeds: the per-seed mean recall matrix of every cell
-        write_bytes(out / "heatmaps-mean.png", heatmaps_png(means))
+    result = render_records(spec, records)
+    if result.means:  # with several seeds: the per-seed mean recall matrix of every cell
+        write_bytes(out / "heatmaps-mean.png", heatmaps_png(result.means))
+    done = _summaries(records)
     rendered = {}
     for name in spec.tables:
         builder = tables.methods_table if name == "methods" else tables.generalization_table
         md, csv_text = builder(spec, done)
-        if means and name == "methods":
+        if name == "methods" and result.verdicts:
+            md += "\n" + result.markdown[result.markdown.index("| claim |") :]
+        if result.means and name == "methods":
             md += "\n![recall matrices, mean over seeds](heatmaps-mean.png)\n"
         write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
         write_text(out / f"table-{name}.csv", csv_text)
@@ -215,3 +262,20 @@ def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path) -> dict[st
         table, _ = write_report(finished, out / "report", title=spec.name, labels=titles)
         rendered["final recall per environment"] = to_markdown(table)
     return rendered
+
+
+def _ledger_cell(spec: SweepSpec, cell: Cell):
+    from clpr.results.record import Cell as LedgerCell
+
+    m = cell.method
+    return LedgerCell(spec.name, cell.backbone.name, m.title(), m.group, cell.seed)
+
+
+def _summaries(records) -> dict:
+    from clpr.results.render import summary_of
+
+    done: dict = {}
+    for where, record in sorted(records, key=lambda x: x[1].cell.seed):
+        key = (record.cell.row, record.cell.backbone)
+        done.setdefault(key, []).append(summary_of(record, where))
+    return done

@@ -69,6 +69,11 @@ class SweepSpec(_Strict):
     share_initial: bool = True
     # The row the paired differences are taken to (a method's label/title; default: the last).
     reference: Optional[str] = None
+    # What the sweep measures, for the generated results page (clpr results).
+    description: Optional[str] = None
+    # Claims about its rows, evaluated seed by seed (clpr.results.claims), e.g.
+    # "F[KDF] <= 0.17 * F[Fine-tuning]".
+    claims: list[str] = Field(default_factory=list)
     # Sweep (or run) folders whose finished runs are reused (``clpr sweep --reuse-from``).
     reuse_from: list[str] = Field(default_factory=list)
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
@@ -79,6 +84,18 @@ class SweepSpec(_Strict):
         unknown = [t for t in value if t not in TABLES]
         if unknown:
             raise ValueError(f"unknown table '{unknown[0]}'; valid: {', '.join(TABLES)}")
+        return value
+
+    @field_validator("claims")
+    @classmethod
+    def _parsed_claims(cls, value: list[str]) -> list[str]:
+        from clpr.results.claims import parse_claim
+
+        for text in value:
+            try:
+                parse_claim(text)
+            except ClprError as exc:
+                raise ValueError(str(exc)) from None
         return value
 
     @field_validator("methods", "backbones", "seeds")

@@ -1,0 +1,49 @@
+"""What a number was measured on: the CPU (model and the instruction sets that change speed and
+rounding), torch's thread count and the device. Recorded with every result, because the same
+seed gives slightly different numbers on an AVX-512 Xeon and an AVX2-only EPYC."""
+
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+
+# The flags that select different matmul / convolution kernels (and so different rounding).
+KERNEL_FLAGS = ("avx2", "fma", "avx512f", "avx512_vnni", "avx512_bf16", "amx_tile", "amx_bf16")
+
+
+def cpu_model(cpuinfo: str | None = None) -> str:
+    text = _cpuinfo() if cpuinfo is None else cpuinfo
+    for line in text.splitlines():
+        if line.lower().startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def cpu_flags(cpuinfo: str | None = None) -> list[str]:
+    """The ``KERNEL_FLAGS`` this CPU has, in that order."""
+    text = _cpuinfo() if cpuinfo is None else cpuinfo
+    for line in text.splitlines():
+        if line.lower().startswith("flags"):
+            have = set(line.split(":", 1)[1].split())
+            return [f for f in KERNEL_FLAGS if f in have]
+    return []
+
+
+def _cpuinfo() -> str:
+    try:
+        return Path("/proc/cpuinfo").read_text()
+    except OSError:  # not Linux
+        return ""
+
+
+def describe(device: str) -> dict:
+    """The machine as a record field: CPU model and kernel flags, torch threads, device."""
+    import torch
+
+    return {
+        "cpu": cpu_model(),
+        "cpu_flags": cpu_flags(),
+        "threads": torch.get_num_threads(),
+        "device": str(device),
+        "torch": torch.__version__,
+    }

@@ -1,0 +1,64 @@
+"""The ledger: a folder of result records, one file per cell, committed like code.
+
+    <root>/<sweep>/sweep.yaml                          the sweep file the records belong to
+    <root>/<sweep>/<backbone>/<row>/seed<N>.json       one finished cell
+
+A sweep skips a cell whose record has the cell's definition; a record whose definition differs
+(another schedule, another clpr default) is not this cell's and is replaced when the cell runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from clpr.errors import ClprError
+from clpr.io.atomic import write_text
+from clpr.results.record import ResultRecord
+
+SPEC_FILE = "sweep.yaml"
+
+
+def slug(text: str) -> str:
+    text = text.lower()
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in text).strip("-")
+
+
+class Ledger:
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+
+    def path(self, sweep: str, backbone: str, row: str, seed: int) -> Path:
+        return self.root / slug(sweep) / slug(backbone) / slug(row) / f"seed{seed}.json"
+
+    def get(self, sweep: str, backbone: str, row: str, seed: int) -> ResultRecord | None:
+        path = self.path(sweep, backbone, row, seed)
+        return read_record(path) if path.is_file() else None
+
+    def put(self, record: ResultRecord) -> Path:
+        c = record.cell
+        path = self.path(c.sweep, c.backbone, c.row, c.seed)
+        write_text(path, record.to_json())
+        return path
+
+    def write_spec(self, sweep: str, spec: dict) -> None:
+        write_text(self.root / slug(sweep) / SPEC_FILE, yaml.safe_dump(spec, sort_keys=False))
+
+    def sweeps(self) -> list[Path]:
+        """The sweep folders of the ledger, in name order."""
+        if not self.root.is_dir():
+            raise ClprError(f"{self.root}: no ledger there (not a folder)")
+        return sorted(p.parent for p in self.root.glob(f"*/{SPEC_FILE}"))  # [] while empty
+
+
+def read_record(path: Path) -> ResultRecord:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ClprError(f"{path}: cannot read ({exc.strerror})") from None
+    return ResultRecord.from_json(text, str(path))
+
+
+def records_under(folder: Path) -> list[ResultRecord]:
+    return [read_record(p) for p in sorted(Path(folder).rglob("seed*.json"))]

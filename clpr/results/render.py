@@ -1,0 +1,135 @@
+"""Tables, claims and mean recall matrices from result records (pure: records in, text out).
+
+Records average over seeds only when they are one row (the same definition but the seed), and
+pair seed by seed only on the same step 1: records that share a step-1 definition (backbone,
+seed, loss kind, step-1 config) must share its weights, or they are refused in one line.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from clpr.errors import ClprError
+from clpr.report.summary import RunSummary
+from clpr.results.claims import Verdict, evaluate, parse_claim
+from clpr.results.record import ResultRecord
+from clpr.sweep import seeds, tables
+from clpr.sweep.spec import SweepSpec
+
+
+@dataclass
+class Rendered:
+    markdown: str
+    csv: str
+    means: list[RunSummary]  # the mean recall matrix of every row with several seeds
+    verdicts: list[tuple[str, Verdict]]  # (backbone, verdict)
+
+
+def summary_of(record: ResultRecord, where: str = "") -> RunSummary:
+    p = record.produced
+
+    def matrix(rows):
+        return np.array([[np.nan if v is None else v for v in r] for r in rows], dtype=float)
+
+    r1 = matrix(p["recall_at_1"])
+    pct = matrix(p["recall_at_1pct"]) if p.get("recall_at_1pct") else np.full(r1.shape, np.nan)
+    return RunSummary(
+        path=where or record.cell.row,
+        label=record.cell.row,
+        method=record.definition["method"]["name"],
+        backbone=record.cell.backbone,
+        seed=record.cell.seed,
+        environments=list(p["environments"]),
+        trained=list(p["trained"]),
+        steps=list(p["steps"]),
+        recall_at_1=r1,
+        recall_at_1pct=pct,
+        total_steps=len(p["steps"]),
+    )
+
+
+def check_pairing(records: list[tuple[str, ResultRecord]]) -> None:
+    """``records``: (where, record). Refuses a row whose seeds are not one experiment and a
+    seed whose cells claim one step 1 but continued from different weights."""
+    rows: dict[tuple, tuple[str, ResultRecord]] = {}
+    firsts: dict[tuple, tuple[str, ResultRecord]] = {}
+    for where, r in records:
+        key = (r.cell.backbone, r.cell.row)
+        if key in rows and rows[key][1].row_sha256 != r.row_sha256:
+            raise ClprError(
+                f"{where}: does not average with {rows[key][0]} (row '{r.cell.row}', "
+                f"{r.cell.backbone}: another definition apart from the seed, e.g. protocol or "
+                f"schedule)"
+            )
+        rows.setdefault(key, (where, r))
+        first = (r.cell.backbone, r.cell.seed, r.step_one["place_kind"],
+                 r.definition["step_one_sha256"])  # fmt: skip
+        if first in firsts and firsts[first][1].step_one["sha256"] != r.step_one["sha256"]:
+            theirs = firsts[first][1].step_one["sha256"][:12]
+            raise ClprError(
+                f"{where}: does not pair with {firsts[first][0]}: the same step 1 by definition "
+                f"but other weights ({r.step_one['sha256'][:12]} vs {theirs}); re-run seed "
+                f"{r.cell.seed}'s cells of that step 1 (clpr sweep does)"
+            )
+        firsts.setdefault(first, (where, r))
+
+
+def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered:
+    check_pairing(records)
+    titles = {m.title() for m in spec.methods}
+    done: dict[tuple[str, str], list[RunSummary]] = {}
+    for where, r in sorted(records, key=lambda x: (x[1].cell.row, x[1].cell.seed)):
+        if r.cell.row not in titles:
+            raise ClprError(f"{where}: row '{r.cell.row}' is not in sweep '{spec.name}'")
+        done.setdefault((r.cell.row, r.cell.backbone), []).append(summary_of(r, where))
+    shown = spec.model_copy(update={"seeds": sorted({r.cell.seed for _, r in records})})
+    if not shown.seeds:
+        shown = spec
+    md, csv_text = tables.methods_table(shown, done)
+    parts = [md]
+    if "generalization" in spec.tables:
+        gen_md, _ = tables.generalization_table(shown, done)
+        parts.append("unseen environments, Recall@1 (%) after the last step:\n\n" + gen_md)
+    verdicts = _verdicts(spec, done)
+    if verdicts:
+        parts.append(_claims_table(verdicts))
+    means = [
+        seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
+        for (title, backbone), runs in done.items()
+        if len(runs) > 1
+    ]
+    return Rendered("\n".join(parts), csv_text, means, verdicts)
+
+
+def _verdicts(spec: SweepSpec, done) -> list[tuple[str, Verdict]]:
+    out = []
+    for text in spec.claims:
+        claim = parse_claim(text)
+        for backbone in [b.name for b in spec.backbones]:
+            per_seed = {}
+            for m in spec.methods:
+                runs = done.get((m.title(), backbone), [])
+                per_seed[m.title()] = {
+                    r.seed: {"mR@1": r.mean_recall, "F": r.forgetting}
+                    for r in runs
+                    if math.isfinite(r.mean_recall)
+                }
+            out.append((backbone, evaluate(claim, per_seed)))
+    return out
+
+
+def _claims_table(verdicts: list[tuple[str, Verdict]]) -> str:
+    buf = io.StringIO()
+    buf.write("| claim | backbone | left − right, mean over seeds | verdict |\n|---|---|---|---|\n")
+    for backbone, v in verdicts:
+        margin = "–" if not math.isfinite(v.margin) else f"{v.margin:+.2f}"
+        buf.write(f"| `{v.claim.text}` | {backbone} | {margin} | {v.text()} |\n")
+    buf.write(
+        "\nclaims seed by seed: *holds* on every seed, *does not hold* on none, *within noise* "
+        "when the seeds disagree\n"
+    )
+    return buf.getvalue()

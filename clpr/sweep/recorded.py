@@ -1,0 +1,92 @@
+"""A sweep's cells against the results ledger (``clpr.results.ledger``).
+
+* A cell whose record in the ledger has the cell's definition is *recorded*: it is not trained
+  again, on this machine or another.
+* Pairing stays honest when a machine change loses a seed's step-1 checkpoint halfway: a cell
+  that still has to run needs its leader's step 1 on this machine; when the leader is recorded
+  but its folder is gone, the leader runs again. Its new step 1 is compared with the weights the
+  recorded cells of that step 1 continued from (``step_one.sha256``); the cells that do not
+  match (another CPU gives other bits) run again too, so that every record of a seed and step 1
+  continued from the same weights. ``clpr results`` refuses records that do not.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from clpr.results.collect import definition_of, record_of_run, step_one_of
+from clpr.results.ledger import Ledger
+from clpr.results.record import Cell as LedgerCell
+from clpr.results.record import ResultRecord
+
+
+class SweepLedger:
+    def __init__(self, ledger: Ledger, spec, protocol: dict, prepared: Path) -> None:
+        self.ledger, self.spec, self.protocol, self.prepared = ledger, spec, protocol, prepared
+        self._definitions: dict[str, str] = {}
+
+    def name_of(self, cell) -> LedgerCell:
+        m = cell.method
+        return LedgerCell(self.spec.name, cell.backbone.name, m.title(), m.group, cell.seed)
+
+    def definition_sha256(self, cell) -> str:
+        if cell.name not in self._definitions:
+            data = definition_of(cell.config.model_dump(), self.protocol, self.prepared)
+            self._definitions[cell.name] = data["sha256"]
+        return self._definitions[cell.name]
+
+    def get(self, cell) -> ResultRecord | None:
+        c = self.name_of(cell)
+        return self.ledger.get(c.sweep, c.backbone, c.row, c.seed)
+
+    def recorded(self, cell) -> ResultRecord | None:
+        """The cell's record, if it has this cell's definition."""
+        record = self.get(cell)
+        if record is not None and record.definition_sha256 == self.definition_sha256(cell):
+            return record
+        return None
+
+    def path(self, cell) -> Path:
+        c = self.name_of(cell)
+        return self.ledger.path(c.sweep, c.backbone, c.row, c.seed)
+
+    def put(self, cell) -> Path:
+        """The record of a cell that finished here."""
+        return self.ledger.put(record_of_run(cell.folder, self.name_of(cell)))
+
+    def write_spec(self) -> None:
+        keep = self.spec.model_dump(
+            mode="json", exclude={"base_dir", "prepared", "reuse_from", "config"}
+        )
+        self.ledger.write_spec(self.spec.name, keep)
+
+
+def needs_step_one(cell, skipped: set[str]) -> bool:
+    """A cell to run whose leader is skipped as recorded but has no step 1 on this machine."""
+    from clpr.engine.rundir import step_checkpoint
+
+    leader = cell.leader
+    return (
+        cell.name not in skipped
+        and leader is not None
+        and leader.name in skipped
+        and not step_checkpoint(leader.folder, 1).is_file()
+    )
+
+
+def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
+    """Recorded cells that continued from other step-1 weights than their leader's step 1 on
+    this machine now (the leader ran again on another CPU)."""
+    from clpr.engine.rundir import step_checkpoint
+
+    out = []
+    for cell in cells:
+        leader = cell.leader
+        if cell.name not in skipped or leader is None or leader.name in skipped:
+            continue
+        if not step_checkpoint(leader.folder, 1).is_file():
+            continue
+        mine = records[cell.name].step_one["sha256"]
+        if step_one_of(leader.folder, {"initial_from": None})["sha256"] != mine:
+            out.append(cell)
+    return out

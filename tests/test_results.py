@@ -1,0 +1,201 @@
+"""Result records and the ledger: a record written from a tiny run, its round trip and stable
+definition; ``clpr results`` on hand-made records with known means, spreads, paired
+differences and claim outcomes; records that do not pair refused; a sweep that finds its
+cells in the ledger runs only the missing ones; the generated docs block and its check."""
+
+import json
+
+import pytest
+import torch
+import yaml
+
+from clpr.errors import ClprError
+from clpr.results import claims
+from clpr.results.collect import definition_of, record_of_run
+from clpr.results.ledger import Ledger, read_record
+from clpr.results.record import Cell, ResultRecord, weights_sha256
+from clpr.results.render import render
+from clpr.sweep.spec import SweepSpec
+
+
+def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run, tmp_path):
+    source = trained_run("method.name=kdf")
+    shared = trained_run("method.name=kdf", f"initial_from={source}")  # the same run, step 1 reused
+    cell = Cell("t", "minkloc3d", "KDF", "triplet", 0)
+    record, again = record_of_run(source, cell), record_of_run(shared, cell)
+    assert record.definition_sha256 == again.definition_sha256  # initial_from is not a definition
+    assert record.step_one["sha256"] == again.step_one["sha256"]  # and pairs on the same step 1
+    step1 = torch.load(source / "checkpoints" / "step_1.pt")
+    assert record.step_one["sha256"] == weights_sha256(step1["model"])
+    metrics = json.loads((source / "metrics.json").read_text())
+    assert record.produced["mean_recall_at_1"] == pytest.approx(metrics["mean_recall_at_1"], 1e-4)
+    assert set(record.produced["loss_terms"]["2"]["mean"]) >= {"place", "rkd", "dkd"}
+    assert 0 < record.produced["loss_terms"]["2"]["nonzero"]["rkd"] <= 1
+    assert record.produced["unseen_recall_at_1"].keys() == {"unseen"}
+    assert record.steps[0]["train_s"] > 0 and record.steps[1]["eval_s"] > 0
+    assert record.steps[1]["cpu"] and record.steps[1]["threads"] == 1
+    assert record.definition["method"]["name"] == "kdf"
+    assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}
+    # the definition of a cell before it runs is the record's
+    cfg = yaml.safe_load((source / "config.yaml").read_text())
+    protocol = yaml.safe_load((source / "protocol.yaml").read_text())
+    assert definition_of(cfg, protocol, source.parent.parent / "prep" / "synth-tiny-prepared")[
+        "sha256"] == record.definition_sha256  # fmt: skip
+    assert definition_of({**cfg, "seed": 1}, protocol, cfg["prepared"])["row_sha256"] == (
+        record.row_sha256
+    )  # another seed: another run of the same row
+    ledger = Ledger(tmp_path / "results")
+    path = ledger.put(record)
+    assert path == tmp_path / "results" / "t" / "minkloc3d" / "kdf" / "seed0.json"
+    assert path.stat().st_size < 16_000
+    assert read_record(path) == record
+    path.write_text(path.read_text().replace('"version": 1', '"version": 9'))
+    with pytest.raises(ClprError, match="result record version 9; this clpr reads version 1"):
+        read_record(path)
+    path.write_text("{")
+    with pytest.raises(ClprError, match="seed0.json: not a result record"):
+        read_record(path)
+
+
+# -- hand-made records ---------------------------------------------------------------------------
+def matrix_with(mr1: float, forgetting: float) -> list[list]:
+    """A 2-step, 2-environment recall matrix with the given mR@1 and F (over both)."""
+    # final row (a, b): mR@1 = (a + b) / 2; F = max(first) - final of env 0 = forgetting
+    a, b = mr1 - forgetting / 2, mr1 + forgetting / 2
+    return [[a + forgetting, None], [a, b]]
+
+
+def record(row: str, seed: int, mr1: float, f: float, step_one="s1", group="triplet"):
+    definition = {"sha256": f"{row}-{seed}", "row_sha256": f"{row}", "step_one_sha256": "cfg",
+                  "method": {"name": row.lower(), "params": {}}}  # fmt: skip
+    produced = {
+        "environments": ["a", "b"],
+        "trained": ["a", "b"],
+        "steps": ["step 1", "step 2"],
+        "recall_at_1": matrix_with(mr1, f),
+        "recall_at_1pct": None,
+    }
+    return ResultRecord(
+        cell=Cell("t", "minkloc3d", row, group, seed),
+        definition=definition,
+        produced=produced,
+        step_one={"sha256": f"{step_one}-{seed}", "place_kind": group, "trained_here": True},
+        steps=[],
+        versions={},
+    )
+
+
+def spec(claim_list=()):
+    return SweepSpec(
+        name="t",
+        protocol="synth-2step",
+        methods=[{"name": "finetune", "label": "Fine-tuning"}, {"name": "kdf", "label": "KDF"}],
+        backbones=[{"name": "minkloc3d"}],
+        seeds=[0, 1, 2],
+        claims=list(claim_list),
+    )
+
+
+VALUES = {"Fine-tuning": [(40, 20), (42, 18), (44, 10)], "KDF": [(50, 2), (51, 3), (55, 1)]}
+
+
+def hand_made():
+    return [(f"{row}/{s}", record(row, s, mr, f)) for row, v in VALUES.items()
+            for s, (mr, f) in enumerate(v)]  # fmt: skip
+
+
+def test_tables_give_mean_std_and_paired_differences_of_hand_made_records():
+    out = render(spec(), hand_made())
+    assert "| Fine-tuning | 42.00 ± 2.00 / 16.00 ± 5.29 |" in out.markdown
+    assert "| KDF | **52.00 ± 2.65** / **2.00 ± 1.00** |" in out.markdown
+    # Fine-tuning − KDF seed by seed: mR@1 -10, -9, -11; F +18, +15, +9
+    assert "| Fine-tuning | -10.00 ± 1.00 (3/3) / +14.00 ± 4.58 (3/3) |" in out.markdown
+    assert len(out.means) == 2 and out.means[1].recall_at_1[1, 1] == pytest.approx(53.0)
+
+
+def test_claims_hold_fail_or_are_within_noise_seed_by_seed():
+    out = render(
+        spec(["F[KDF] <= 0.15 * F[Fine-tuning]", "mR@1[KDF] >= mR@1[Fine-tuning] + 12",
+              "mR@1[KDF] > 2 * mR@1[Fine-tuning]"]),  # fmt: skip
+        hand_made(),
+    )
+    outcomes = [v.text() for _, v in out.verdicts]
+    # F: 2 <= 3, 3 > 2.7, 1 <= 1.5 -> 2 of 3; mR@1 margins -2, -3, -1 -> none; never twice
+    assert outcomes == ["within noise (2/3 seeds)", "does not hold (0/3 seeds)",
+                        "does not hold (0/3 seeds)"]  # fmt: skip
+    assert "| `F[KDF] <= 0.15 * F[Fine-tuning]` | minkloc3d | -0.40 | within noise" in out.markdown
+    one = render(spec(["mR@1[KDF] >= mR@1[Fine-tuning] + 5"]), hand_made())
+    assert one.verdicts[0][1].outcome == "holds"
+    with pytest.raises(ClprError, match="claim 'F\\[KDF\\] ~ 1': no comparison"):
+        claims.parse_claim("F[KDF] ~ 1")
+    with pytest.raises(ClprError, match="'R@5\\[KDF\\]' is not"):
+        claims.parse_claim("R@5[KDF] <= F[Fine-tuning]")
+    with pytest.raises(ClprError, match="no row 'Joint'"):
+        render(spec(["mR@1[KDF] <= mR@1[Joint]"]), hand_made())
+
+
+def test_records_that_do_not_pair_or_average_are_refused_in_one_line():
+    records = hand_made()
+    where, odd = records[4]  # KDF seed 1 continued from other step-1 weights
+    odd.step_one["sha256"] = "elsewhere"
+    with pytest.raises(ClprError) as exc:
+        render(spec(), records)
+    assert "KDF/1: does not pair with Fine-tuning/1" in str(exc.value)
+    assert "\n" not in str(exc.value)
+    records = hand_made()
+    records[5][1].definition["row_sha256"] = "another schedule"
+    with pytest.raises(ClprError, match="KDF/2: does not average with KDF/0"):
+        render(spec(), records)
+    # the contrastive group's step 1 is another step 1 by design: it pairs by seed alone
+    records = hand_made()
+    for _, r in records[3:]:
+        r.step_one = {**r.step_one, "sha256": "contrastive", "place_kind": "contrastive"}
+    render(spec(), records)
+
+
+def _ledger_of_hand_made(root):
+    from clpr.results.ledger import Ledger
+
+    ledger = Ledger(root)
+    ledger.write_spec("t", spec(["F[KDF] <= 0.15 * F[Fine-tuning]"]).model_dump(
+        mode="json", exclude={"base_dir"}))  # fmt: skip
+    for _, r in hand_made():
+        ledger.put(r)
+    return ledger
+
+
+def test_the_docs_block_is_generated_from_records_and_its_check_fails_on_an_edit(tmp_path):
+    from typer.testing import CliRunner
+
+    from clpr.cli import app
+    from clpr.results.runner import BEGIN, END, check_docs, collect, update_docs
+
+    ledger = _ledger_of_hand_made(tmp_path / "results")
+    page = tmp_path / "docs" / "results.md"
+    page.parent.mkdir()
+    page.write_text(f"# Results\n\nhand-written notes stay\n\n{BEGIN}\n{END}\n\nmore notes\n")
+    found = collect([ledger.root])
+    update_docs(found, page, tmp_path / "docs" / "img")
+    text = page.read_text()
+    assert "hand-written notes stay" in text and text.endswith("more notes\n")
+    assert "| KDF | **52.00 ± 2.65** / **2.00 ± 1.00** |" in text
+    assert "within noise (2/3 seeds)" in text and "](img/results-t.png)" in text
+    assert (tmp_path / "docs" / "img" / "results-t.png").stat().st_size > 1000
+    assert check_docs(found, page, tmp_path / "docs" / "img") == []
+    page.write_text(text.replace("52.00 ± 2.65", "52.10 ± 2.65"))  # one number edited by hand
+    assert check_docs(found, page, tmp_path / "docs" / "img")
+    result = CliRunner().invoke(app, ["results", str(ledger.root), "--check", str(page)])
+    assert result.exit_code == 1 and "52.10" in result.output
+
+
+def test_the_committed_results_page_is_current_with_the_ledger():
+    """docs/results.md's generated block is what `clpr results results --check` expects."""
+    from pathlib import Path
+
+    from clpr.results.runner import check_docs, collect
+
+    repo = Path(__file__).resolve().parents[1]
+    found = collect([repo / "results"])
+    diff = check_docs(found, repo / "docs" / "results.md", repo / "docs" / "img")
+    again = "\nregenerate: clpr results results --docs docs/results.md"
+    assert diff == [], "\n".join(diff[:20]) + again
