@@ -442,7 +442,7 @@ def index(
     where = read_positions(positions, files) if positions else None
     recognizer = PlaceRecognizer.from_run(run, step, device)
     parts = []
-    with tqdm(total=len(files), desc="describe", unit="scan") as bar:
+    with tqdm(total=len(files), desc="describe", unit="scan", disable=None) as bar:  # tty only
         for start in range(0, len(files), batch):
             chunk = files[start : start + batch]
             parts.append(recognizer.describe(chunk, batch))

@@ -169,6 +169,16 @@ def test_method_that_needs_memory_with_an_empty_memory(
     assert "'memory.pairs': method 'ccl' needs the replay memory" in err and not run.exists()
 
 
+def test_joint_on_a_multi_step_protocol_is_refused_before_anything_is_written(
+    tiny_prepared, tmp_path, monkeypatch, capsys
+):
+    run = tmp_path / "run"
+    err = _cli(monkeypatch, capsys, [*TRAIN, "method.name=joint", "--prepared", tiny_prepared,
+                                     "--out", run])  # fmt: skip
+    assert "method 'joint' needs a one-step protocol" in err and "2 steps" in err
+    assert not run.exists()  # no checkpoints/, config.yaml, tensorboard/ left behind
+
+
 def test_environment_without_positives():
     n = 4
     empty = Neighbours.from_lists([np.array([], int)] * n)

@@ -371,3 +371,35 @@ def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
     assert not marker.exists()  # nothing ran
     # checkpoints clpr writes (before and after this change) are plain and still load
     assert PlaceRecognizer.from_run(kdf_run, device="cpu").teacher is not None
+
+
+def _rewrite_npz(path, **changes):
+    with np.load(path) as f:
+        arrays = {k: f[k] for k in f.files}
+    arrays.update(changes)
+    with open(path, "wb") as handle:
+        np.savez(handle, **arrays)
+
+
+@pytest.mark.parametrize("checksum", [True, False], ids=["checksummed", "older-file"])
+def test_a_damaged_faiss_index_is_refused_naming_the_file(tmp_path, checksum):
+    rng = np.random.default_rng(0)
+    names = [f"s{i}" for i in range(40)]
+    db = PlaceDatabase(rng.normal(size=(40, 16)).astype(np.float32), names=names)
+    path = db.save(tmp_path / "map.npz")
+    with np.load(path) as f:
+        index, meta = f["faiss_index"].copy(), json.loads(str(f["meta"]))
+    half = len(index) // 2
+    index[half:] = rng.integers(0, 255, size=len(index) - half, dtype=np.uint8)  # second half
+    if not checksum:
+        meta.pop("faiss_sha256")
+    _rewrite_npz(path, faiss_index=index, meta=np.array(json.dumps(meta)))
+    with pytest.raises(ClprError, match="map.npz: its faiss index (is damaged|does not match)"):
+        PlaceDatabase.load(path)
+
+
+def test_faiss_no_result_is_never_shown_as_a_match(monkeypatch):
+    db = PlaceDatabase(np.eye(3, dtype=np.float32), names=["a", "b", "c"])
+    monkeypatch.setattr(db.index, "search", lambda q, k: (np.array([[0.0, 1.8e19]]),
+                                                          np.array([[1, -1]])))  # fmt: skip
+    assert [m.name for m in db.matches(np.eye(3, dtype=np.float32)[1], k=2)] == ["b"]

@@ -87,7 +87,8 @@ def convert_run(
     folder = Path(out) / env / run / CLOUD_FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     items = list(enumerate(scans))
-    bar = tqdm(total=len(items), desc=f"prepare {env}/{run}", unit="scan", disable=not progress)
+    quiet = None if progress else True  # None: a bar on a terminal only, quiet in logs
+    bar = tqdm(total=len(items), desc=f"prepare {env}/{run}", unit="scan", disable=quiet)
     with worker_results(_convert, items, workers, _init, (cfg, seed, env, run), 8) as results:
         try:
             for index, cloud in results:

@@ -183,6 +183,7 @@ class ContinualRun:
         set_precision(self.model, resolve_precision(cfg.precision, self.device))
         self.train_model = ddp.wrap(self.model, self.world, self.device)
         self.method = build_method(cfg.method.name, cfg.method.params)
+        self.method.check_protocol(len(protocol.steps))  # before the run folder exists
         self.memory_share = (
             cfg.memory.share if cfg.memory.share is not None else self.method.memory_share
         )
@@ -305,7 +306,7 @@ class ContinualRun:
         sums, nonzero, shares = {}, {}, []
         bar = tqdm(
             batches,
-            disable=not self.progress,
+            disable=None if self.progress else True,  # None: on a terminal only
             leave=False,
             unit="batch",
             desc=f"step {step.t + 1}/{len(self.protocol.steps)} {step.label} "

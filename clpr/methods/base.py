@@ -77,6 +77,10 @@ class Method:
     def uses_memory(self) -> bool:
         return True
 
+    def check_protocol(self, steps: int) -> None:
+        """Refuse (ClprError) a protocol this method cannot run, before anything is written."""
+        return None
+
     def before_step(self, ctx: StepContext) -> None:
         return None
 

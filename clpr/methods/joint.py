@@ -18,9 +18,12 @@ class Joint(Method):
     def uses_memory(self) -> bool:
         return False
 
-    def before_step(self, ctx: StepContext) -> None:
-        if ctx.steps != 1:
+    def check_protocol(self, steps: int) -> None:
+        if steps != 1:
             raise ClprError(
                 f"method 'joint' needs a one-step protocol that trains every environment "
-                f"(e.g. synth-joint or joint); this protocol has {ctx.steps} steps"
+                f"(e.g. synth-joint or joint); this protocol has {steps} steps"
             )
+
+    def before_step(self, ctx: StepContext) -> None:
+        self.check_protocol(ctx.steps)

@@ -120,6 +120,8 @@ class PlaceDatabase:
         dist, idx = self.search(query, k)
         out = []
         for d, i in zip(dist[0], idx[0]):
+            if i < 0:  # faiss' "no result" (fewer neighbours found than asked): not a place
+                continue
             p = self.positions[i]
             pos = None if np.isnan(p).any() else (float(p[0]), float(p[1]))
             out.append(Match(int(i), float(d), pos, self.names[i]))
@@ -128,7 +130,8 @@ class PlaceDatabase:
     # -- one file ---------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        meta = {"format": FORMAT, "version": VERSION, **self.meta}
+        index = faiss.serialize_index(self.index)
+        meta = {"format": FORMAT, "version": VERSION, **self.meta, "faiss_sha256": _sha(index)}
         with atomic_write(path, "wb") as handle:
             np.savez(
                 handle,
@@ -136,7 +139,7 @@ class PlaceDatabase:
                 descriptors=self.descriptors,
                 positions=self.positions,
                 names=np.array(self.names),
-                faiss_index=faiss.serialize_index(self.index),
+                faiss_index=index,
             )
         return path
 
@@ -159,13 +162,37 @@ class PlaceDatabase:
         db.descriptors = arrays["descriptors"]
         db.positions = arrays["positions"]
         db.names = [str(x) for x in arrays["names"]]
-        db.meta = {k: v for k, v in meta.items() if k not in ("format", "version")}
+        db.meta = {k: v for k, v in meta.items() if k not in ("format", "version", "faiss_sha256")}
         if db.search_kind not in SEARCHES:
             raise ClprError(f"{path}: unknown search '{db.search_kind}' in the place database")
-        db.index = faiss.deserialize_index(arrays["faiss_index"])
+        stored = meta.get("faiss_sha256")
+        if stored is not None and stored != _sha(arrays["faiss_index"]):
+            raise ClprError(f"{path}: its faiss index is damaged (checksum mismatch); rebuild it "
+                            f"with clpr index")  # fmt: skip
+        try:
+            db.index = faiss.deserialize_index(arrays["faiss_index"])
+        except RuntimeError:
+            raise ClprError(f"{path}: its faiss index is damaged (faiss cannot read it)") from None
         if db.index.ntotal != len(db.descriptors):
             raise ClprError(
                 f"{path}: faiss index holds {db.index.ntotal} vectors, "
                 f"{len(db.descriptors)} descriptors"
             )
+        if stored is None:  # written before the checksum: the index must find its own places
+            _check_finds_itself(db, path)
         return db
+
+
+def _sha(index: np.ndarray) -> str:
+    import hashlib
+
+    return hashlib.sha256(np.ascontiguousarray(index).tobytes()).hexdigest()
+
+
+def _check_finds_itself(db: "PlaceDatabase", path: Path) -> None:
+    rows = np.unique(np.linspace(0, len(db) - 1, min(len(db), 16)).astype(int))
+    dist, idx = db.search(db.descriptors[rows], 1)
+    scale = float(np.linalg.norm(db.descriptors[rows], axis=1).max()) or 1.0
+    if (idx[:, 0] < 0).any() or float(dist.max()) > 1e-3 * scale:
+        raise ClprError(f"{path}: its faiss index does not match its descriptors (damaged); "
+                        f"rebuild it with clpr index")  # fmt: skip

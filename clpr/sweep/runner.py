@@ -66,9 +66,12 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
         estimate /= max(1, jobs)
     done = sum(v == "done" for v in states.values())
     measured = sum(map(len, finished.values()))
+    counts = f"[sweep] {done} done, {len(running)} running or queued, {len(left)} left"
+    if estimate is None:
+        return f"{counts}; time left estimated once a cell has finished"
     return (
-        f"[sweep] {done} done, {len(running)} running or queued, {len(left)} left; about "
-        f"{seeds.format_duration(estimate)} of training left (from {measured} finished cells)"
+        f"{counts}; about {seeds.format_duration(estimate)} of training left "
+        f"(from {measured} finished cells)"
     )
 
 

@@ -203,7 +203,7 @@ def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> d
         total=len(jobs),
         desc=f"synth {label}",
         unit="scan",
-        disable=not progress,
+        disable=None if progress else True,  # None: a bar on a terminal only, quiet in logs
         dynamic_ncols=True,
         mininterval=0.5,
     )
