@@ -342,6 +342,9 @@ def sweep(
     ),
     no_ledger: bool = typer.Option(False, "--no-ledger", help="neither read nor write a ledger"),
     rerun: bool = typer.Option(False, help="train cells recorded in the ledger again"),
+    no_report: bool = typer.Option(
+        False, "--no-report", help="tables only, without the HTML report and retrieval maps"
+    ),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
@@ -370,12 +373,13 @@ def sweep(
         threads = 1
     rendered = run_sweep(
         spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
-        ledger=None if no_ledger else ledger, rerun=rerun,
+        ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report,
     )  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
         print(text, flush=True)  # Markdown rows unwrapped whatever the width (logs, `| tee`)
-    console.print(f"sweep -> {folder}   report: {folder / 'report' / 'report.html'}")
+    report = "" if no_report else f"   report: {folder / 'report' / 'report.html'}"
+    console.print(f"sweep -> {folder}{report}")
 
 
 @app.command()

@@ -119,7 +119,7 @@ def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
     spec = load_sweep(_file(tmp_path, tiny_prepared, overrides=overrides))
     assert [c.leader is None for c in build_cells(spec, tmp_path / "out")] == [True, False]
     messages = []
-    run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1)
+    run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1, report=False)
     events = [m for m in messages if not m.startswith("[sweep] 0") and "[sweep] 1 done" not in m]
     started = events.index("[sweep] minkloc3d/kdf/seed0: running in a worker")
     assert started < events.index("[sweep] minkloc3d/finetune/seed0: done")
@@ -271,7 +271,7 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
     for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1", "minkloc3d/kdf/seed0"):
         ledger.put(_hand_made(book, cells[name], step_one="theirs", mr1=10.0))
     messages = []
-    rendered = run_sweep(spec, out, echo=messages.append, ledger=ledger.root)
+    rendered = run_sweep(spec, out, echo=messages.append, ledger=ledger.root, report=False)
     for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1"):
         assert f"[sweep] {name}: recorded in the ledger" in " ".join(messages)
         assert not cells[name].folder.exists()  # not trained here

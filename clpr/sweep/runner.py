@@ -167,9 +167,11 @@ def run_sweep(
     threads: int = 0,
     ledger: Path | None = None,
     rerun: bool = False,
+    report: bool = True,
 ) -> dict[str, str]:
     """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
-    in and recorded cells are skipped from (``rerun``: trained again all the same)."""
+    in and recorded cells are skipped from (``rerun``: trained again all the same). ``report``:
+    also the HTML report with every finished cell's retrieval maps (seconds per cell)."""
     out = Path(out)
     total = len(load_protocol(spec.protocol).steps)
     cells = build_cells(spec, out, total)
@@ -186,7 +188,7 @@ def run_sweep(
             book.write_spec()
         if not render_only:
             _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun)
-        return render(spec, cells, total, out, book)
+        return render(spec, cells, total, out, book, report)
 
 
 def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -> None:
@@ -228,7 +230,9 @@ def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -
     _run_all(again, spec, prepared, jobs, echo, progress, threads, finished)
 
 
-def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path, book=None) -> dict[str, str]:
+def render(
+    spec: SweepSpec, cells: list[Cell], total: int, out: Path, book=None, report: bool = True
+) -> dict[str, str]:
     """The tables from the cells' records (the ledger's, or made from the finished run folders
     here), the mean heat-maps, and the report of the run folders on this machine."""
     from clpr.results.collect import record_of_run
@@ -261,7 +265,7 @@ def render(spec: SweepSpec, cells: list[Cell], total: int, out: Path, book=None)
         write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
         write_text(out / f"table-{name}.csv", csv_text)
         rendered[name] = md
-    if finished:  # per-environment final recall of every finished cell, heat-maps, HTML
+    if finished and report:  # per-environment final recall of every finished cell, maps, HTML
         table, _ = write_report(finished, out / "report", title=spec.name, labels=titles)
         rendered["final recall per environment"] = to_markdown(table)
     return rendered
