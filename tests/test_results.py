@@ -34,6 +34,7 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.produced["unseen_recall_at_1"].keys() == {"unseen"}
     assert record.steps[0]["train_s"] > 0 and record.steps[1]["eval_s"] > 0
     assert record.steps[1]["cpu"] and record.steps[1]["threads"] == 1
+    assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
     assert record.definition["method"]["name"] == "kdf"
     assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}
     # the definition of a cell before it runs is the record's

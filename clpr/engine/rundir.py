@@ -50,23 +50,27 @@ def load_definition(run_dir: Path):
 
 
 def versions() -> dict:
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=Path(__file__).parent,
-            timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = ""
+    """clpr, its git commit (and whether tracked files differed from it), torch, numpy, Python."""
+    commit, dirty = _git("rev-parse", "HEAD"), None
+    if commit:
+        dirty = bool(_git("status", "--porcelain", "--untracked-files=no"))
     return {
         "clpr": clpr.__version__,
         "git_commit": commit or None,
+        "git_dirty": dirty,
         "torch": torch.__version__,
         "numpy": np.__version__,
         "python": platform.python_version(),
     }
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(
+            ["git", *args], capture_output=True, text=True, cwd=Path(__file__).parent, timeout=5
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
 
 
 STEP_LOG = "steps.json"

@@ -89,9 +89,11 @@ def _provenance(r: SweepResults) -> str:
     seconds = [s["train_s"] for _, rec in r.records for s in rec.steps if s.get("train_s")]
     ledger = Path(r.records[0][0]).parents[2] if r.records else r.folder
     where = ", ".join(cpus) or "unrecorded CPUs"
+    dirty = sum(1 for _, rec in r.records if rec.versions.get("git_dirty"))
+    changed = f" ({dirty} from a tree with uncommitted changes)" if dirty else ""
     return (
         f"{len(r.records)} records in `{ledger}`; measured on {where}; clpr commits "
-        f"{', '.join(commits) or '–'}; {sum(seconds) / 3600:.1f} h of training in all\n"
+        f"{', '.join(commits) or '–'}{changed}; {sum(seconds) / 3600:.1f} h of training in all\n"
     )
 
 
