@@ -1,6 +1,6 @@
 """What a run's descriptor costs a deployed map: describe ms per scan, descriptor width and bytes
 per place, and training seconds per protocol step, for finished runs (e.g. KDF with full fusion
-against kdf-compact; issue 18).
+against kdf-compact).
 
 Usage: python benchmarks/fusion_cost.py RUN_DIR [RUN_DIR ...] [--threads 1] [--scans 128]
        [--repeats 3] [--batch 32]

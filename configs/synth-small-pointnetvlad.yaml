@@ -8,7 +8,7 @@
 # 19 GB and 256 would need ~36 GB, more than the 24 GB machine has.
 # Otherwise as configs/synth-small-minkloc3d.yaml (lr 1e-3, memory 64 pairs, batch-all).
 # precision auto: bf16 autocast where the CPU has native bf16 (1.69x faster fwd+bwd here, recall
-# within noise on the demo protocol: docs/benchmarks.md#precision-and-speed-issue-17).
+# within noise on the demo protocol: docs/benchmarks.md#precision-and-speed).
 protocol: synth-4step
 precision: auto
 backbone: {name: pointnetvlad}

@@ -1,4 +1,4 @@
-# Beyond KDF (issue 18) on the embedded benchmark, demo schedule, seeds 0-2, against KDF on the
+# Beyond KDF on the embedded benchmark, demo schedule, seeds 0-2, against KDF on the
 # same runs: run with `--reuse-from runs/sweeps/table2-seeds` (KDF is Table II's cells; every cell
 # starts from Table II's step 1 of its seed, so seeds pair). Memory policies (loss-aware: KDF+'s
 # sampling; coverage: LifelongPR's selection), KDF+'s rehearsal enhancement, both together (the

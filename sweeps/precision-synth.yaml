@@ -1,5 +1,5 @@
 # bf16 autocast against fp32 on the demo protocol (10 + 3 x 3 epochs, MinkLoc3D), fine-tuning and
-# KDF, two seeds: is a bf16 run's recall matrix within the seed noise of fp32? docs/benchmarks.md.
+# KDF, two seeds: is a bf16 run's recall matrix within the seed noise of fp32? Its records: docs/results.md.
 name: precision-synth
 protocol: synth-4step
 config: ../configs/demo.yaml

@@ -1,6 +1,6 @@
 # Paper Table II, MinkLoc3D column on the long schedule (40 + 3 x 12 epochs, configs/
 # synth-small-minkloc3d.yaml: step 1 plateaued at 40, later steps levelled off by 12), one seed,
-# with the faithful methods (issue 15): the long-schedule column measured before them is stale.
+# with the faithful methods: the long-schedule column measured before them is stale.
 # Beside the three-seed demo-schedule table it says which orderings are the short schedule's.
 # Learning curves every 2 epochs of the step's own environment (step ends: every environment).
 # Key rows first (fine-tuning, KDF, InCloud), then the contrastive group (its own step 1).

@@ -1,7 +1,7 @@
-# Paper Table II, LoGG3D-Net column on the embedded benchmark (issue 16 item 5): one seed, the
+# Paper Table II, LoGG3D-Net column on the embedded benchmark: one seed, the
 # demo schedule of the MinkLoc3D seeds table (10 + 3 x 3 epochs), bf16 where the CPU has it.
 # Fine-tuning and KDF come first so that the key pair is measured first when the column is spread
-# over sessions (`clpr sweep ... --reuse-from` resumes it; docs/benchmarks.md has the cost).
+# over sessions (`clpr sweep ... --reuse-from` resumes it; each record carries its cells' seconds).
 # batch.max 64: beside a PointNetVLAD sweep on the 24 GB machine (LoGG3D-Net keeps ~40-55 MB per
 # cloud for its backward pass; the batch stays at 16 while batch-all has >= 30 % non-zero triplets).
 name: table2-seeds-logg3d

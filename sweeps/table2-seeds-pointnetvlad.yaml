@@ -1,9 +1,9 @@
-# Paper Table II, PointNetVLAD column on the embedded benchmark (issue 16 item 4), one seed, on a
+# Paper Table II, PointNetVLAD column on the embedded benchmark, one seed, on a
 # schedule whose step 1 has plateaued: 40 epochs (lr drop at 30), as measured for MinkLoc3D; the
-# step-1 learning curve (eval.curve_every) is the evidence for PointNetVLAD (docs/benchmarks.md).
+# step-1 learning curve (eval.curve_every) is the evidence for PointNetVLAD.
 # Later steps 8 epochs (drop at 6): the step-2 curves of a 12-epoch run (drop at 6) had levelled
 # off by epoch 8 (fine-tuning campus 44.1 at 8, 44.4 at 10, 42.9 at 12; KDF 71.1 at 6, 71.4 at 8;
-# docs/benchmarks.md), and the schedule is identical up to epoch 8, so 4 epochs per step were cut.
+# the earlier curves), and the schedule is identical up to epoch 8, so 4 epochs per step were cut.
 # Fine-tuning and KDF come first so that the key pair is measured first when the column is spread
 # over sessions (re-run the same command to continue).
 # The six triplet rows (the contrastive group needs its own 40-epoch step 1).

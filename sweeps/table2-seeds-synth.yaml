@@ -1,6 +1,6 @@
 # Paper Table II on the embedded benchmark with seeds: every method on MinkLoc3D,
 # seeds 0, 1, 2, on the demo schedule (10 + 3 x 3 epochs; what it trades against the measured
-# 40 + 3 x 12: docs/benchmarks.md). Cells of one seed and loss kind share step 1, so seeds pair;
+# 40 + 3 x 12: sweeps/table2-long-minkloc3d.yaml). Cells of one seed and loss kind share step 1, so seeds pair;
 # the paired differences are to KDF. The joint bound: sweeps/joint-seeds-synth.yaml.
 name: table2-seeds-synth
 protocol: synth-4step

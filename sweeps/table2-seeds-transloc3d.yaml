@@ -1,10 +1,10 @@
-# Paper Table II, TransLoc3D column on the embedded benchmark (issue 16 item 5): one seed, the
+# Paper Table II, TransLoc3D column on the embedded benchmark: one seed, the
 # demo schedule of the MinkLoc3D seeds table (10 + 3 x 3 epochs), bf16 where the CPU has it.
 # Fine-tuning and KDF come first so that the key pair is measured first when the column is spread
-# over sessions (`clpr sweep ... --reuse-from` resumes it; docs/benchmarks.md has the cost).
+# over sessions (`clpr sweep ... --reuse-from` resumes it; each record carries its cells' seconds).
 # batch.max 48: beside a PointNetVLAD sweep on the 24 GB machine (TransLoc3D keeps 61-203 MB per
 # cloud for its backward pass, its NetVLAD input padded to the densest cloud; the batch stays at 16
-# while batch-all has >= 30 % non-zero triplets). Not run yet: docs/benchmarks.md has the cost.
+# while batch-all has >= 30 % non-zero triplets). Not run yet: each record carries its cells' seconds.
 name: table2-seeds-transloc3d
 protocol: synth-4step
 config: ../configs/demo.yaml

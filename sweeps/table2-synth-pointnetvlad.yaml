@@ -1,6 +1,6 @@
 # Paper Table II, triplet group, PointNetVLAD column on the embedded benchmark with a CPU-sized
 # schedule (configs/synth-small-pointnetvlad.yaml): ~4.1 h of epochs on the 2-core machine
-# (measured 2026-12-13; the rendered table is in docs/benchmarks.md).
+# (measured 2026-12-13; its cells go to the results ledger when run).
 # `clpr sweep table2-synth-pointnetvlad --out runs/sweeps/t2-pnv`
 name: table2-synth-pointnetvlad
 protocol: synth-4step

@@ -1,5 +1,5 @@
 # Paper Table II, triplet group only, on the embedded benchmark (preset small), one seed: the
-# sweep whose measured MinkLoc3D column is in docs/benchmarks.md. Cells of one backbone share
+# sweep whose recorded cells are in docs/results.md. Cells of one backbone share
 # step 1. `clpr sweep table2-synth-triplet --backbone minkloc3d`.
 name: table2-synth-triplet
 protocol: synth-4step

@@ -1,4 +1,4 @@
-# Paper Table IV on the embedded benchmark with seeds (issue 16): KDF's distribution distillation
+# Paper Table IV on the embedded benchmark with seeds: KDF's distribution distillation
 # with symmetric KL, KL and Jensen-Shannon divergence, on the demo schedule of
 # sweeps/table2-seeds-synth.yaml. Run with `--reuse-from runs/sweeps/table2-seeds`: the SKL row
 # is Table II's KDF (the same runs) and every cell starts from Table II's step 1 of its seed, so
