@@ -27,6 +27,7 @@ class Rendered:
     csv: str
     means: list[RunSummary]  # the mean recall matrix of every row with several seeds
     verdicts: list[tuple[str, Verdict]]  # (backbone, verdict)
+    claims: str  # the claims table ("" without claims)
 
 
 def summary_of(record: ResultRecord, where: str = "") -> RunSummary:
@@ -95,14 +96,15 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
         gen_md, _ = tables.generalization_table(shown, done)
         parts.append("unseen environments, Recall@1 (%) after the last step:\n\n" + gen_md)
     verdicts = _verdicts(spec, done)
-    if verdicts:
-        parts.append(_claims_table(verdicts))
+    claims = _claims_table(verdicts) if verdicts else ""
+    if claims:
+        parts.append(claims)
     means = [
         seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
         for (title, backbone), runs in done.items()
         if len(runs) > 1
     ]
-    return Rendered("\n".join(parts), csv_text, means, verdicts)
+    return Rendered("\n".join(parts), csv_text, means, verdicts, claims)
 
 
 def _verdicts(spec: SweepSpec, done) -> list[tuple[str, Verdict]]:

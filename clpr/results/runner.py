@@ -40,16 +40,14 @@ def load_sweep_results(folder: Path, relative_to: Path | None = None) -> SweepRe
 def _records_of_runs(spec, folder: Path) -> list[tuple[str, ResultRecord]]:
     from clpr.protocol import load_protocol
     from clpr.results.collect import record_of_run
-    from clpr.results.record import Cell
     from clpr.sweep.cells import build_cells, state
+    from clpr.sweep.recorded import ledger_cell
 
     total = len(load_protocol(spec.protocol).steps)
     out = []
     for cell in build_cells(spec, folder, total):
         if state(cell, total) == "done":
-            name = Cell(spec.name, cell.backbone.name, cell.method.title(), cell.method.group,
-                        cell.seed)  # fmt: skip
-            out.append((str(cell.folder), record_of_run(cell.folder, name)))
+            out.append((str(cell.folder), record_of_run(cell.folder, ledger_cell(spec, cell))))
     return out
 
 

@@ -20,14 +20,19 @@ from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
 
 
+def ledger_cell(spec, cell) -> LedgerCell:
+    """How the ledger names a sweep cell: sweep, backbone, row title and group, seed."""
+    m = cell.method
+    return LedgerCell(spec.name, cell.backbone.name, m.title(), m.group, cell.seed)
+
+
 class SweepLedger:
     def __init__(self, ledger: Ledger, spec, protocol: dict, prepared: Path) -> None:
         self.ledger, self.spec, self.protocol, self.prepared = ledger, spec, protocol, prepared
         self._definitions: dict[str, str] = {}
 
     def name_of(self, cell) -> LedgerCell:
-        m = cell.method
-        return LedgerCell(self.spec.name, cell.backbone.name, m.title(), m.group, cell.seed)
+        return ledger_cell(self.spec, cell)
 
     def definition_sha256(self, cell) -> str:
         if cell.name not in self._definitions:
@@ -79,14 +84,15 @@ def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
     this machine now (the leader ran again on another CPU)."""
     from clpr.engine.rundir import step_checkpoint
 
-    out = []
+    out, hashes = [], {}
     for cell in cells:
         leader = cell.leader
         if cell.name not in skipped or leader is None or leader.name in skipped:
             continue
         if not step_checkpoint(leader.folder, 1).is_file():
             continue
-        mine = records[cell.name].step_one["sha256"]
-        if step_one_of(leader.folder, {"initial_from": None})["sha256"] != mine:
+        if leader.name not in hashes:  # one checkpoint read per leader
+            hashes[leader.name] = step_one_of(leader.folder, {"initial_from": None})["sha256"]
+        if hashes[leader.name] != records[cell.name].step_one["sha256"]:
             out.append(cell)
     return out

@@ -24,7 +24,7 @@ from clpr.report.tables import to_markdown
 from clpr.results.ledger import Ledger
 from clpr.sweep import seeds, tables
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
-from clpr.sweep.recorded import SweepLedger, needs_step_one, stale
+from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
 from clpr.sweep.spec import SweepSpec
 
 
@@ -243,7 +243,7 @@ def render(
         local = state(cell, total) == "done"
         record = book.recorded(cell) if book is not None else None
         if record is None and local:
-            record = record_of_run(cell.folder, _ledger_cell(spec, cell))
+            record = record_of_run(cell.folder, ledger_cell(spec, cell))
         if record is not None:
             where = str(book.path(cell)) if book is not None else str(cell.folder)
             records.append((where, record))
@@ -259,7 +259,7 @@ def render(
         builder = tables.methods_table if name == "methods" else tables.generalization_table
         md, csv_text = builder(spec, done)
         if name == "methods" and result.verdicts:
-            md += "\n" + result.markdown[result.markdown.index("| claim |") :]
+            md += "\n" + result.claims
         if result.means and name == "methods":
             md += "\n![recall matrices, mean over seeds](heatmaps-mean.png)\n"
         write_text(out / f"table-{name}.md", f"# {spec.name}: {name}\n\n" + md)
@@ -269,13 +269,6 @@ def render(
         table, _ = write_report(finished, out / "report", title=spec.name, labels=titles)
         rendered["final recall per environment"] = to_markdown(table)
     return rendered
-
-
-def _ledger_cell(spec: SweepSpec, cell: Cell):
-    from clpr.results.record import Cell as LedgerCell
-
-    m = cell.method
-    return LedgerCell(spec.name, cell.backbone.name, m.title(), m.group, cell.seed)
 
 
 def _summaries(records) -> dict:

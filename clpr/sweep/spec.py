@@ -47,8 +47,9 @@ class MethodEntry(_Strict):
         return self.label or label_of({"name": self.name, "params": self.params})
 
     def slug(self) -> str:
-        text = self.title().lower()
-        return "".join(c if c.isalnum() or c in "-_." else "-" for c in text).strip("-")
+        from clpr.results.ledger import slug
+
+        return slug(self.title())
 
 
 class BackboneEntry(_Strict):
