@@ -18,14 +18,13 @@ import numpy as np
 import torch
 
 from clpr.config import RunConfig
-from clpr.data.artifacts import load_training_set
-from clpr.data.prepare import environment_root, read_index
-from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
-from clpr.engine.rundir import load_definition
+from clpr.data.artifacts import environment_root, load_training_set, read_index
 from clpr.losses.distillation import distance_scale, distribution_kd_loss, ranking_kd_loss
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.lwf import lwf_loss
 from clpr.models.build import build_backbone
+from clpr.run import RunFolder
+from clpr.training.batches import PairBatchSampler, load_training_clouds, make_batch
 
 
 def _model(cfg: RunConfig, state: dict) -> torch.nn.Module:
@@ -41,7 +40,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    cfg, _ = load_definition(args.run)
+    cfg, _ = RunFolder(args.run).definition()
     step2 = torch.load(
         args.run / "checkpoints" / "step_2.pt", map_location="cpu", weights_only=False
     )

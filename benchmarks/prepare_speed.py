@@ -35,7 +35,14 @@ def _sensor_scans(env: str, n: int, seed: int = 0):
         job = jobs[k % len(jobs)]
         rng = _env_rng(seed, env, 99, k)
         points, centre, heading = simulate(
-            ctx.sensor, run.world, ctx.base.route, job.s, run.lane, 80.0, rng, run.dropout
+            ctx.sensor,
+            run.world,
+            ctx.base.route,
+            job.s,
+            run.lane,
+            80.0,
+            rng=rng,
+            dropout=run.dropout,
         )
         local = to_local(points, centre, ctx.sensor.height_m, heading, 0.0, 0.0)
         xyzi = np.column_stack([local[:, :3], rng.uniform(0, 1, len(local))]).astype("<f4")

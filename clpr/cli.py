@@ -79,6 +79,7 @@ def synth(
 
 @app.command()
 def prepare(
+    *,
     dataset: str = typer.Argument(..., help="dataset name (clpr list datasets)"),
     root: Path = typer.Argument(..., help="dataset root"),
     values: Optional[list[str]] = typer.Argument(
@@ -136,6 +137,7 @@ def prepare(
 
 @app.command("import-pickles")
 def import_pickles(
+    *,
     root: Path = typer.Argument(..., help="dataset root the pickles' scan paths live under"),
     env: str = typer.Option(..., help="environment name to give the artifacts"),
     family: str = typer.Option(..., help="oxford (also In-house), mulran or kitti thresholds"),
@@ -188,6 +190,7 @@ def baseline(
 
 @app.command()
 def train(
+    *,
     overrides: Optional[list[str]] = typer.Argument(None, help="config overrides key.sub=value"),
     config: Optional[Path] = typer.Option(None, help="YAML config (partial is fine)"),
     protocol: Optional[str] = typer.Option(None, help="protocol name or YAML path"),
@@ -202,7 +205,8 @@ def train(
 
     Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
     """
-    from clpr.engine.rundir import load_definition, summary_metrics
+    from clpr.eval.continual import summary_metrics
+    from clpr.run import RunFolder
 
     if resume is not None:
         from clpr.engine.train import resume_protocol
@@ -210,7 +214,7 @@ def train(
         if overrides or config or protocol or out or force:
             raise ClprError("--resume continues a run with its own config: give only the folder")
         matrix = resume_protocol(resume, prepared)
-        cfg, proto = load_definition(resume)
+        cfg, proto = RunFolder(resume).definition()
         out = resume
     else:
         from clpr.config import load_config
@@ -249,6 +253,7 @@ def _print_matrix(matrix, cfg, proto, out, summary_metrics) -> None:
 
 @app.command("eval")
 def eval_run(
+    *,
     run: Path = typer.Argument(..., help="a finished run folder"),
     prepared: Path = typer.Option(..., help="prepared folder whose environments to evaluate on"),
     env: Optional[list[str]] = typer.Option(None, help="environments [default: all it has]"),
@@ -259,8 +264,8 @@ def eval_run(
 ) -> None:
     """Recall@1 / @1 % of a finished run's model (fused where the method fuses) on any
     prepared environment. Example: clpr eval runs/kdf --prepared data/kitti-prepared"""
-    from clpr.eval.trained import evaluate_trained, results_csv, results_json
     from clpr.io.atomic import write_text
+    from clpr.place.trained import evaluate_trained, results_csv, results_json
 
     files = []
     if out is not None:
@@ -318,6 +323,7 @@ def report(
 
 @app.command()
 def sweep(
+    *,
     sweep_file: Path = typer.Argument(..., help="sweep YAML (or the name of one in sweeps/)"),
     out: Optional[Path] = typer.Option(None, help="sweep folder [default: runs/sweeps/NAME]"),
     jobs: int = typer.Option(1, help="cells run in parallel worker processes"),
@@ -419,6 +425,7 @@ def results(
 
 @app.command()
 def index(
+    *,
     run: Path = typer.Argument(..., help="a finished run folder"),
     scans: list[Path] = typer.Argument(..., help="scan files or folders (.bin, .npy, .pcd)"),
     out: Path = typer.Option(..., help="database file to write (.npz)"),
@@ -432,7 +439,6 @@ def index(
     force: bool = typer.Option(False, help="replace an existing database file"),
 ) -> None:
     """Build a database of places.  Example: clpr index runs/kdf data/map/*.bin --out map.npz"""
-    import numpy as np
     from tqdm import tqdm
 
     from clpr.io.atomic import refuse_existing
@@ -445,14 +451,10 @@ def index(
     files = expand_scans(scans)
     where = read_positions(positions, files) if positions else None
     recognizer = PlaceRecognizer.from_run(run, step, device)
-    parts = []
     with tqdm(total=len(files), desc="describe", unit="scan", disable=None) as bar:  # tty only
-        for start in range(0, len(files), batch):
-            chunk = files[start : start + batch]
-            parts.append(recognizer.describe(chunk, batch))
-            bar.update(len(chunk))
+        descriptors = recognizer.describe(files, batch, progress=bar.update)
     names = [str(f) for f in files]
-    db = PlaceDatabase(np.concatenate(parts), where, names, recognizer.meta, search)
+    db = PlaceDatabase(descriptors, where, names, recognizer.meta, search)
     db.save(out)
     console.print(f"{out}: {len(db)} places, {db.dim}-d descriptors ({recognizer.meta['method']}, "
                   f"{recognizer.meta['backbone']}, step {recognizer.meta['step']})")  # fmt: skip

@@ -31,7 +31,7 @@ class MemoryConfig(_Section):
     # Share of each batch's pairs drawn from the memory (at least 2 pairs); null: the method's
     # own default (CCL, MICL: 0.5 as their code; others: none, memory items are ordinary items).
     share: Optional[float] = Field(None, gt=0, lt=1)
-    # Which pairs are kept (clpr.data.memory_policies): random (InCloud / KDF) | loss_aware
+    # Which pairs are kept (clpr.training.memory_policies): random (InCloud / KDF) | loss_aware
     # (KDF+) | coverage (LifelongPR); policy_params: that policy's parameters.
     policy: str = "random"
     policy_params: dict[str, Any] = Field(default_factory=dict)

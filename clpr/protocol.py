@@ -137,7 +137,7 @@ def check_prepared(protocol: Protocol, prepared: Path) -> None:
     """Every artifact the protocol needs exists in ``prepared`` with the protocol's thresholds,
     and every environment's scan folder is where the index says; a missing piece is named with
     the command that makes it (the protocol's ``prepare`` hint)."""
-    from clpr.data.prepare import INDEX_FILE, environment_root, read_index
+    from clpr.data.artifacts import INDEX_FILE, environment_root, read_index
 
     index_path = Path(prepared) / INDEX_FILE
     if not index_path.is_file():

@@ -22,7 +22,7 @@ _PACKAGES = {
     "methods": "clpr.methods",
     "datasets": "clpr.datasets",
     "protocols": "clpr.protocols",
-    "memory_policies": "clpr.data.memory_policies",
+    "memory_policies": "clpr.training.memory_policies",
 }
 _SINGULAR = {"memory_policies": "memory policy"}
 

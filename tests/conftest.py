@@ -218,3 +218,15 @@ def pytest_runtestloop(session):
     finally:
         patch.undo()
     yield
+
+
+def tiny_checkpoint(**fields):
+    """A ``Checkpoint`` with small plain values (for tests of the files, not of training)."""
+    from clpr.run import Checkpoint
+
+    base = dict(
+        next_step=0, epoch=0, backbone={"name": "minkloc3d", "params": {}},
+        place_kind="triplet", model={"w": torch.ones(2)}, method={}, memory={"pairs": []},
+        rng={}, recall=[[float("nan")]], recall_at_1pct=[[float("nan")]], global_epoch=0,
+    )  # fmt: skip
+    return Checkpoint(**{**base, **fields})

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from clpr.data.augment import AugmentConfig, augment_batch, augment_cloud
 from clpr.data.layout import OXFORD_THRESHOLDS
 from clpr.data.pointnetvlad import RunScans
-from clpr.data.training import make_batch
 from clpr.data.tuples import build_training_set
+from clpr.training.augment import AugmentConfig, augment_batch, augment_cloud
+from clpr.training.batches import make_batch
 
 
 def _clouds(b=4, n=4096, seed=0):

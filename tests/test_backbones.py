@@ -7,10 +7,10 @@ import torch
 
 from clpr import registry
 from clpr.data.artifacts import load_training_set
-from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
 from clpr.errors import ClprError
 from clpr.losses.triplet import TripletLoss
 from clpr.models.build import build_backbone, count_parameters
+from clpr.training.batches import PairBatchSampler, load_training_clouds, make_batch
 
 BACKBONES = registry.names("backbones")
 SMALL = {"pointnetvlad": {"num_points": 1024}}  # PointNetVLAD's pooling is sized to N

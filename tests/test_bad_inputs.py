@@ -13,8 +13,8 @@ from clpr.cli import main
 from clpr.data import pointnetvlad as pnv
 from clpr.data.layout import OXFORD_THRESHOLDS
 from clpr.data.records import Neighbours, TrainingSet
-from clpr.data.training import PairBatchSampler
 from clpr.errors import ClprError
+from clpr.training.batches import PairBatchSampler
 
 TRAIN = [
     "train",

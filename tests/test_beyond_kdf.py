@@ -7,7 +7,7 @@ import pytest
 import torch
 from conftest import TINY_2STEP, tiny_config
 
-from clpr.engine import train as engine
+from clpr.engine import loop as engine
 from clpr.engine.train import resume_protocol, run_protocol
 from clpr.losses.fusion import fused_target, relational_distance_loss
 from clpr.losses.rehearsal import rehearsal_loss
@@ -24,15 +24,20 @@ def test_rehearsal_asks_each_replayed_pair_to_beat_its_old_loss_by_a_share():
     # teacher: anchor 0: d(0,1) = 0.5, nearest negative 2 at 0.6 -> 0.5 - 0.6 + 0.2 = 0.1
     #          anchor 1: d(1,0) = 0.5, nearest negative 2 at 0.1 -> 0.5 - 0.1 + 0.2 = 0.6
     new = torch.tensor([[0.0], [0.5], [0.6], [3.0]], requires_grad=True)
-    loss = rehearsal_loss(new, old, positives, negatives, replayed, 0.2, 0.1)
+    loss = rehearsal_loss(new, old, positives, negatives, replayed, 0.2, decrease=0.1)
     # student == teacher: [l - 0.9 l]_+ = 0.1 l per anchor: mean(0.01, 0.06)
     assert float(loss.detach()) == pytest.approx(0.035)
     loss.backward()
     assert new.grad.abs().sum() > 0
     better = torch.tensor([[0.0], [0.3], [1.5], [3.0]])  # positives closer, negatives farther
-    assert float(rehearsal_loss(better, old, positives, negatives, replayed, 0.2, 0.1)) == 0.0
+    assert (
+        float(rehearsal_loss(better, old, positives, negatives, replayed, 0.2, decrease=0.1)) == 0.0
+    )
     nothing = torch.zeros(4, dtype=torch.bool)  # no replayed anchor in the batch
-    assert float(rehearsal_loss(new, old, positives, negatives, nothing, 0.2, 0.1).detach()) == 0.0
+    assert (
+        float(rehearsal_loss(new, old, positives, negatives, nothing, 0.2, decrease=0.1).detach())
+        == 0.0
+    )
 
 
 def test_the_fused_target_ranks_like_the_fused_descriptor_at_one_models_scale():

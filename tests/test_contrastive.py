@@ -18,6 +18,7 @@ from clpr.losses.contrastive import (
 from clpr.losses.triplet import TripletLoss
 from clpr.methods._contrastive import ContrastivePlace, partners
 from clpr.methods.base import StepContext, build_method
+from clpr.methods.ccl import CCL
 from clpr.models.output import ModelOutput
 
 
@@ -143,13 +144,14 @@ def _ctx(model, teacher=None, n=8):
         4,
         place_loss=TripletLoss(),
         data=_Data(n),
+        sample=torch.randn(2, 16, 3),
     )
 
 
 def test_momentum_key_encoder_moves_by_one_minus_m_towards_the_query_encoder():
     torch.manual_seed(4)
     model = _Net()
-    place = ContrastivePlace(projection_dim=4, momentum=0.9)
+    place = ContrastivePlace(CCL.Params(projection_dim=4, momentum=0.9))
     place.begin_step(_ctx(model))
     before = place.key_model.lin.weight.clone()
     with torch.no_grad():
@@ -180,6 +182,7 @@ def test_contrastive_methods_give_their_terms_on_a_mixed_batch(name, params, exp
         place, stats = ctx.place_loss(out.embedding, batch.positives, batch.negatives)
     else:
         place, stats = method.place_loss(batch, out, ctx)
+        out = dataclasses.replace(out, projection=stats["projection"])  # as the engine does
     terms = method.loss_terms(batch, out, ctx)
     assert set(terms) == expected and torch.isfinite(place)
     total = place + sum(terms.values())
@@ -197,7 +200,8 @@ def test_ccl_distills_only_with_memory_in_the_batch():
     method.before_step(ctx)
     batch = _batch(memory=0)
     out = model(batch.clouds)
-    method.place_loss(batch, out, ctx)
+    _, stats = method.place_loss(batch, out, ctx)
+    out = dataclasses.replace(out, projection=stats["projection"])
     assert method.loss_terms(batch, out, ctx) == {}
 
 
@@ -272,7 +276,8 @@ def _train_step(method, model, ctx, batch, optimizer=None):
     if method.place_loss is None:
         place, _ = ctx.place_loss(out.embedding, batch.positives, batch.negatives)
     else:
-        place, _ = method.place_loss(batch, out, ctx)
+        place, stats = method.place_loss(batch, out, ctx)
+        out = dataclasses.replace(out, projection=stats.get("projection"))  # as the engine
     terms = {"place": place, **method.loss_terms(batch, out, ctx)}
     if optimizer is not None:
         optimizer.zero_grad()

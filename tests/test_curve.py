@@ -9,6 +9,7 @@ from conftest import TINY_2STEP, tiny_config
 from clpr.engine import curve
 from clpr.engine.train import run_protocol
 from clpr.protocol import load_protocol
+from clpr.run import RunFolder
 
 # Two epochs per step with a learning-rate drop after the first: curve points inside a step and
 # at its end, on both sides of the drop.
@@ -25,12 +26,12 @@ def test_curves_are_recorded_without_changing_the_training(trained_run, tiny_pre
         b = torch.load(tmp_path / "curved" / "checkpoints" / name, weights_only=False)
         assert all(torch.equal(a["model"][k], b["model"][k]) for k in a["model"])
         np.testing.assert_array_equal(np.array(a["recall"]), np.array(b["recall"]))
-    assert not (plain / curve.CURVE_FILE).exists()
+    assert not (plain / RunFolder.CURVE).exists()
     from clpr.sweep.cells import is_run_folder
 
     assert is_run_folder(tmp_path / "curved")  # a sweep continues such a cell
 
-    rows = curve.read_curve(tmp_path / "curved")
+    rows = RunFolder(tmp_path / "curved").curve()
     points = [(r["step"], r["epoch"], r["global_epoch"], r["environment"]) for r in rows]
     assert points == [
         (1, 1, 1, "urban"),
@@ -62,12 +63,13 @@ def test_due_skips_the_last_epoch_and_off():
 
 
 def test_a_resumed_log_keeps_only_the_checkpointed_epochs(tmp_path):
-    log = curve.CurveLog(tmp_path)
+    folder = RunFolder(tmp_path)
+    log = folder.curve_log()
     log.write(1, 1, 1, {"urban": 10.0})
     log.write(1, 2, 2, {"urban": 20.0})
     log.write(2, 1, 3, {"urban": 15.0, "campus": 30.0})
     # a checkpoint after epoch 2 of step 1: the step-2 point is trained again, so it goes
-    curve.CurveLog(tmp_path, keep=lambda s, e: s < 1 or (s == 1 and e <= 2))
-    assert [(r["step"], r["epoch"]) for r in curve.read_curve(tmp_path)] == [(1, 1), (1, 2)]
-    curve.CurveLog(tmp_path)  # a fresh run (no checkpoint) in the same folder starts over
-    assert curve.read_curve(tmp_path) == []
+    folder.curve_log(keep=lambda s, e: s < 1 or (s == 1 and e <= 2))
+    assert [(r["step"], r["epoch"]) for r in folder.curve()] == [(1, 1), (1, 2)]
+    folder.curve_log()  # a fresh run (no checkpoint) in the same folder starts over
+    assert folder.curve() == []

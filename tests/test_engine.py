@@ -9,11 +9,11 @@ from conftest import TINY_2STEP, tiny_config
 
 from clpr.config import load_config
 from clpr.data.artifacts import load_training_set
-from clpr.data.memory import ReplayMemory
-from clpr.data.mixing import mix
 from clpr.engine.train import run_protocol
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol
+from clpr.training.memory import ReplayMemory
+from clpr.training.mixing import mix
 
 
 def test_finetune_runs_the_4step_protocol_and_writes_a_self_describing_run(tiny_prepared, tmp_path):
@@ -114,17 +114,16 @@ def test_initial_from_refuses_a_different_step_1(tiny_prepared, tmp_path):
     # a step 1 made before a config key existed compares as that key's default
     import yaml
 
-    from clpr.engine.checkpoint import load_initial
-    from clpr.methods.base import build_method
+    from clpr.engine.initial import load_initial
 
     raw = yaml.safe_load((source / "config.yaml").read_text())
     del raw["batch"]["split"]
     (source / "config.yaml").write_text(yaml.safe_dump(raw))
     cfg = tiny_config(f"initial_from={source}")
-    assert load_initial(cfg, build_method("finetune", {}))["next_step"] == 1
+    assert load_initial(cfg, "triplet").next_step == 1
     chunked = tiny_config("batch.split=2", f"initial_from={source}")
     with pytest.raises(ClprError, match="different 'batch'"):
-        load_initial(chunked, build_method("finetune", {}))
+        load_initial(chunked, "triplet")
 
 
 def test_teacher_is_frozen_in_eval_mode_and_finetune_replays_nothing(

@@ -10,8 +10,8 @@ import yaml
 from conftest import TINY_2STEP
 
 from clpr.config import load_config
-from clpr.engine import checkpoint as ckpt
 from clpr.protocol import load_protocol
+from clpr.run import RunFolder
 
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 HOLD = (
@@ -55,7 +55,7 @@ def _interrupted_run(tiny_prepared, run, monkeypatch):
         patch.setattr(FineTune, "loss_terms", stop_in_step_2)
         with pytest.raises(Stop):
             run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
-    assert ckpt.load_last(run) is not None
+    assert RunFolder(run).load_last() is not None
 
 
 def test_a_second_writer_is_refused_with_the_holders_pid_and_a_dead_holders_lock_is_taken(
@@ -75,7 +75,7 @@ def test_a_second_writer_is_refused_with_the_holders_pid_and_a_dead_holders_lock
         res = _clpr("train", "--protocol", TINY_2STEP, "--prepared", tiny_prepared, "--out", run,
                     "--force", "optim.epochs=1")  # fmt: skip
         assert res.returncode == 2 and f"pid {holder.pid}" in res.stderr  # not replaced
-        assert ckpt.load_last(run) is not None
+        assert RunFolder(run).load_last() is not None
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()

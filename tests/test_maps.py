@@ -61,10 +61,10 @@ def two_runs(trained_run):
 
 
 def test_a_run_records_every_query_outcome_consistent_with_its_recall(two_runs):
-    from clpr.report.maps import records_of
+    from clpr.run import RunFolder
 
     matrix = json.loads((two_runs[1] / "recall_matrix.json").read_text())
-    records = records_of(two_runs[1])  # after the last step
+    records = RunFolder(two_runs[1]).retrieval_records()  # after the last step
     assert set(records) == set(matrix["environments"])  # tiny-2step: one set per environment
     for k, env in enumerate(matrix["environments"]):
         o = records[env].outcomes

@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 
 from clpr.data.layout import OXFORD_THRESHOLDS
-from clpr.data.memory import ReplayMemory
 from clpr.data.pointnetvlad import RunScans
 from clpr.data.tuples import build_training_set
 from clpr.errors import ClprError
+from clpr.training.memory import ReplayMemory
 
 
 def _env(name, n=400):

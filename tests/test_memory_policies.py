@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from clpr.data.layout import OXFORD_THRESHOLDS
-from clpr.data.memory_policies import Candidates, build_policy
-from clpr.data.memory_policies.loss_aware import pair_losses, region_quotas
 from clpr.data.pointnetvlad import RunScans
 from clpr.data.tuples import build_training_set
 from clpr.errors import ClprError
+from clpr.training.memory_policies import Candidates, build_policy
+from clpr.training.memory_policies.loss_aware import pair_losses, region_quotas
 
 
 def _places(positions):
@@ -126,7 +126,7 @@ def test_coverage_prunes_the_most_redundant_stored_pairs():
     distinct = rng.normal(size=(4, 8))
     emb = np.concatenate([distinct, distinct[:1] + 1e-3, distinct[:1] + 2e-3])  # 2 copies of #0
     emb = np.stack([emb, emb], axis=1).astype(np.float32)  # (6 pairs, anchor/positive, D)
-    from clpr.data.memory import MemoryPair
+    from clpr.training.memory import MemoryPair
 
     pairs = [MemoryPair("e", 2 * i, 2 * i + 1) for i in range(6)]
     kept = build_policy("coverage", {}).keep(pairs, 4, emb, None, np.random.default_rng(0))

@@ -5,13 +5,13 @@ from types import SimpleNamespace
 import numpy as np
 import torch
 
-from clpr.data.augment import AugmentConfig
 from clpr.data.layout import OXFORD_THRESHOLDS
-from clpr.data.memory import ReplayMemory
-from clpr.data.memory_policies import build_policy
 from clpr.data.pointnetvlad import RunScans
 from clpr.data.tuples import build_training_set
 from clpr.engine.memory_update import MemoryUpdater, embed
+from clpr.training.augment import AugmentConfig
+from clpr.training.memory import ReplayMemory
+from clpr.training.memory_policies import build_policy
 
 
 class CountingModel(torch.nn.Module):
@@ -58,9 +58,9 @@ def _run_two_steps(capacity):
     model, policy = CountingModel(), SpyPolicy()
     updater = MemoryUpdater(policy, seed=0, augment=AugmentConfig(), batch=5)
     memory, rng = ReplayMemory(capacity), np.random.default_rng(1)
-    updater.after_step(memory, ["a"], envs, model, "cpu", 0, rng)
+    updater.after_step(memory, ["a"], envs, model, "cpu", 0, rng=rng)
     model.seen = 0
-    updater.after_step(memory, ["b"], envs, model, "cpu", 1, rng)
+    updater.after_step(memory, ["b"], envs, model, "cpu", 1, rng=rng)
     return memory, envs, model, policy
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import struct
 
@@ -11,10 +12,10 @@ import pytest
 from conftest import TINY_2STEP, TINY_ARGS
 
 from clpr.cli import main
-from clpr.data.artifacts import load_eval_set
-from clpr.data.prepare import environment_root, read_index
+from clpr.data.artifacts import environment_root, load_eval_set, read_index
+from clpr.data.pointnetvlad import read_clouds as load_clouds
 from clpr.errors import ClprError
-from clpr.eval.runner import load_clouds, score_environment
+from clpr.eval.runner import score_environment
 from clpr.place import PlaceDatabase, PlaceRecognizer, load_scan
 from clpr.place.pcd import read_pcd
 
@@ -286,10 +287,17 @@ def test_clpr_eval_refuses_unknown_and_unevaluable_environments(kdf_run, tiny_pr
     import dataclasses
     import shutil
 
-    from clpr.data.artifacts import EVAL_SCHEMA, _open, load_eval_set, save_eval_set
-    from clpr.data.prepare import INDEX_FILE, environment_root, read_index
+    from clpr.data.artifacts import (
+        EVAL_SCHEMA,
+        INDEX_FILE,
+        _open,
+        environment_root,
+        load_eval_set,
+        read_index,
+        save_eval_set,
+    )
     from clpr.errors import ClprError
-    from clpr.eval.trained import evaluate_trained
+    from clpr.place.trained import evaluate_trained
 
     with pytest.raises(ClprError, match="--env moon: .* has no evaluation set"):
         evaluate_trained(kdf_run, tiny_prepared, ["moon"], device="cpu")
@@ -337,7 +345,8 @@ def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
 
     import torch
 
-    from clpr.engine import checkpoint as ckpt
+    from clpr.run import RunFolder
+    from clpr.run.checkpoint import framed
 
     run = tmp_path / "shared-run"
     shutil.copytree(kdf_run, run)
@@ -365,7 +374,9 @@ def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
         assert "step_2.pt" in err or "step_1.pt" in err, (name, err)
         assert "refused to load" in err, (name, err)
     assert not (tmp_path / "new").exists() and not (tmp_path / "x.npz").exists()
-    ckpt.save_last(run, {**clean, "extra": _Payload(marker)})  # a valid checksum, a payload
+    payload = io.BytesIO()
+    torch.save({**clean, "extra": _Payload(marker)}, payload)
+    RunFolder(run).last_path.write_bytes(framed(payload.getvalue()))  # a valid checksum
     err = _refused(monkeypatch, capsys, ["train", "--resume", run])
     assert "last.pt: refused to load" in err
     assert not marker.exists()  # nothing ran

@@ -23,8 +23,7 @@ from real_fixtures import (
 
 from clpr.cli import main
 from clpr.data import pointnetvlad as pnv
-from clpr.data.artifacts import load_eval_set, load_training_set
-from clpr.data.prepare import environment_root, read_index
+from clpr.data.artifacts import environment_root, load_eval_set, load_training_set, read_index
 from clpr.errors import ClprError
 from clpr.protocol import check_prepared, load_protocol
 

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from clpr.engine import rundir
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.report.runner import write_report
 from clpr.report.summary import load_run
 from clpr.report.tables import results_table, to_markdown
+from clpr.run import RunFolder
 
 NAN = np.nan
 FT = [
@@ -32,10 +32,9 @@ def _run(folder, method, matrix, params=None):
         "method": {"name": method, "params": params or {}},
         "backbone": {"name": "minkloc3d", "params": {}},
     }
-    rundir.create(folder, config, protocol.model_dump(), force=False)
+    run = RunFolder.create(folder, config, protocol.model_dump(), force=False)
     names = protocol.evaluated_environments()
-    rundir.write_recall(
-        folder,
+    run.write_recall(
         np.array(matrix, float),
         names,
         [f"step {i + 1}" for i in range(4)],
@@ -80,10 +79,8 @@ def test_report_writes_every_file_and_re_renders_in_place(tmp_path):
 
 
 def test_a_run_with_learning_curves_gets_their_figure(tmp_path):
-    from clpr.engine.curve import CurveLog
-
     ft, kdf = _run(tmp_path / "ft", "finetune", FT), _run(tmp_path / "kdf", "kdf", KDF)
-    log = CurveLog(kdf)
+    log = RunFolder(kdf).curve_log()
     for epoch, value in ((1, 30.0), (2, 60.0)):
         log.write(1, epoch, epoch, {"urban": value})
     log.write(2, 1, 3, {"urban": 55.0, "campus": 75.0})

@@ -1,20 +1,23 @@
 """Resume after SIGKILL: a run killed at several points and continued with `clpr train --resume`
 ends with the same recall matrix as an uninterrupted run (bit-identical on CPU, one thread)."""
 
+import dataclasses
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_2STEP, TINY_ARGS, tiny_config
+from conftest import TINY_2STEP, TINY_ARGS, tiny_checkpoint, tiny_config
 
-from clpr.engine import checkpoint as ckpt
+from clpr.engine.state import logged_rows
 from clpr.errors import ClprError
+from clpr.run import RunFolder
 
 # Two epochs in step 1 (a kill inside it), the batch grown after its first epoch (the size is
 # restored mid-step). The same config as tests/test_distributed.py's KDF runs.
@@ -83,8 +86,8 @@ def test_killed_run_resumes_to_the_same_matrix(
         if kill_when == "step_1":
             return (run / "checkpoints" / "step_1.pt").is_file()
         if kill_when == "mid-step 2":
-            state = ckpt.load_last(run) if ckpt.last_path(run).is_file() else None
-            return state is not None and (state["next_step"], state["epoch"]) == (1, 1)
+            state = RunFolder(run).load_last()
+            return state is not None and (state.next_step, state.epoch) == (1, 1)
         return _rows(run) >= int(kill_when.split(">=")[1])
 
     deadline = time.time() + 300
@@ -110,7 +113,7 @@ def test_killed_run_resumes_to_the_same_matrix(
     assert ["".join(e) for e in epochs] == schedule  # no epoch twice
     boards = [0, 1, 2] if method == "kdf" else [1, 2]  # global epochs count step 1's
     assert _board_steps(run / "tensorboard" / "train", "lr") == boards  # nor in TensorBoard
-    assert not ckpt.last_path(run).exists()  # finished: nothing left to resume
+    assert not RunFolder(run).last_path.exists()  # finished: nothing left to resume
 
 
 def _board_steps(folder, suffix):
@@ -139,21 +142,19 @@ def _session_starts(folder):
 def test_a_resumed_scalar_log_replaces_the_events_written_after_its_checkpoint(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from clpr.engine.rundir import ScalarLog
-
     def epoch_row(step, epoch):
         return {"step": step, "epoch": epoch, "batch_size": 8, "lr": 1e-3, "non_zero_share": 0.5}
 
-    log = ScalarLog(tmp_path)
+    folder = RunFolder(tmp_path)
+    log = folder.scalar_log()
     for g, (step, epoch) in enumerate([(1, 1), (1, 2), (2, 1), (2, 2)]):
         log.write(epoch_row(step, epoch), {"place": 10.0 + g}, g)
     log.recall(1, {"a": 50.0})
     log.recall(2, {"a": 40.0})  # written, but the run is killed before step 2's checkpoint
     log.close()
     # resumed from the checkpoint after step 1, epoch 2 (global epoch 2, one step recorded)
-    log = ScalarLog(
-        tmp_path, keep=ckpt.logged_rows({"next_step": 1, "epoch": 0}), resumed_at=(2, 1)
-    )
+    at_step_2 = SimpleNamespace(next_step=1, epoch=0)
+    log = folder.scalar_log(keep=logged_rows(at_step_2), resumed_at=(2, 1))
     for g, (step, epoch) in [(2, (2, 1)), (3, (2, 2))]:
         log.write(epoch_row(step, epoch), {"place": 20.0 + g}, g)
     log.recall(2, {"a": 45.0})
@@ -185,16 +186,17 @@ def test_a_resumed_scalar_log_replaces_the_events_written_after_its_checkpoint(t
 
 def test_a_corrupted_or_truncated_checkpoint_is_refused(tmp_path):
     (tmp_path / "checkpoints").mkdir()
-    ckpt.save_last(tmp_path, {"next_step": 1, "epoch": 0})
-    assert ckpt.load_last(tmp_path)["next_step"] == 1
-    path = ckpt.last_path(tmp_path)
+    folder = RunFolder(tmp_path)
+    folder.save_last(tiny_checkpoint(next_step=1))
+    assert folder.load_last().next_step == 1
+    path = folder.last_path
     raw = path.read_bytes()
     path.write_bytes(raw[: len(raw) // 2])
     with pytest.raises(ClprError, match="last.pt: checksum mismatch"):
-        ckpt.load_last(tmp_path)
+        folder.load_last()
     path.write_bytes(b"garbage")
     with pytest.raises(ClprError, match="last.pt: not a clpr checkpoint"):
-        ckpt.load_last(tmp_path)
+        folder.load_last()
 
 
 def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
@@ -216,8 +218,8 @@ def test_a_nan_loss_stops_the_step_naming_it_and_keeps_the_last_good_checkpoint(
     run = tmp_path / "run"
     with pytest.raises(ClprError, match="step 2, epoch 1: loss term 'rkd' is nan"):
         run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
-    state = ckpt.load_last(run)
-    assert state["next_step"] == 1 and state["epoch"] == 0  # the start of step 2, intact
+    state = RunFolder(run).load_last()
+    assert state.next_step == 1 and state.epoch == 0  # the start of step 2, intact
     assert (run / "checkpoints" / "step_1.pt").is_file()
     assert not (run / "checkpoints" / "step_2.pt").exists()
 
@@ -229,7 +231,8 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
 
     import yaml
 
-    from clpr.engine.train import ContinualRun, resume_protocol
+    from clpr.engine.loop import ContinualRun
+    from clpr.engine.train import resume_protocol
     from clpr.protocol import load_protocol
 
     cfg = tiny_config("method.name=finetune")
@@ -237,8 +240,9 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
     shutil.copytree(trained_run("method.name=finetune"), run)  # a finished run, changed below
     with pytest.raises(ClprError, match="nothing to resume"):
         resume_protocol(run)
-    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, run)._state(1)
-    ckpt.save_last(run, {**state, "backbone_name": "pointnetvlad"})
+    folder = RunFolder(run)
+    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, folder)._checkpoint(1)
+    folder.save_last(dataclasses.replace(state, backbone={"name": "pointnetvlad"}))
     with pytest.raises(ClprError, match="checkpoint of backbone 'pointnetvlad'"):
         resume_protocol(run)
     config = yaml.safe_load((run / "config.yaml").read_text())
@@ -270,7 +274,7 @@ def test_a_run_resumed_with_a_lowered_batch_cap_never_exceeds_it(
         patch.setattr(FineTune, "loss_terms", killed_in_step_2_epoch_2)
         with pytest.raises(OutOfMemory):
             run_protocol(cfg, load_protocol(TINY_2STEP), tiny_prepared, run, progress=False)
-    assert ckpt.load_last(run)["batch_size"] == 11  # 8 x 1.4 after step 2's first epoch
+    assert RunFolder(run).load_last().batch_size == 11  # 8 x 1.4 after step 2's first epoch
     config = yaml.safe_load((run / "config.yaml").read_text())
     config["batch"]["max"] = 9
     (run / "config.yaml").write_text(yaml.safe_dump(config))
@@ -310,7 +314,7 @@ def test_a_full_disk_stops_in_one_line_keeps_the_last_checkpoint_and_resumes_ide
     assert "last.pt: cannot write (No space left on device)" in message and "\n" not in message
     assert f"clpr train --resume {run}" in message
     assert not list(run.rglob("*.tmp")) and not list(run.rglob(".*.tmp"))  # no temp files
-    assert ckpt.load_last(run)["epoch"] >= 1  # the last good checkpoint survived
+    assert RunFolder(run).load_last().epoch >= 1  # the last good checkpoint survived
     np.testing.assert_array_equal(resume_protocol(run, progress=False), reference)
 
 

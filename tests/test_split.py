@@ -127,11 +127,11 @@ def test_an_engine_run_with_split_equals_the_same_chunks_run_with_a_graph(
 
 def test_split_is_refused_with_data_parallel_training(tiny_prepared, tmp_path, monkeypatch):
     from clpr.config import load_config
-    from clpr.engine import train
+    from clpr.engine import loop
     from clpr.engine.distributed import World
     from clpr.protocol import load_protocol
 
-    monkeypatch.setattr(train.ddp, "world_from_env", lambda: World(rank=0, size=2))
+    monkeypatch.setattr(loop.ddp, "world_from_env", lambda: World(rank=0, size=2))
     cfg = load_config(None, ["batch.split=4"])
     with pytest.raises(ClprError, match="config key 'batch.split'.*data-parallel"):
-        train.ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, tmp_path / "run")
+        loop.ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, tmp_path / "run")

@@ -288,3 +288,46 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
     follower = other["minkloc3d/kdf/seed0"]
     assert needs_step_one(follower, {"minkloc3d/finetune/seed0"})
     assert not needs_step_one(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"})
+
+
+def test_a_worker_stops_when_its_sweep_process_is_killed(tmp_path):
+    """A sweep killed with SIGKILL leaves no worker training on (holding its cell's lock)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import multiprocessing as mp, sys, time\n"
+        "from clpr.sweep.cells import exit_with_parent\n"
+        "def worker(parent):\n"
+        "    exit_with_parent(parent, poll_s=0.1)\n"
+        "    time.sleep(120)\n"
+        "if __name__ == '__main__':\n"
+        "    import os\n"
+        "    p = mp.get_context('spawn').Process(target=worker, args=(os.getpid(),))\n"
+        "    p.start(); print(p.pid, flush=True); time.sleep(120)\n"
+    )
+    (tmp_path / "sweep_like.py").write_text(script)
+    parent = subprocess.Popen([sys.executable, "sweep_like.py"], cwd=tmp_path,
+                              stdout=subprocess.PIPE, text=True)  # fmt: skip
+    child = int(parent.stdout.readline())
+    os.kill(child, 0)  # running
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        try:  # reaped by init, or a zombie of ours: either way not training
+            if open(f"/proc/{child}/stat").read().split()[2] == "Z":
+                break
+        except FileNotFoundError:
+            break
+        time.sleep(0.1)
+    else:
+        os.kill(child, signal.SIGKILL)
+        raise AssertionError("the worker outlived its sweep process")

@@ -4,9 +4,9 @@ import torch
 
 from clpr.data.layout import OXFORD_THRESHOLDS
 from clpr.data.pointnetvlad import RunScans
-from clpr.data.training import PairBatchSampler, make_batch, masks
 from clpr.data.tuples import build_training_set
 from clpr.losses.triplet import TripletLoss
+from clpr.training.batches import PairBatchSampler, make_batch, masks
 
 
 def _masks():
@@ -94,8 +94,8 @@ def test_masks_follow_the_thresholds():
 
 
 def test_sampler_with_a_memory_share_puts_memory_pairs_in_every_batch():
-    from clpr.data.memory import MemoryPair
-    from clpr.data.mixing import mix
+    from clpr.training.memory import MemoryPair
+    from clpr.training.mixing import mix
 
     new = _training_set()
     old = _training_set()

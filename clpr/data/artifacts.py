@@ -23,6 +23,7 @@ from clpr.io.versioned_npz import read_versioned_npz
 SCHEMA_VERSION = 1
 TRAIN_SCHEMA = "clpr.training_set"
 EVAL_SCHEMA = "clpr.eval_set"
+INDEX_FILE = "prepared.json"  # what clpr prepare wrote: the environments and their files
 
 
 def inputs_hash(
@@ -175,3 +176,19 @@ def load_eval_set(path: Path, root: Path | None = None) -> EvalSet:
             q, d = (int(x) for x in key.split("_")[1:3])
             matches[(q, d)] = Neighbours(a[key], a[f"match_{q}_{d}_indices"])
     return EvalSet(meta["env"], meta["style"], Thresholds(**meta["thresholds"]), runs, matches)
+
+
+def read_index(prepared: Path) -> dict:
+    path = Path(prepared) / INDEX_FILE
+    if not path.is_file():
+        raise ClprError(f"{path}: not found; is {prepared} a clpr prepare output?")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ClprError(f"{path}: not valid JSON ({exc.msg}); re-run clpr prepare") from None
+
+
+def environment_root(index: dict, env: str) -> Path:
+    """Where the scans of ``env`` live (per environment; older indexes have one root)."""
+    entry = index["environments"][env]
+    return Path(entry.get("root") or index["root"])

@@ -75,6 +75,7 @@ def convert_run(
     run: str,
     cfg: PreprocessConfig = RAW_SCAN_PREPROCESS,
     seed: int = 0,
+    *,
     workers: int = 2,
     progress: bool = True,
 ) -> Path:

@@ -231,6 +231,7 @@ def import_pickles(
     out: Path,
     train: Path | None = None,
     database: Path | None = None,
+    *,
     query: Path | None = None,
     force: bool = False,
 ) -> tuple[TrainingSet | None, EvalSet]:

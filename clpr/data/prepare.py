@@ -14,7 +14,6 @@ leaves the folder as it was.
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
@@ -26,9 +25,12 @@ import numpy as np
 
 from clpr.data import pointnetvlad as pnv
 from clpr.data.artifacts import (
+    INDEX_FILE,
+    environment_root,
     inputs_hash,
     load_eval_set,
     load_training_set,
+    read_index,
     save_eval_set,
     save_training_set,
 )
@@ -37,7 +39,6 @@ from clpr.data.tuples import build_eval_set, build_training_set
 from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir, write_json
 
-INDEX_FILE = "prepared.json"
 SCANS_DIR = "scans"  # converted clouds of raw-sensor datasets, inside the prepared folder
 
 
@@ -113,22 +114,6 @@ def prepare_environment(
 
 
 # -- the index -----------------------------------------------------------------------------
-def read_index(prepared: Path) -> dict:
-    path = Path(prepared) / INDEX_FILE
-    if not path.is_file():
-        raise ClprError(f"{path}: not found; is {prepared} a clpr prepare output?")
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ClprError(f"{path}: not valid JSON ({exc.msg}); re-run clpr prepare") from None
-
-
-def environment_root(index: dict, env: str) -> Path:
-    """Where the scans of ``env`` live (per environment; older indexes have one root)."""
-    entry = index["environments"][env]
-    return Path(entry.get("root") or index["root"])
-
-
 def _entry(tmp: Path, env: str, prepared: PreparedEnvironment, root: Path, dataset: str) -> dict:
     entry: dict = {"dataset": dataset, "root": str(root)}
     if prepared.source is not None:

@@ -166,8 +166,8 @@ class KittiDataset:
                 f"seq_{seq}",
                 RAW_SCAN_PREPROCESS,
                 0,
-                req.workers,
-                req.progress,
+                workers=req.workers,
+                progress=req.progress,
             )
             prepared = prepare_environment(scans_dir, _layout(env, seq))
             out[env] = PreparedEnvironment(

@@ -204,8 +204,8 @@ class MulRanDataset:
                     f"run_{run}",
                     recipe,
                     0,
-                    req.workers,
-                    req.progress,
+                    workers=req.workers,
+                    progress=req.progress,
                 )
             prepared = prepare_environment(scans_dir, _layout(env))
             out[env] = PreparedEnvironment(

@@ -1,5 +1,5 @@
 """The replay memory's update after a step, with the configured policy (``memory.policy``,
-``clpr.data.memory_policies``).
+``clpr.training.memory_policies``).
 
 The random draw of ``ReplayMemory.update`` always runs first on the engine's generator, so the
 engine's random stream advances alike under every policy (a run with another policy can start
@@ -13,31 +13,25 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from clpr.data.augment import AugmentConfig, augment_batch
-from clpr.data.memory import ReplayMemory
-from clpr.data.memory_policies import Candidates, MemoryPolicy
+from clpr.models.describe import describe_in_batches, eval_mode, on_device
+from clpr.training.augment import AugmentConfig, augment_batch
+from clpr.training.memory import ReplayMemory
+from clpr.training.memory_policies import Candidates, MemoryPolicy
 
 
 def embed(model, clouds: np.ndarray, device, batch: int, augment=None, generator=None):
     """(N, D) float32 embeddings in eval mode; with ``augment`` of an augmented copy."""
-    was_training = model.training
-    model.eval()
-    out = []
-    with torch.no_grad():
-        for start in range(0, len(clouds), batch):
-            x = torch.from_numpy(clouds[start : start + batch])
-            if augment is not None:
-                x = augment_batch(x, augment, generator)
-            out.append(model(x.to(device)).embedding.float().cpu().numpy())
-    model.train(was_training)
-    return np.concatenate(out) if out else np.zeros((0, 0), np.float32)
+    transform = None if augment is None else (lambda x: augment_batch(x, augment, generator))
+    describe = on_device(lambda x: model(x).embedding, device, transform)
+    with eval_mode(model):
+        return describe_in_batches(describe, clouds, batch)
 
 
 class MemoryUpdater:
     def __init__(self, policy: MemoryPolicy, seed: int, augment: AugmentConfig, batch: int):
         self.policy, self.seed, self.augment, self.batch = policy, seed, augment, batch
 
-    def after_step(self, memory: ReplayMemory, names, envs, model, device, step: int, rng):
+    def after_step(self, memory: ReplayMemory, names, envs, model, device, step: int, *, rng):
         """``memory`` updated in place with the step's environments ``names``."""
         for k, name in enumerate(names):
             before = ReplayMemory(memory.capacity, list(memory.pairs), list(memory.envs))

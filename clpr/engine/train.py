@@ -1,550 +1,27 @@
-"""run_protocol: train step by step, replay memory mixed in, evaluate, record the recall matrix.
+"""``run_protocol`` / ``resume_protocol``: a run folder's life around ``ContinualRun``.
 
-``ContinualRun`` is meant to be read top to bottom: the order of hooks, the single backward/step,
-batch expansion, memory update, evaluation and checkpointing are all here. Checkpoints
-(``clpr.engine.checkpoint``) are written after every epoch (``checkpoint.every_epochs``) and every
-step, with everything needed to continue exactly: ``resume_protocol`` ends with the same recall
-matrix as an uninterrupted run.
+Everything is loaded and checked first (``ContinualRun``'s construction), then the folder is
+created and locked (one writer per run folder), trained, and finished (the checkpoint to continue
+from removed: the step checkpoints are the record). A data-parallel run writes on rank 0 only;
+the other ranks write into a scratch folder removed afterwards.
 """
 
 from __future__ import annotations
 
 import contextlib
-import copy
-import dataclasses
 import shutil
 import tempfile
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
-from tqdm import tqdm
 
-from clpr import machine
-from clpr.config import RunConfig, resolve_device
-from clpr.data.artifacts import load_eval_set, load_training_set
-from clpr.data.augment import AugmentConfig
-from clpr.data.memory import ReplayMemory
-from clpr.data.memory_policies import build_policy
-from clpr.data.mixing import Environment, batch_source, step_data
-from clpr.data.prepare import environment_root, read_index
-from clpr.data.records import TrainingSet
-from clpr.data.training import PairBatchSampler, load_training_clouds, make_batch
-from clpr.engine import checkpoint as ckpt
-from clpr.engine import curve, footprint, rundir
+from clpr.config import RunConfig
 from clpr.engine import distributed as ddp
-from clpr.engine import split as split_pass
-from clpr.engine.descriptors import DescriptorCache
-from clpr.engine.memory_update import MemoryUpdater
+from clpr.engine.loop import ContinualRun
 from clpr.errors import ClprError
-from clpr.eval.runner import evaluate_environment, evaluate_with_outcomes
-from clpr.io.lock import FolderLock, refuse_if_locked
-from clpr.losses.triplet import TripletLoss
-from clpr.methods.base import StepContext, build_method, freeze_as_teacher
-from clpr.models.build import build_backbone
-from clpr.models.precision import resolve_precision, set_precision
+from clpr.io.atomic import refuse_existing
 from clpr.protocol import Protocol, check_prepared, prepared_folder
-from clpr.protocol import Step as ProtocolStep
-
-
-def _load_environments(protocol: Protocol, prepared: Path) -> dict[str, Environment]:
-    """Training sets (with their clouds in memory) and evaluation sets; each prepared
-    environment resolves its scans under its own root (datasets can be mixed)."""
-    index = read_index(prepared)
-    entries = index["environments"]
-    trained = set(protocol.trained_environments())
-    out = {}
-    for name, entry in protocol.environments.items():
-        ts = clouds = None
-        if name in trained:
-            root = environment_root(index, name)
-            ts = load_training_set(prepared / entries[name]["train"], root)
-            clouds = load_training_clouds(ts, root)
-        evals = []
-        for s in entry.sets(name):
-            root = environment_root(index, s)
-            evals.append((load_eval_set(prepared / entries[s]["eval"], root), root))
-        out[name] = Environment(name, ts, clouds, evals)
-    return out
-
-
-def _memory_policy(cfg: RunConfig):
-    try:
-        return build_policy(cfg.memory.policy, cfg.memory.policy_params)
-    except ClprError as exc:
-        raise ClprError(f"config key 'memory.policy': {exc}") from None
-
-
-def evaluate(
-    method,
-    model,
-    teacher,
-    env: Environment,
-    device,
-    batch: int,
-    world=ddp.World(),
-    cache: DescriptorCache | None = None,
-    record=None,
-) -> tuple[float, float]:
-    """(Recall@1, Recall@1%) (%) of one environment: means over its evaluation sets (Recall@1%
-    is NaN for single-session evaluation). Data parallel: each rank describes its shard of every
-    batch, all ranks get every descriptor. ``cache``: last step's descriptors serve as the
-    teacher's, this step's are recorded (``clpr.engine.descriptors``). ``record(eval_set, root,
-    result, outcomes)``: every query's top-1 outcome, from the same descriptors."""
-    described, old = (
-        (model, teacher)
-        if cache is None
-        else (
-            cache.recording(model),
-            cache.replaying(teacher),
-        )
-    )
-
-    def describe(clouds: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(clouds).to(device)
-        own = ddp.sharded_rows(lambda part: method.describe(described, old, part), x, world)
-        return own.float().cpu().numpy()
-
-    teacher_was_training = teacher is not None and teacher.training
-    model.eval()
-    if teacher is not None:
-        teacher.eval()  # fusion describes with the previous model's running statistics
-    results = []
-    with torch.no_grad():
-        for es, root in env.evals:
-            if record is None:  # e.g. a learning-curve point: the metrics only
-                results.append(evaluate_environment(es, root, describe, batch))
-                continue
-            result, outcomes = evaluate_with_outcomes(es, root, describe, batch)
-            record(es, root, result, outcomes)
-            results.append(result)
-    model.train()
-    if teacher_was_training:
-        teacher.train()
-    return (
-        float(np.mean([r.recall_at_1 for r in results])),
-        float(np.mean([r.recall_at_1pct for r in results])),
-    )
-
-
-@dataclass
-class Step:
-    """One protocol step as it trains: its data, sampler, optimizer and the read-only context
-    the method hooks see (``context(epoch)``)."""
-
-    t: int
-    spec: ProtocolStep
-    data: TrainingSet
-    clouds: np.ndarray
-    n_new: int  # items of the step's own environments; memory items follow
-    sampler: PairBatchSampler
-    optimizer: torch.optim.Optimizer
-    scheduler: torch.optim.lr_scheduler.LRScheduler
-    epochs: int
-    first_epoch: int
-    base: StepContext  # the context at epoch 0
-
-    def context(self, epoch: int) -> StepContext:
-        return dataclasses.replace(self.base, epoch=epoch)
-
-    @property
-    def label(self) -> str:
-        return "+".join(self.spec.train)
-
-
-class ContinualRun:
-    def __init__(
-        self,
-        cfg: RunConfig,
-        protocol: Protocol,
-        prepared: Path,
-        run_dir: Path,
-        progress: bool = True,
-    ) -> None:
-        self.cfg, self.protocol, self.run_dir, self.progress = cfg, protocol, run_dir, progress
-        torch.manual_seed(cfg.seed)
-        self.rng = np.random.default_rng(cfg.seed)
-        self.generator = torch.Generator().manual_seed(cfg.seed)
-        self.world = ddp.world_from_env()
-        self.device = resolve_device(cfg.device)
-        if self.world.distributed and self.device.type == "cuda":  # one GPU per process
-            self.device = torch.device("cuda", self.world.local_rank)
-        if self.world.distributed and cfg.batch.split:
-            raise ClprError(
-                "config key 'batch.split': chunked backbone passes are not supported with "
-                "data-parallel training (each rank already holds only its shard); set it to 0"
-            )
-        ddp.setup(self.world, self.device)
-        self.envs = _load_environments(protocol, prepared)
-        model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
-        self.model = ddp.convert_batch_norm(model).to(self.device)
-        set_precision(self.model, resolve_precision(cfg.precision, self.device))
-        self.train_model = ddp.wrap(self.model, self.world, self.device)
-        self.method = build_method(cfg.method.name, cfg.method.params)
-        self.method.check_protocol(len(protocol.steps))  # before the run folder exists
-        self.memory_share = (
-            cfg.memory.share if cfg.memory.share is not None else self.method.memory_share
-        )
-        if self.memory_share and cfg.memory.pairs == 0 and len(protocol.steps) > 1:
-            raise ClprError(
-                f"config key 'memory.pairs': method '{cfg.method.name}' needs the replay memory "
-                f"(a share of every batch comes from it); got 0"
-            )
-        # The memory is kept for every method (so runs can share step 1), mixed in only for
-        # those that use it.
-        self.memory = ReplayMemory(cfg.memory.pairs)
-        self.loss_fn = TripletLoss(cfg.loss.margin, cfg.loss.swap, cfg.loss.mining)
-        self.augment = AugmentConfig(**cfg.augment.model_dump())
-        self.memory_updater = MemoryUpdater(
-            _memory_policy(cfg), cfg.seed, self.augment, cfg.eval.batch
-        )
-        self.names = protocol.evaluated_environments()
-        self.recall = np.full((len(protocol.steps), len(self.names)), np.nan)
-        self.recall_pct = self.recall.copy()
-        self.teacher = None
-        self.descriptors = DescriptorCache()
-        self.global_epoch = 0
-        self.log: rundir.ScalarLog | None = None
-        self.curve: curve.CurveLog | None = None
-
-    # -- the protocol ------------------------------------------------------------------------
-    def run(self, resume: dict | None = None, initial: dict | None = None) -> np.ndarray:
-        first_step, mid_step = self._restore(resume) if resume is not None else (0, None)
-        self.log = rundir.ScalarLog(
-            self.run_dir,
-            keep=ckpt.logged_rows(resume),
-            resumed_at=None if resume is None else (self.global_epoch, first_step),
-        )
-        if self.cfg.eval.curve_every and self.world.main:
-            self.curve = curve.CurveLog(self.run_dir, keep=ckpt.logged_rows(resume))
-        if resume is None:  # so that a run killed in its first epoch can be resumed too
-            ckpt.save_last(self.run_dir, self._state(0))
-        try:
-            for t in range(first_step, len(self.protocol.steps)):
-                self.eval_seconds = None
-                if t == 0 and initial is not None:
-                    self._take_initial(initial)
-                else:
-                    self._train_step(t, mid_step if t == first_step else None)
-                self._finish_step(t)
-        finally:
-            self.log.close()
-        return self.recall
-
-    def _train_step(self, t: int, mid_step: dict | None) -> None:
-        step = self._begin_step(t, mid_step)
-        for epoch in range(step.first_epoch, step.epochs):
-            self._epoch(step, epoch)
-        self.memory_updater.after_step(
-            self.memory, step.spec.train, self.envs, self.model, self.device, t, self.rng
-        )
-        start = time.perf_counter()
-        for name in step.spec.evaluate:
-            k = self.names.index(name)
-            self.recall[t, k], self.recall_pct[t, k] = evaluate(
-                self.method,
-                self.model,
-                self.teacher,
-                self.envs[name],
-                self.device,
-                self.cfg.eval.batch,
-                self.world,
-                self.descriptors,
-                self._outcome_writer(t, name),
-            )
-        self.eval_seconds = round(time.perf_counter() - start, 2)
-        if self.cfg.eval.curve_every:  # the step's end is its curve's last point
-            chosen = curve.curve_environments(self.protocol, t, self.cfg.eval.curve_environments)
-            row = {e: self.recall[t, self.names.index(e)] for e in chosen}
-            self._write_curve(t, step.epochs, row)
-        self.descriptors.advance()  # this step's model is the next step's teacher
-
-    def _curve_point(self, step: Step, epoch: int) -> None:
-        """Recall@1 within the step (``eval.curve_every``), without the descriptor cache: the
-        cache records only each step's final descriptors."""
-        chosen = curve.curve_environments(self.protocol, step.t, self.cfg.eval.curve_environments)
-        row = {
-            e: evaluate(
-                self.method,
-                self.model,
-                self.teacher,
-                self.envs[e],
-                self.device,
-                self.cfg.eval.batch,
-                self.world,
-            )[0]
-            for e in chosen
-        }
-        self._write_curve(step.t, epoch + 1, row)
-
-    def _write_curve(self, t: int, epoch: int, row: dict[str, float]) -> None:
-        if self.curve is not None:
-            self.curve.write(t + 1, epoch, self.global_epoch, row)
-            self.log.curve(row, self.global_epoch)
-
-    def _outcome_writer(self, t: int, env: str):
-        """Saves each evaluation set's query outcomes (the retrieval maps) on the main rank."""
-        if not self.world.main:
-            return None
-
-        def record(eval_set, root, result, outcomes):
-            rundir.write_outcomes(
-                self.run_dir, t + 1, env, eval_set, outcomes, root, result.recall_at_1
-            )
-
-        return record
-
-    def _epoch(self, step: Step, epoch: int) -> None:
-        """One pass over the step's data, its scalars logged, then batch expansion (MinkLoc3D:
-        easy batches -> bigger ones) and the epoch's checkpoint."""
-        ctx, cfg = step.context(epoch), self.cfg
-        start = time.perf_counter()
-        lr = step.optimizer.param_groups[0]["lr"]  # the rate this epoch uses
-        batches = step.sampler.epoch()
-        sums, nonzero, shares = {}, {}, []
-        bar = tqdm(
-            batches,
-            disable=None if self.progress else True,  # None: on a terminal only
-            leave=False,
-            unit="batch",
-            desc=f"step {step.t + 1}/{len(self.protocol.steps)} {step.label} "
-            f"epoch {epoch + 1}/{step.epochs} bs {step.sampler.batch_size}",
-        )
-        for ids in bar:
-            terms, share = self._train_batch(step, ctx, ids)
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + v
-                nonzero[k] = nonzero.get(k, 0) + (v != 0.0)
-            shares.append(share)
-            bar.set_postfix(loss=f"{sum(terms.values()):.3f}", nz=f"{share:.2f}")
-        step.scheduler.step()
-        ckpt.check_weights(self.model, step.t, epoch, self.run_dir)
-        count = max(len(batches), 1)
-        share = float(np.mean(shares)) if shares else 0.0
-        row = {
-            "step": step.t + 1,
-            "epoch": epoch + 1,
-            "batch_size": step.sampler.batch_size,
-            "lr": lr,
-            "non_zero_share": share,
-            "seconds": round(time.perf_counter() - start, 2),
-        }
-        means = {k: v / count for k, v in sums.items()}
-        self.log.write(row, means, self.global_epoch, {k: v / count for k, v in nonzero.items()})
-        self.global_epoch += 1
-        if curve.due(cfg.eval.curve_every, epoch, step.epochs):
-            self._curve_point(step, epoch)
-        if share < cfg.batch.expansion_threshold:
-            size = int(step.sampler.batch_size * cfg.batch.expansion_rate)
-            step.sampler.batch_size = min(size, cfg.batch.max)
-        every = cfg.checkpoint.every_epochs
-        if every and (epoch + 1) % every == 0 and epoch + 1 < step.epochs:
-            ckpt.save_last(self.run_dir, self._state(step.t, epoch + 1, step))
-
-    def _train_batch(self, step: Step, ctx: StepContext, ids) -> tuple[dict[str, float], float]:
-        """One optimizer step: the method's named terms plus the place loss, one backward."""
-        batch = make_batch(
-            step.data, step.clouds, ids, self.augment, self.generator, memory_start=step.n_new
-        )
-        batch = batch.to(self.device)
-        chunked = None
-        if 0 < self.cfg.batch.split < len(batch.clouds):  # bounded memory, see split.py
-            out, chunked = split_pass.forward(self.model, batch.clouds, self.cfg.batch.split)
-        else:
-            out = ddp.sharded_forward(self.train_model, batch.clouds, self.world)
-        if self.method.place_loss is not None:  # the method's own (contrastive) loss
-            place, stats = self.method.place_loss(batch, out, ctx)
-        else:
-            place, stats = self.loss_fn(out.embedding, batch.positives, batch.negatives)
-        terms = {"place": place, **self.method.loss_terms(batch, out, ctx)}
-        ckpt.check_terms(terms, step.t, ctx.epoch, self.run_dir)
-        total = sum(terms.values())
-        step.optimizer.zero_grad(set_to_none=True)
-        (total * self.world.size).backward()  # DDP averages; the global loss needs the sum
-        if chunked is not None:
-            split_pass.backward(chunked)  # the embeddings' gradient through the backbone
-        ddp.unscale_global_gradients(self.method.trainable_modules(), self.world)
-        step.optimizer.step()
-        self.method.after_update(ctx)
-        return {k: float(v.detach()) for k, v in terms.items()}, stats["non_zero_share"]
-
-    # -- a step's set-up, and where a resumed step picks up ----------------------------------
-    def _begin_step(self, t: int, mid_step: dict | None) -> Step:
-        """The teacher, the step's mixed data and sampler, the method's ``before_step`` and the
-        optimizer; with ``mid_step`` (a checkpoint inside this step) everything restored to it,
-        here and nowhere else."""
-        cfg, spec = self.cfg, self.protocol.steps[t]
-        if t > 0:  # the frozen previous model (eval mode unless teacher.mode says train)
-            self.teacher = copy.deepcopy(self.model)
-            if mid_step is not None:  # self.model holds mid-step weights already
-                self.teacher.load_state_dict(mid_step["teacher"])
-            freeze_as_teacher(self.teacher, cfg.teacher.mode)
-        epochs, milestones = cfg.optim.schedule(t)
-        # epochs after the step's own (a method consolidating what it learnt, e.g. kdf-compact);
-        # the hooks' context keeps ``epochs`` = the step's own, so they can tell the two apart
-        extra = self.method.consolidation_epochs(t) if t > 0 else 0
-        replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
-        data, clouds, _ = step_data(self.envs, spec.train, replayed)
-        n_new = sum(len(self.envs[n].train) for n in spec.train)
-        self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
-        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng, n_new, self.memory_share)
-        past = self.protocol.steps[t - 1].train if t > 0 else []
-        base = StepContext(
-            t,
-            tuple(spec.train),
-            self.model,
-            self.teacher,
-            self.device,
-            0,
-            epochs,
-            memory_batches=batch_source(
-                self.envs, [], replayed, cfg.batch.initial, self.rng, self.device
-            ),
-            place_loss=self.loss_fn,
-            data=data,
-            steps=len(self.protocol.steps),
-            past_batches=batch_source(
-                self.envs, past, ReplayMemory(0), cfg.batch.initial, self.rng, self.device
-            ),
-            teacher_mode=cfg.teacher.mode,
-        )
-        self.method.before_step(base)  # may create modules the optimizer must see
-        params = list(self.model.parameters())
-        params += [p for m in self.method.trainable_modules() for p in m.parameters()]
-        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
-        step = Step(
-            t, spec, data, clouds, n_new, sampler, optimizer, scheduler, epochs + extra, 0, base
-        )
-        if mid_step is not None:
-            self._restore_mid_step(step, mid_step)
-        return step
-
-    def _restore_mid_step(self, step: Step, state: dict) -> None:
-        step.optimizer.load_state_dict(state["optimizer"])
-        step.scheduler.load_state_dict(state["scheduler"])
-        # never above the cap (a run may be resumed with a lowered batch.max)
-        step.sampler.batch_size = min(state["batch_size"], self.cfg.batch.max)
-        self.method.load_state_dict(state["method"])
-        ckpt.set_rng_state(state["rng"], self.rng, self.generator)
-        step.first_epoch = state["epoch"]
-
-    def _take_initial(self, initial: dict) -> None:
-        """Step 1 from another run: the same state after it as if trained here."""
-        self.model.load_state_dict(initial["model"])
-        self.memory.load_state_dict(initial["memory"])  # the random draw, and the rng after it
-        if self.memory_updater.policy.needs_embeddings:  # this run's policy chooses again
-            chosen = ReplayMemory(self.cfg.memory.pairs)
-            for k, name in enumerate(self.protocol.steps[0].train):
-                chosen = self.memory_updater.choose(
-                    chosen, name, self.envs, self.model, self.device, (0, k)
-                )
-            self.memory.load_state_dict(chosen.state_dict())
-        self.method.load_state_dict(initial["method"])
-        ckpt.set_rng_state(initial["rng"], self.rng, self.generator)
-        # epochs count from the start of the protocol (TensorBoard, learning curves)
-        self.global_epoch = initial.get("global_epoch", self.global_epoch)
-        self.recall[0] = np.array(initial["recall"][0], dtype=float)
-        pct = initial.get("recall_at_1pct") or [[np.nan] * len(self.names)]
-        self.recall_pct[0] = np.array(pct[0], dtype=float)
-
-    def _check_footprint(self, t: int, clouds: np.ndarray) -> None:
-        """Warn if batch expansion up to ``batch.max`` cannot fit in memory, measured on the
-        step's own clouds (sparse backbones keep more for denser scans). Every rank measures
-        (synchronised batch norm needs them all); the main one warns."""
-        probe = torch.from_numpy(clouds[: footprint.PROBE_CLOUDS]).to(self.device)
-        per_cloud = footprint.saved_bytes_per_cloud(self.model, probe)
-        if self.world.main:
-            step = f"step {t + 1} ({'+'.join(self.protocol.steps[t].train)})"
-            footprint.warn_if_cannot_fit(
-                step,
-                per_cloud,
-                self.cfg.batch.max,
-                self.cfg.batch.split,
-                self.world.size,
-                self.device,
-            )
-
-    def _finish_step(self, t: int) -> None:
-        """Record the step's recall row and checkpoint everything the next step needs."""
-        row = {
-            n: self.recall[t, k] for k, n in enumerate(self.names) if np.isfinite(self.recall[t, k])
-        }
-        self.log.recall(t + 1, row)
-        if self.world.main:  # where and how long (a step taken from initial_from: not here)
-            entry = {"eval_s": self.eval_seconds, **machine.describe(self.device)}
-            rundir.write_step_log(self.run_dir, t + 1, entry)
-        rundir.write_recall(
-            self.run_dir,
-            self.recall[: t + 1],
-            self.names,
-            [f"step {i + 1}" for i in range(t + 1)],
-            trained=[n for n in self.names if n in self.protocol.trained_environments()],
-            recall_at_1pct=self.recall_pct[: t + 1],
-        )
-        state = self._state(t + 1)
-        rundir.save_checkpoint(
-            self.run_dir,
-            t,
-            {
-                **state,
-                "step": t,
-                "backbone": self.cfg.backbone.model_dump(),
-                "teacher": self.teacher.state_dict() if self.teacher is not None else None,
-                "place_kind": self.method.place_kind,
-                "recall": self.recall[: t + 1].tolist(),
-                "recall_at_1pct": self.recall_pct[: t + 1].tolist(),
-            },
-        )
-        if t + 1 < len(self.protocol.steps):
-            ckpt.save_last(self.run_dir, state)
-        else:
-            ckpt.remove_last(self.run_dir)  # finished: step_N.pt files are the record
-
-    # -- checkpoints -------------------------------------------------------------------------
-    def _state(self, next_step: int, epoch: int = 0, step: Step | None = None) -> dict:
-        """``epoch`` == 0: the state at the start of step ``next_step``; otherwise after
-        ``epoch`` epochs of it (then with ``step``'s optimizer, scheduler, batch size and the
-        teacher)."""
-        mid = epoch > 0 and step is not None
-        return {
-            "format": ckpt.FORMAT,
-            "next_step": next_step,
-            "epoch": epoch,
-            "backbone_name": self.cfg.backbone.name,
-            "model": self.model.state_dict(),
-            "teacher": self.teacher.state_dict() if (mid and self.teacher is not None) else None,
-            "method": self.method.state_dict(),
-            "memory": self.memory.state_dict(),
-            "rng": ckpt.rng_state(self.rng, self.generator),
-            "recall_all": self.recall.tolist(),
-            "recall_pct_all": self.recall_pct.tolist(),
-            "global_epoch": self.global_epoch,
-            "optimizer": step.optimizer.state_dict() if mid else None,
-            "scheduler": step.scheduler.state_dict() if mid else None,
-            "batch_size": step.sampler.batch_size if mid else None,
-        }
-
-    def _restore(self, state: dict) -> tuple[int, dict | None]:
-        """The run-level state of a checkpoint; returns (step to continue, the checkpoint when
-        it is inside that step, for ``_begin_step``)."""
-        if state.get("backbone_name") != self.cfg.backbone.name:
-            raise ClprError(
-                f"{self.run_dir}: checkpoint of backbone '{state.get('backbone_name')}', "
-                f"config says '{self.cfg.backbone.name}'"
-            )
-        self.model.load_state_dict(state["model"])
-        self.memory.load_state_dict(state["memory"])
-        self.recall = np.array(state["recall_all"], dtype=float)
-        self.recall_pct = np.array(state["recall_pct_all"], dtype=float)
-        self.global_epoch = state["global_epoch"]
-        if state["epoch"] == 0:  # at a step boundary
-            self.method.load_state_dict(state["method"])
-            ckpt.set_rng_state(state["rng"], self.rng, self.generator)
-            return state["next_step"], None
-        return state["next_step"], state
+from clpr.run import RunFolder
 
 
 def run_protocol(
@@ -555,65 +32,57 @@ def run_protocol(
     force: bool = False,
     progress: bool = True,
 ) -> np.ndarray:
-    prepared, run_dir = Path(prepared), Path(run_dir)
+    prepared, folder = Path(prepared), RunFolder(run_dir)
     check_prepared(protocol, prepared)
-    method = build_method(cfg.method.name, cfg.method.params)
-    initial = ckpt.load_initial(cfg, method) if cfg.initial_from else None
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
-    rundir.refuse_existing(run_dir, force)
+    refuse_existing(folder.path, force)
     world = ddp.world_from_env()
-    if force and world.main and run_dir.is_dir():
-        refuse_if_locked(run_dir)  # never replace a folder another process is training
-    with _written_folder(run_dir, world) as target:
-        # Load and check all data before the run folder exists: bad input leaves no output.
-        run = ContinualRun(cfg, protocol, prepared, target, progress and world.main)
+    if force and world.main and folder.path.is_dir():
+        folder.refuse_if_locked()  # never replace a folder another process is training
+    with _written_folder(folder, world) as target:
+        run = ContinualRun(cfg, protocol, prepared, target, progress=progress and world.main)
         ddp.barrier(world)  # every rank checked run_dir before rank 0 creates it
-        rundir.create(target, cfg.model_dump(), protocol.model_dump(), force or not world.main)
-        with FolderLock(target) if world.main else contextlib.nullcontext():
-            return run.run(initial=initial)
-
-
-@contextlib.contextmanager
-def _written_folder(run_dir: Path, world: ddp.World):
-    """The folder this process writes: the run folder on rank 0, a scratch folder (removed
-    afterwards) on the other ranks of a data-parallel run."""
-    if world.main:
-        yield run_dir
-        return
-    scratch = Path(tempfile.mkdtemp(prefix=f"clpr-rank{world.rank}-"))
-    try:
-        yield scratch
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+        RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(),
+                         force or not world.main)  # fmt: skip
+        with target.lock() if world.main else contextlib.nullcontext():
+            recall = run.run()
+            target.remove_last()  # finished
+            return recall
 
 
 def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):
     """Continue an interrupted run from its last checkpoint, with its own config and protocol."""
-    run_dir = Path(run_dir)
-    cfg, protocol = rundir.load_definition(run_dir)
+    folder = RunFolder(run_dir)
+    cfg, protocol = folder.definition()
     world = ddp.world_from_env()
-    lock = FolderLock(run_dir) if world.main else contextlib.nullcontext()
-    with lock:  # held until the run ends: one writer per run folder
-        return _resume(run_dir, cfg, protocol, prepared, progress, world)
+    with folder.lock() if world.main else contextlib.nullcontext():  # held until the run ends
+        state = folder.load_last()
+        if state is None:
+            raise ClprError(
+                f"{folder}: nothing to resume (finished, or no checkpoint yet: "
+                f"start it again with --force)"
+            )
+        source = prepared_folder(protocol, prepared, cfg.prepared)
+        check_prepared(protocol, source)
+        with _written_folder(folder, world) as target:
+            if not world.main:
+                RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), True)
+            run = ContinualRun(cfg, protocol, source, target, progress=progress and world.main,
+                               resume=state)  # fmt: skip
+            recall = run.run()
+            target.remove_last()
+            return recall
 
 
-def _resume(run_dir: Path, cfg, protocol, prepared, progress: bool, world):
-    state = ckpt.load_last(run_dir)
-    if state is None:
-        raise ClprError(
-            f"{run_dir}: nothing to resume (finished, or no checkpoint yet: "
-            f"start it again with --force)"
-        )
-    folder = prepared_folder(protocol, prepared, cfg.prepared)
-    check_prepared(protocol, folder)
-    initial = (
-        ckpt.load_initial(cfg, build_method(cfg.method.name, cfg.method.params))
-        if (cfg.initial_from and state["next_step"] == 0 and state["epoch"] == 0)
-        else None
-    )
-    with _written_folder(run_dir, world) as target:
-        if not world.main:
-            rundir.create(target, cfg.model_dump(), protocol.model_dump(), True)
-        return ContinualRun(cfg, protocol, folder, target, progress and world.main).run(
-            state, initial
-        )
+@contextlib.contextmanager
+def _written_folder(folder: RunFolder, world: ddp.World):
+    """The folder this process writes: the run folder on rank 0, a scratch folder (removed
+    afterwards) on the other ranks of a data-parallel run."""
+    if world.main:
+        yield folder
+        return
+    scratch = Path(tempfile.mkdtemp(prefix=f"clpr-rank{world.rank}-"))
+    try:
+        yield RunFolder(scratch)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)

@@ -5,8 +5,7 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
-from clpr.data.artifacts import load_eval_set
-from clpr.data.prepare import environment_root, read_index
+from clpr.data.artifacts import environment_root, load_eval_set, read_index
 from clpr.errors import ClprError
 from clpr.eval.handcrafted import random_descriptors, ring_height
 from clpr.eval.runner import EnvironmentResult, evaluate_environment

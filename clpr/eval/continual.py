@@ -66,3 +66,23 @@ def mean_incremental_recall(recall: np.ndarray) -> float:
     """mIR@1 (LifelongPR): mean over steps of the mean recall over environments seen so far."""
     r = _matrix(recall)
     return float(np.mean([np.nanmean(row) for row in r if np.isfinite(row).any()]))
+
+
+def summary_metrics(matrix: np.ndarray, envs: list[str], trained: list[str]) -> dict:
+    """metrics.json of a recall matrix: mR@1, forgetting (and its legacy form), mean
+    incremental Recall@1 over the ``trained`` columns; per-environment forgetting and final
+    Recall@1."""
+    cols = [envs.index(e) for e in trained]
+    sub = np.asarray(matrix, float)[:, cols]
+    per_env = forgetting_per_env(sub)
+    final = np.asarray(matrix, float)[-1]
+    return {
+        "mean_recall_at_1": mean_final_recall(sub),
+        "forgetting": forgetting(sub),
+        "forgetting_legacy": forgetting(sub, legacy=True),
+        "mean_incremental_recall_at_1": mean_incremental_recall(sub),
+        "forgetting_per_env": {
+            e: (None if np.isnan(f) else float(f)) for e, f in zip(trained, per_env)
+        },
+        "final_recall_at_1": {e: (None if np.isnan(v) else float(v)) for e, v in zip(envs, final)},
+    }

@@ -105,6 +105,7 @@ def revisit_outcomes(
     radius_m: float,
     time_window_s: float,
     run: int = 0,
+    *,
     inclusive: bool = False,
 ) -> Outcomes:
     """Chronological queries of one sequence; the database of each is that of
@@ -163,7 +164,7 @@ def environment_outcomes(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Out
                 th.test_m,
                 th.time_window_s or 0.0,
                 k,
-                th.test_inclusive,
+                inclusive=th.test_inclusive,
             )
             for k, (e, run) in enumerate(zip(embeddings, eval_set.runs))
         ]

@@ -140,6 +140,7 @@ def revisit_recall(
     radius_m: float,
     time_window_s: float,
     chunk: int = 1024,
+    *,
     inclusive: bool = False,
 ) -> RevisitRecall:
     """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s); ``inclusive``:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -12,8 +11,7 @@ from clpr.data import pointnetvlad as pnv
 from clpr.data.records import EvalSet
 from clpr.eval.outcomes import Outcomes, environment_outcomes
 from clpr.eval.retrieval import multi_session_recall, revisit_recall
-
-Describe = Callable[[np.ndarray], np.ndarray]  # (B, 4096, 3) float32 -> (B, D)
+from clpr.models.describe import Describe, describe_in_batches
 
 
 @dataclass(frozen=True)
@@ -29,19 +27,23 @@ class EnvironmentResult:
         return asdict(self)
 
 
-def load_clouds(root: Path, rel_paths: list[str]) -> np.ndarray:
-    return pnv.read_clouds(root, rel_paths)
+class CloudFiles:
+    """A run's model-input clouds, read from their files a slice at a time."""
+
+    def __init__(self, root: Path, rel_paths: list[str]) -> None:
+        self.root, self.rel_paths = root, list(rel_paths)
+
+    def __len__(self) -> int:
+        return len(self.rel_paths)
+
+    def __getitem__(self, rows: slice) -> np.ndarray:
+        return pnv.read_clouds(self.root, self.rel_paths[rows])
 
 
 def describe_runs(eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64) -> list:
-    out = []
-    for run in eval_set.runs:
-        parts = [
-            describe(load_clouds(root, run.rel_paths[i : i + batch]))
-            for i in range(0, len(run), batch)
-        ]
-        out.append(np.concatenate(parts).astype(np.float32))
-    return out
+    """(N_r, D) float32 descriptors per run of the set."""
+    runs = eval_set.runs
+    return [describe_in_batches(describe, CloudFiles(root, r.rel_paths), batch) for r in runs]
 
 
 def evaluate_environment(

@@ -50,6 +50,7 @@ def asymmetric_contrastive_loss(
     bank: torch.Tensor,
     allowed: torch.Tensor,
     num_negatives: int = 1000,
+    *,
     temperature: float = 0.07,
 ) -> torch.Tensor:
     """``queries`` (B, d) and ``keys`` (B, d) L2-normalised; ``partner[i]``: the batch index of i's

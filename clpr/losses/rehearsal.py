@@ -39,6 +39,7 @@ def rehearsal_loss(
     negatives: torch.Tensor,
     replayed: torch.Tensor,
     margin: float,
+    *,
     decrease: float,
 ) -> torch.Tensor:
     """The term above over the batch's replayed anchors (0 with grad when there are none)."""

@@ -16,6 +16,7 @@ Choices, and why:
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -24,18 +25,30 @@ from torch import nn
 
 from clpr.losses.contrastive import Projector, asymmetric_contrastive_loss
 from clpr.methods.base import StepContext
+from clpr.models.describe import eval_mode
 
 
-def embedding_dim(model: nn.Module, device: torch.device) -> int:
-    """D of a backbone, from one forward pass on two random clouds (the contract fixes only the
-    shape (B, D), not where D is stored)."""
-    was_training = model.training
-    model.eval()
-    with torch.no_grad():
-        probe = torch.rand(2, 4096, 3, generator=torch.Generator().manual_seed(0)) * 2 - 1
-        dim = model(probe.to(device)).embedding.shape[1]
-    model.train(was_training)
-    return int(dim)
+@dataclass
+class ContrastiveParams:
+    """The contrastive place loss's parameters, one type for every method that trains with it
+    (``ccl``, ``micl`` with ``place: contrastive``, ``kdf-c``: their ``Params`` derive from it).
+    Its InfoNCE temperature is ``place_temperature``: CCL calls it ``temperature``; MICL and
+    KDF-C, whose ``temperature`` belongs to another term, ``temperature_contrastive``."""
+
+    projection_dim: int = 128
+    momentum: float = 0.99
+    num_negatives: int = 1000
+
+    @property
+    def place_temperature(self) -> float:
+        raise NotImplementedError
+
+
+def embedding_dim(model: nn.Module, clouds: torch.Tensor) -> int:
+    """D of a backbone, from one forward pass on ``clouds`` (a few of the step's own: the
+    contract fixes only the shape (B, D), not where D is stored, nor the points per cloud)."""
+    with eval_mode(model), torch.no_grad():
+        return int(model(clouds).embedding.shape[1])
 
 
 def partners(positives: torch.Tensor) -> torch.Tensor:
@@ -56,11 +69,12 @@ class LazyProjector:
         self.module: Optional[Projector] = None
         self._pending: Optional[dict] = None
 
-    def build(self, model: nn.Module, device: torch.device) -> bool:
-        """Create it if needed; True when it is new and was not restored (fresh weights)."""
+    def build(self, model: nn.Module, sample: torch.Tensor) -> bool:
+        """Create it if needed (on ``sample``'s device, its width from the backbone's output on
+        ``sample``); True when it is new and was not restored (fresh weights)."""
         if self.module is not None:
             return False
-        self.module = Projector(embedding_dim(model, device), self.out_dim).to(device)
+        self.module = Projector(embedding_dim(model, sample), self.out_dim).to(sample.device)
         if self._pending is not None:
             self.module.load_state_dict(self._pending)
             self._pending = None
@@ -82,16 +96,10 @@ class LazyProjector:
 
 
 class ContrastivePlace:
-    def __init__(
-        self,
-        projection_dim: int = 128,
-        momentum: float = 0.99,
-        temperature: float = 0.07,
-        num_negatives: int = 1000,
-    ) -> None:
-        self.projection_dim, self.momentum = projection_dim, momentum
-        self.temperature, self.num_negatives = temperature, num_negatives
-        self.head = LazyProjector(projection_dim)
+    def __init__(self, params: ContrastiveParams) -> None:
+        self.projection_dim, self.momentum = params.projection_dim, params.momentum
+        self.temperature, self.num_negatives = params.place_temperature, params.num_negatives
+        self.head = LazyProjector(params.projection_dim)
         self.key_model: Optional[nn.Module] = None
         self.key_projector: Optional[Projector] = None
         self.bank: Optional[torch.Tensor] = None
@@ -102,7 +110,7 @@ class ContrastivePlace:
         return self.head.module
 
     def begin_step(self, ctx: StepContext) -> None:
-        self.head.build(ctx.model, ctx.device)
+        self.head.build(ctx.model, ctx.sample)
         self.query_model = ctx.model
         self.key_model = copy.deepcopy(ctx.model).requires_grad_(False)
         self.key_projector = copy.deepcopy(self.projector).requires_grad_(False)
@@ -111,8 +119,9 @@ class ContrastivePlace:
         self.filled = torch.zeros(len(ctx.data), dtype=torch.bool, device=ctx.device)
 
     def loss(self, batch, out, ctx: StepContext):
+        """(loss, stats); ``stats["projection"]``: the batch's projections, which the engine
+        hands to the method's loss terms as ``out.projection`` (KD, MI terms reuse them)."""
         queries = self.projector(out.embedding)
-        self.last_queries = queries  # methods reuse the batch's projections (KD, MI terms)
         with torch.no_grad():
             keys = self.key_projector(self.key_model(batch.clouds).embedding)
             self.bank[batch.ids] = keys
@@ -126,9 +135,9 @@ class ContrastivePlace:
             self.bank,
             allowed,
             self.num_negatives,
-            self.temperature,
+            temperature=self.temperature,
         )
-        return loss, {"non_zero_share": 1.0}
+        return loss, {"non_zero_share": 1.0, "projection": queries}
 
     def momentum_update(self) -> None:
         pairs = ((self.key_model, self.query_model), (self.key_projector, self.projector))

@@ -6,7 +6,8 @@
 * ``before_step(ctx)`` — once before training a protocol step (e.g. snapshot parameters, build a
   projector); ``trainable_modules()`` — modules besides the backbone that the optimizer updates;
 * ``place_loss(batch, out, ctx)`` — a method's own place-recognition loss, (loss, stats with
-  ``non_zero_share``); ``None`` (the default): the engine's triplet loss;
+  ``non_zero_share`` and, optionally, ``projection``: the batch's projections, which the engine
+  hands to ``loss_terms`` as ``out.projection``); ``None`` (the default): the triplet loss;
 * ``loss_terms(batch, out, ctx)`` — named extra loss terms for one batch (the engine adds the
   place-recognition loss, sums, and does the only backward/step);
 * ``after_update(ctx)`` — after each optimizer step (e.g. a momentum encoder's update);
@@ -50,6 +51,9 @@ class StepContext:
     # "eval" (clpr's default: running BN statistics) or "train" (InCloud / CCL / MICL's code:
     # batch statistics, running statistics left unchanged); see ``freeze_as_teacher``.
     teacher_mode: str = "eval"
+    # a few of the step's own clouds on the device, for a hook that must probe the backbone
+    # (e.g. the width of its descriptor)
+    sample: Optional[torch.Tensor] = None
 
     @property
     def consolidating(self) -> bool:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import torch
 
 from clpr.losses.contrastive import similarity_distribution_kd
-from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace
+from clpr.methods._contrastive import ContrastiveHooks, ContrastiveParams, ContrastivePlace
 from clpr.methods.base import Method, StepContext, freeze_as_teacher, relaxation
 from clpr.registry import register
 
@@ -25,20 +25,19 @@ class CCL(ContrastiveHooks, Method):
     memory_share = 0.5
 
     @dataclass
-    class Params:
+    class Params(ContrastiveParams):
         weight: float = 1.0  # lambda0 of the distribution distillation
         decay: bool = True
         kd_temperature: float = 0.1
         temperature: float = 0.07  # contrastive InfoNCE
-        num_negatives: int = 1000
-        momentum: float = 0.99
-        projection_dim: int = 128
+
+        @property
+        def place_temperature(self) -> float:
+            return self.temperature
 
     def __init__(self, params: "CCL.Params") -> None:
         super().__init__(params)
-        self.contrastive = ContrastivePlace(
-            params.projection_dim, params.momentum, params.temperature, params.num_negatives
-        )
+        self.contrastive = ContrastivePlace(params)
         self.teacher_projector = None
 
     def before_step(self, ctx: StepContext) -> None:
@@ -52,7 +51,7 @@ class CCL(ContrastiveHooks, Method):
         memory = batch.from_memory
         if ctx.teacher is None or memory is None or int(memory.sum()) < 2:
             return {}
-        new = self.contrastive.last_queries[memory]
+        new = out.projection[memory]
         with torch.no_grad():
             # the whole batch, as the student sees it (batch statistics in teacher.mode train)
             old = self.teacher_projector(ctx.teacher(batch.clouds).embedding)[memory]

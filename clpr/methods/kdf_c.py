@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace
+from clpr.methods._contrastive import ContrastiveHooks, ContrastiveParams, ContrastivePlace
 from clpr.methods.base import StepContext
 from clpr.methods.kdf import KDF
 from clpr.registry import register
@@ -15,20 +15,16 @@ from clpr.registry import register
 @register("methods", "kdf-c")
 class KDFContrastive(ContrastiveHooks, KDF):
     @dataclass
-    class Params(KDF.Params):
+    class Params(KDF.Params, ContrastiveParams):
         temperature_contrastive: float = 0.07
-        num_negatives: int = 1000
-        momentum: float = 0.99
-        projection_dim: int = 128
+
+        @property
+        def place_temperature(self) -> float:
+            return self.temperature_contrastive
 
     def __init__(self, params: "KDFContrastive.Params") -> None:
         super().__init__(params)
-        self.contrastive = ContrastivePlace(
-            params.projection_dim,
-            params.momentum,
-            params.temperature_contrastive,
-            params.num_negatives,
-        )
+        self.contrastive = ContrastivePlace(params)
 
     def before_step(self, ctx: StepContext) -> None:
         super().before_step(ctx)

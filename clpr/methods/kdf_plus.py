@@ -45,6 +45,6 @@ class KDFPlus(KDF):
                 batch.negatives,
                 batch.from_memory,
                 margin,
-                p.rehearsal_decrease,
+                decrease=p.rehearsal_decrease,
             )
         return terms

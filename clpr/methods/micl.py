@@ -31,7 +31,12 @@ import torch
 
 from clpr.errors import ClprError
 from clpr.losses.contrastive import mutual_info_loss
-from clpr.methods._contrastive import ContrastiveHooks, ContrastivePlace, LazyProjector
+from clpr.methods._contrastive import (
+    ContrastiveHooks,
+    ContrastiveParams,
+    ContrastivePlace,
+    LazyProjector,
+)
 from clpr.methods.base import Method, StepContext, freeze_as_teacher
 from clpr.registry import register
 
@@ -41,14 +46,15 @@ class MICL(ContrastiveHooks, Method):
     memory_share = 0.5
 
     @dataclass
-    class Params:
+    class Params(ContrastiveParams):  # projection_dim: also MICL-T's own head
         place: str = "triplet"  # triplet (MICL-T) | contrastive (MICL-C)
         weight: float = 1.0
         temperature: float = 0.07  # the MI terms' InfoNCE
-        projection_dim: int = 128
-        num_negatives: int = 1000  # contrastive place loss only
-        momentum: float = 0.99
         temperature_contrastive: float = 0.07  # contrastive place loss only (CCL's)
+
+        @property
+        def place_temperature(self) -> float:
+            return self.temperature_contrastive
 
     def __init__(self, params: "MICL.Params") -> None:
         if params.place not in ("triplet", "contrastive"):
@@ -58,12 +64,7 @@ class MICL(ContrastiveHooks, Method):
         super().__init__(params)
         self.contrastive = None
         if params.place == "contrastive":
-            self.contrastive = ContrastivePlace(
-                params.projection_dim,
-                params.momentum,
-                params.temperature_contrastive,
-                params.num_negatives,
-            )
+            self.contrastive = ContrastivePlace(params)
         # MICL-T's own projection head; MICL-C's MI terms share the contrastive one
         self.head = (
             self.contrastive.head if self.contrastive else LazyProjector(params.projection_dim)
@@ -73,7 +74,7 @@ class MICL(ContrastiveHooks, Method):
     def before_step(self, ctx: StepContext) -> None:
         if self.contrastive is not None:
             self.contrastive.begin_step(ctx)
-        elif ctx.teacher is not None and self.head.build(ctx.model, ctx.device):
+        elif ctx.teacher is not None and self.head.build(ctx.model, ctx.sample):
             if ctx.past_batches is not None:  # a new head: statistics of the old embeddings
                 calibrate_batch_norm(self.head.module, ctx.teacher, ctx.past_batches())
         self.teacher_projector = None
@@ -88,7 +89,7 @@ class MICL(ContrastiveHooks, Method):
         memory = batch.from_memory
         if ctx.teacher is None or memory is None:
             return {}
-        z = self.contrastive.last_queries if self.contrastive else self.head.module(out.embedding)
+        z = out.projection if self.contrastive else self.head.module(out.embedding)
         tau, new = self.params.temperature, ~memory
         pos, neg = batch.positives, batch.negatives
 

@@ -16,6 +16,7 @@ from clpr.config import resolve_device
 from clpr.errors import ClprError
 from clpr.methods.base import build_method
 from clpr.models.build import build_backbone
+from clpr.models.describe import describe_in_batches, on_device
 from clpr.models.precision import resolve_precision, set_precision
 from clpr.place.database import Match, PlaceDatabase
 from clpr.place.scans import load_scan
@@ -33,26 +34,26 @@ class PlaceRecognizer:
     @classmethod
     def from_run(cls, run_dir: str | Path, step: int | None = None, device: str = "auto"):
         """The model after ``step`` (default: the last) of a finished run folder."""
-        from clpr.engine.checkpoint import safe_load
-        from clpr.engine.rundir import load_definition, step_checkpoint
+        from clpr.run import RunFolder
 
-        run_dir = Path(run_dir)
-        cfg, protocol = load_definition(run_dir)
+        folder = RunFolder(run_dir)
+        cfg, protocol = folder.definition()
         steps = len(protocol.steps)
         step = steps if step is None else step
         if not 1 <= step <= steps:
-            raise ClprError(f"{run_dir}: step must be in 1..{steps}, got {step}")
-        path = step_checkpoint(run_dir, step)
-        if not path.is_file():
-            raise ClprError(f"{path}: not found (is the run finished up to step {step}?)")
-        state = safe_load(path, path)
+            raise ClprError(f"{folder}: step must be in 1..{steps}, got {step}")
+        if not folder.has_step(step):
+            raise ClprError(
+                f"{folder.step_path(step)}: not found (is the run finished up to step {step}?)"
+            )
+        state = folder.load_step(step)
         dev = resolve_device(device)
         model = build_backbone(cfg.backbone.name, **cfg.backbone.params)
-        model.load_state_dict(state["model"])
+        model.load_state_dict(state.model)
         teacher = None
-        if state.get("teacher") is not None:
+        if state.teacher is not None:
             teacher = build_backbone(cfg.backbone.name, **cfg.backbone.params)
-            teacher.load_state_dict(state["teacher"])
+            teacher.load_state_dict(state.teacher)
             teacher = teacher.to(dev).requires_grad_(False)
         precision = resolve_precision(cfg.precision, dev)  # as the run's own evaluation
         for described in (model, teacher):
@@ -60,23 +61,20 @@ class PlaceRecognizer:
                 set_precision(described, precision)
         method = build_method(cfg.method.name, cfg.method.params)
         meta = {
-            "run": str(run_dir.resolve()),
+            "run": str(folder.path.resolve()),
             "step": step,
             "method": cfg.method.name,
             "backbone": cfg.backbone.name,
         }
         return cls(method, model.to(dev), teacher, dev, meta)
 
-    @torch.no_grad()
-    def describe(self, scans, batch: int = 32) -> np.ndarray:
-        """Scans -> (N, D) descriptors. ``scans``: (N, 4096, 3) model-input clouds, one (4096, 3)
-        cloud, or scan files (.bin / .npy / .pcd, see ``clpr.place.scans``)."""
-        clouds = _as_clouds(scans)
-        parts = []
-        for start in range(0, len(clouds), batch):
-            x = torch.from_numpy(clouds[start : start + batch]).to(self.device)
-            parts.append(self.method.describe(self.model, self.teacher, x).float().cpu().numpy())
-        return np.concatenate(parts)
+    def describe(self, scans, batch: int = 32, progress=None) -> np.ndarray:
+        """Scans -> (N, D) descriptors. ``scans``: (N, P, 3) model-input clouds, one (P, 3)
+        cloud, or scan files (.bin / .npy / .pcd, see ``clpr.place.scans``; read a batch at a
+        time). ``progress(n)``: after each batch of n scans."""
+        describe = on_device(lambda x: self.method.describe(self.model, self.teacher, x),
+                             self.device)  # fmt: skip
+        return describe_in_batches(describe, _as_clouds(scans), batch, progress)
 
     def build_database(
         self, scans, positions=None, names=None, search: str = "exact"
@@ -111,11 +109,24 @@ def _are_files(scans) -> bool:
     return isinstance(scans, (list, tuple)) and bool(scans) and isinstance(scans[0], (str, Path))
 
 
-def _as_clouds(scans) -> np.ndarray:
+class ScanFiles:
+    """Scan files as model-input clouds, read a slice at a time."""
+
+    def __init__(self, paths) -> None:
+        self.paths = list(paths)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def __getitem__(self, rows: slice) -> np.ndarray:
+        return np.stack([load_scan(p) for p in self.paths[rows]])
+
+
+def _as_clouds(scans):
     if isinstance(scans, (str, Path)):
         scans = [scans]
     if _are_files(scans):
-        return np.stack([load_scan(p) for p in scans])
+        return ScanFiles(scans)
     clouds = np.asarray(scans, dtype=np.float32)
     if clouds.ndim == 2:
         clouds = clouds[None]

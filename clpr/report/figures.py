@@ -85,7 +85,7 @@ def curves_png(runs: list[RunSummary]) -> bytes:
 
 
 def learning_curves_png(curves: list[tuple[str, list[dict]]]) -> bytes:
-    """One panel per run (label, rows of ``clpr.engine.curve.read_curve``): Recall@1 of each
+    """One panel per run (label, rows of ``RunFolder.curve``): Recall@1 of each
     environment against the epochs trained, step boundaries dashed."""
     plt = _pyplot()
     fig, axes = plt.subplots(

@@ -49,6 +49,7 @@ def report_html(
     curves: bytes,
     notes: str = "",
     retrieval=(),
+    *,
     learning: bytes | None = None,
 ) -> str:
     within = (

@@ -12,69 +12,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from clpr.engine.rundir import RETRIEVAL_FORMAT, RETRIEVAL_VERSION, retrieval_meta
 from clpr.errors import ClprError
-from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG, Outcomes
-from clpr.io.versioned_npz import read_versioned_npz
+from clpr.eval.outcomes import CORRECT, NO_MATCH, WRONG
 from clpr.report.figures import _png, _pyplot
+from clpr.run.retrieval import RetrievalRecord
 
 COLOURS = {CORRECT: "#1a9850", WRONG: "#d73027", NO_MATCH: "#9e9e9e"}  # RdYlGn's ends
 NAMES = {CORRECT: "correct", WRONG: "wrong", NO_MATCH: "no true match"}
-
-
-@dataclass
-class RetrievalRecord:
-    meta: dict
-    outcomes: Outcomes
-    positions: list[np.ndarray]
-    rel_paths: list[list[str]]
-
-    def xy(self, runs: np.ndarray, scans: np.ndarray) -> np.ndarray:
-        out = np.full((len(runs), 2), np.nan)
-        for r in np.unique(runs):
-            rows = (runs == r) & (scans >= 0)
-            out[rows] = self.positions[r][scans[rows]]
-        return out
-
-    def geo_error(self) -> np.ndarray:
-        o = self.outcomes
-        return np.linalg.norm(self.xy(o.query_run, o.query) - self.xy(o.db_run, o.match), axis=1)
-
-
-def load_record(path: Path) -> RetrievalRecord:
-    meta, arrays = read_versioned_npz(path, "retrieval record")
-    if meta.get("format") != RETRIEVAL_FORMAT or meta.get("version") != RETRIEVAL_VERSION:
-        raise ClprError(f"{path}: not a clpr retrieval record of version {RETRIEVAL_VERSION}")
-    fields = Outcomes.__dataclass_fields__
-    outcomes = Outcomes(**{k: arrays[k] for k in fields})
-    runs = len(meta["runs"])
-    positions = [arrays[f"positions_{k}"] for k in range(runs)]
-    paths = [[str(p) for p in arrays[f"rel_paths_{k}"]] for k in range(runs)]
-    return RetrievalRecord(meta, outcomes, positions, paths)
-
-
-def record_from(eval_set, outcomes: Outcomes, root: Path, recall: float, step) -> RetrievalRecord:
-    """A record straight from an evaluation (``clpr eval``), as the run folder would store it."""
-    meta = retrieval_meta(eval_set.env, eval_set, root, recall, step)
-    positions = [np.asarray(r.positions, np.float64) for r in eval_set.runs]
-    return RetrievalRecord(meta, outcomes, positions, [list(r.rel_paths) for r in eval_set.runs])
-
-
-def records_of(run_dir: Path, step: int | None = None) -> dict[str, RetrievalRecord]:
-    """{evaluation set: record} of a run after ``step`` (default: the last step recorded)."""
-    base = Path(run_dir) / "retrieval"
-    if not base.is_dir():
-        return {}
-    steps = sorted(int(p.name.split("_")[1]) for p in base.glob("step_*") if p.is_dir())
-    if not steps:
-        return {}
-    chosen = steps[-1] if step is None else step
-    return {p.stem: load_record(p) for p in sorted((base / f"step_{chosen}").glob("*.npz"))}
 
 
 def _panel(ax, record: RetrievalRecord, title: str) -> None:

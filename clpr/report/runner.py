@@ -5,11 +5,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from clpr.engine.curve import read_curve
 from clpr.errors import ClprError
 from clpr.io.atomic import staging_dir
 from clpr.report import figures, html, maps, tables
 from clpr.report.summary import RunSummary, load_run
+from clpr.run import RunFolder
 
 FILES = ("results.md", "results.csv", "heatmaps.png", "curves.png", "report.html")
 OPTIONAL_FILES = ("learning-curves.png",)  # runs trained with eval.curve_every
@@ -33,7 +33,7 @@ def _retrieval_figures(runs: list[RunSummary]) -> list[tuple[str, str, bytes, li
     that has it side by side, [(file, match views png)])."""
     by_set: dict[str, list] = {}
     for k, run in enumerate(runs):
-        for name, record in maps.records_of(run.path).items():
+        for name, record in RunFolder(run.path).retrieval_records().items():
             by_set.setdefault(name, []).append((k, run.label, record))
     out = []
     for name, entries in sorted(by_set.items()):
@@ -75,7 +75,7 @@ def write_report(
         markdown += f"\n## {run.label} — {run.backbone}\n\n" + tables.matrix_markdown(run)
     markdown += "\n![recall matrices](heatmaps.png)\n\n![recall curves](curves.png)\n"
     heat, curves = figures.heatmaps_png(runs), figures.curves_png(runs)
-    within = [(r.label, read_curve(r.path)) for r in runs]
+    within = [(r.label, RunFolder(r.path).curve()) for r in runs]
     within = [(label, rows) for label, rows in within if rows]
     learning = figures.learning_curves_png(within) if within else None
     if learning is not None:

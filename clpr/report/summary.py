@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from clpr.errors import ClprError
 from clpr.eval.continual import forgetting, mean_final_recall
+from clpr.run import RunFolder
 
 
 @dataclass
@@ -56,13 +54,9 @@ def _matrix(rows) -> np.ndarray:
 
 
 def load_run(path: Path) -> RunSummary:
-    path = Path(path)
-    for name in ("config.yaml", "protocol.yaml", "recall_matrix.json"):
-        if not (path / name).is_file():
-            raise ClprError(f"{path}: not a finished run folder ({name} missing)")
-    config = yaml.safe_load((path / "config.yaml").read_text())
-    protocol = yaml.safe_load((path / "protocol.yaml").read_text())
-    recall = json.loads((path / "recall_matrix.json").read_text())
+    folder = RunFolder(path)
+    folder.require(folder.CONFIG, folder.PROTOCOL, folder.RECALL)
+    config, protocol, recall = folder.config_data(), folder.protocol_data(), folder.recall()
     r1 = _matrix(recall["recall_at_1"])
     r1pct = _matrix(recall.get("recall_at_1pct") or np.full(r1.shape, np.nan).tolist())
     trained = recall.get("trained")
@@ -71,7 +65,7 @@ def load_run(path: Path) -> RunSummary:
         for step in protocol["steps"]:
             trained += [e for e in step["train"] if e not in trained]
     return RunSummary(
-        path=path,
+        path=folder.path,
         label=label_of(config["method"]),
         method=config["method"]["name"],
         backbone=config["backbone"]["name"],

@@ -10,11 +10,9 @@ seed pair only on the same step 1.
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -148,35 +146,6 @@ def _differences(config: dict, defaults: dict, prefix: str = "") -> dict:
         elif mine != theirs:
             out[name] = mine
     return out
-
-
-# -- what a run produced -------------------------------------------------------------------------
-def loss_terms_per_step(scalars_csv: Path) -> dict[str, dict]:
-    """Per step: each loss term's mean over the step's epochs, and its non-zero share of the
-    batches (the mean of the epochs' shares)."""
-    steps: dict[str, dict] = {}
-    if not scalars_csv.is_file():
-        return steps
-    with scalars_csv.open(newline="") as handle:
-        for row in csv.DictReader(handle):
-            entry = steps.setdefault(row["step"], {"epochs": 0, "mean": {}, "nonzero": {}})
-            entry["epochs"] += 1
-            for kind, column in (("mean", "terms"), ("nonzero", "terms_nonzero")):
-                for term, value in json.loads(row.get(column) or "{}").items():
-                    entry[kind][term] = entry[kind].get(term, 0.0) + float(value)
-    for entry in steps.values():
-        for kind in ("mean", "nonzero"):
-            entry[kind] = {t: round(v / entry["epochs"], 6) for t, v in entry[kind].items()}
-    return steps
-
-
-def train_seconds_per_step(scalars_csv: Path) -> dict[str, float]:
-    out: dict[str, float] = {}
-    if scalars_csv.is_file():
-        with scalars_csv.open(newline="") as handle:
-            for row in csv.DictReader(handle):
-                out[row["step"]] = out.get(row["step"], 0.0) + float(row["seconds"])
-    return {k: round(v, 2) for k, v in out.items()}
 
 
 def weights_sha256(model_state: dict) -> str:

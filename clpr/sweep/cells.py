@@ -4,16 +4,18 @@ worker process)."""
 from __future__ import annotations
 
 import json
+import os
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 from clpr.config import ComponentConfig, RunConfig, load_config
-from clpr.engine.curve import CURVE_FILE
-from clpr.engine.rundir import STEP_LOG
 from clpr.errors import print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
+from clpr.run import RunFolder
 from clpr.sweep.reuse import finished_runs, is_complete, run_key
 from clpr.sweep.spec import BackboneEntry, MethodEntry, SweepSpec
 
@@ -126,48 +128,48 @@ def state(cell: Cell, total_steps: int) -> str:
     return "done" if is_complete(cell.folder, total_steps) else "partial"
 
 
-RUN_FOLDER_ENTRIES = {
-    "config.yaml",
-    "protocol.yaml",
-    "versions.json",
-    "checkpoints",
-    "recall_matrix.json",
-    "recall_matrix.csv",
-    "metrics.json",
-    "scalars.csv",
-    STEP_LOG,
-    CURVE_FILE,  # eval.curve_every
-    "tensorboard",
-    "report",
-    "retrieval",
-}
-
-
 def is_run_folder(folder: Path) -> bool:
     """Everything in it is what a run writes (a run killed while being created included)."""
-    return all(p.name in RUN_FOLDER_ENTRIES or p.name.startswith(".") for p in folder.iterdir())
+    return RunFolder(folder).holds_only_run_entries()
 
 
-def run_cell(config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool):
+def run_cell(
+    config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool,
+    *, parent: int | None = None,
+):  # fmt: skip
     """One cell, from plain data (picklable for a worker process). An interrupted cell continues
     from its last checkpoint (same result as uninterrupted); one killed before its first
-    checkpoint starts again."""
+    checkpoint starts again. ``parent``: the sweep process of a worker, which stops when that
+    process is gone."""
     import torch
 
-    from clpr.engine import checkpoint as ckpt
+    if parent is not None:
+        exit_with_parent(parent)
     from clpr.engine.train import resume_protocol, run_protocol
     from clpr.protocol import load_protocol
 
     if threads > 0:
         torch.set_num_threads(threads)
     print_warnings_as_lines()  # a worker process did not go through the CLI's main
-    folder = Path(folder)
-    resumable = (folder / "config.yaml").is_file() and (folder / "protocol.yaml").is_file()
-    if resumable and ckpt.last_path(folder).is_file():
-        resume_protocol(folder, Path(prepared), progress=progress)
-        return str(folder)
+    run = RunFolder(folder)
+    if run.is_run() and run.last_path.is_file():
+        resume_protocol(run.path, Path(prepared), progress=progress)
+        return str(run.path)
     cfg = RunConfig.model_validate(config)
     run_protocol(
-        cfg, load_protocol(protocol), Path(prepared), folder, force=True, progress=progress
+        cfg, load_protocol(protocol), Path(prepared), run.path, force=True, progress=progress
     )
-    return str(folder)
+    return str(run.path)
+
+
+def exit_with_parent(parent: int, poll_s: float = 2.0) -> None:
+    """End this process soon after process ``parent`` has gone (killed, even with SIGKILL):
+    a sweep's worker must not train on unseen, holding its cell's folder lock; the cell continues
+    from its last checkpoint when the sweep runs again (every file it writes is atomic)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(143)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()

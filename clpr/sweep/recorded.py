@@ -18,6 +18,7 @@ from clpr.results.collect import definition_of, record_of_run, step_one_of
 from clpr.results.ledger import Ledger
 from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
+from clpr.run import RunFolder
 
 
 def ledger_cell(spec, cell) -> LedgerCell:
@@ -68,28 +69,24 @@ class SweepLedger:
 
 def needs_step_one(cell, skipped: set[str]) -> bool:
     """A cell to run whose leader is skipped as recorded but has no step 1 on this machine."""
-    from clpr.engine.rundir import step_checkpoint
-
     leader = cell.leader
     return (
         cell.name not in skipped
         and leader is not None
         and leader.name in skipped
-        and not step_checkpoint(leader.folder, 1).is_file()
+        and not RunFolder(leader.folder).has_step(1)
     )
 
 
 def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
     """Recorded cells that continued from other step-1 weights than their leader's step 1 on
     this machine now (the leader ran again on another CPU)."""
-    from clpr.engine.rundir import step_checkpoint
-
     out, hashes = [], {}
     for cell in cells:
         leader = cell.leader
         if cell.name not in skipped or leader is None or leader.name in skipped:
             continue
-        if not step_checkpoint(leader.folder, 1).is_file():
+        if not RunFolder(leader.folder).has_step(1):
             continue
         if leader.name not in hashes:  # one checkpoint read per leader
             hashes[leader.name] = step_one_of(leader.folder, {"initial_from": None})["sha256"]

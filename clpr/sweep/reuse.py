@@ -13,10 +13,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from clpr.config import RunConfig
-from clpr.engine.rundir import step_checkpoint
 from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
 from clpr.methods.base import build_method
+from clpr.run import RunFolder
 
 
 @dataclass
@@ -38,10 +38,7 @@ def run_key(cfg: RunConfig) -> str:
 
 def is_complete(folder: Path, total_steps: int) -> bool:
     """Every step recorded in the recall matrix and checkpointed."""
-    matrix = folder / "recall_matrix.json"
-    if not (matrix.is_file() and step_checkpoint(folder, total_steps).is_file()):
-        return False
-    return len(json.loads(matrix.read_text())["steps"]) == total_steps
+    return RunFolder(folder).is_complete(total_steps)
 
 
 def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
@@ -50,9 +47,9 @@ def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
     for root in roots:
         if not Path(root).is_dir():
             raise ClprError(f"--reuse-from {root}: not a folder")
-        for config_file in sorted(Path(root).rglob("config.yaml")):
+        for config_file in sorted(Path(root).rglob(RunFolder.CONFIG)):
             folder = config_file.parent
-            if not step_checkpoint(folder, 1).is_file():
+            if not RunFolder(folder).has_step(1):
                 continue
             cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
             complete = is_complete(folder, total_steps)

@@ -4,7 +4,6 @@ as an uninterrupted run), so an interrupted sweep just continues."""
 
 from __future__ import annotations
 
-import csv
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -13,7 +12,6 @@ from typing import Callable
 
 import yaml
 
-from clpr.engine.rundir import step_checkpoint
 from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
 from clpr.io.lock import FolderLock
@@ -22,6 +20,7 @@ from clpr.report.figures import heatmaps_png
 from clpr.report.runner import write_report
 from clpr.report.tables import to_markdown
 from clpr.results.ledger import Ledger
+from clpr.run import RunFolder
 from clpr.sweep import seeds, tables
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
 from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
@@ -35,12 +34,8 @@ def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
 
 def _training_seconds(folder: Path) -> float | None:
     """A finished cell's measured training time (scalars.csv: seconds per epoch)."""
-    path = folder / "scalars.csv"
-    if not path.is_file():
-        return None
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return sum(float(r["seconds"]) for r in rows) if rows else None
+    per_step = RunFolder(folder).train_seconds_per_step()
+    return sum(per_step.values()) if per_step else None
 
 
 def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 1) -> str:
@@ -76,7 +71,7 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
 
 
 def _run_all(
-    batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, threads: int = 0,
+    batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, *, threads: int = 0,
     finished=None,
 ) -> None:  # fmt: skip
     """``finished(cell)``: called as each cell ends (its record goes to the ledger at once)."""
@@ -107,7 +102,7 @@ def _run_all(
             for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
                 config = cell.config.model_dump()
                 args = (config, spec.protocol, prepared, str(cell.folder), threads, False)
-                running[pool.submit(run_cell, *args)] = cell
+                running[pool.submit(run_cell, *args, parent=os.getpid())] = cell
                 pending.remove(cell)
                 echo(f"[sweep] {cell.name}: running in a worker")
                 progress({c.name for c in running.values()})
@@ -130,7 +125,7 @@ STEP_ONE_POLL_S = 15.0
 
 def _can_start(cell: Cell) -> bool:
     """A leader, or a cell whose leader has checkpointed step 1."""
-    return cell.leader is None or step_checkpoint(cell.leader.folder, 1).is_file()
+    return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
@@ -165,6 +160,7 @@ def run_sweep(
     echo: Callable[[str], None] = print,
     render_only: bool = False,
     threads: int = 0,
+    *,
     ledger: Path | None = None,
     rerun: bool = False,
     report: bool = True,
@@ -187,11 +183,13 @@ def run_sweep(
         if book is not None and not render_only:
             book.write_spec()
         if not render_only:
-            _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun)
+            _run_cells(
+                spec, cells, total, prepared, jobs, echo, threads=threads, book=book, rerun=rerun
+            )
         return render(spec, cells, total, out, book, report)
 
 
-def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -> None:
+def _run_cells(spec, cells, total, prepared, jobs, echo, *, threads, book, rerun) -> None:
     states = {c.name: state(c, total) for c in cells}
     skipped: set[str] = set()
     for cell in cells:
@@ -216,7 +214,7 @@ def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -
         echo(progress_line(cells, total, running, jobs))
 
     todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
-    _run_all(todo, spec, prepared, jobs, echo, progress, threads, finished)
+    _run_all(todo, spec, prepared, jobs, echo, progress, threads=threads, finished=finished)
     if book is None:
         return
     for cell in cells:  # finished here before the ledger knew it
@@ -227,7 +225,7 @@ def _run_cells(spec, cells, total, prepared, jobs, echo, threads, book, rerun) -
     for cell in again:
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
              f"than {cell.leader.name} trained here")  # fmt: skip
-    _run_all(again, spec, prepared, jobs, echo, progress, threads, finished)
+    _run_all(again, spec, prepared, jobs, echo, progress, threads=threads, finished=finished)
 
 
 def render(

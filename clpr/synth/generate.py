@@ -92,7 +92,7 @@ def raw_scan(ctx: EnvContext, job: ScanJob, seed: int) -> tuple[np.ndarray, np.r
     rng = _env_rng(seed, spec.name, job.run_index, 2, job.index, 0 if job.split == TRAIN else 1)
     reach = spec.preprocess.crop_radius_m + 2.0
     points, centre, heading = simulate(
-        ctx.sensor, run.world, ctx.base.route, job.s, run.lane, reach, rng, run.dropout
+        ctx.sensor, run.world, ctx.base.route, job.s, run.lane, reach, rng=rng, dropout=run.dropout
     )
     v = spec.variation
     tilt = np.radians(v.tilt_deg)
@@ -171,6 +171,7 @@ def generate(
     envs: list[str] | None = None,
     workers: int = 2,
     force: bool = False,
+    *,
     progress: bool = True,
 ) -> dict:
     """Generate the benchmark into ``out``; returns the manifest (with scan counts)."""
@@ -184,7 +185,7 @@ def generate(
     contexts = {name: ctx for name, (ctx, _, _) in built.items()}
     jobs = [j for _, (_, js, _) in built.items() for j in js]
     with staging_dir(out, force=force) as tmp:
-        rows = _write_scans(tmp, jobs, contexts, seed, workers, progress, preset.name)
+        rows = _write_scans(tmp, jobs, contexts, seed, workers, progress, label=preset.name)
         _write_csvs(tmp, rows)
         for name, (ctx, js, segments) in built.items():
             write_json(
@@ -197,7 +198,7 @@ def generate(
     return manifest
 
 
-def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, label) -> dict:
+def _write_scans(tmp: Path, jobs, contexts, seed, workers, progress, *, label) -> dict:
     rows: dict[tuple[str, str, str], list] = {}
     bar = tqdm(
         total=len(jobs),
@@ -243,6 +244,7 @@ def generate_or_reuse(
     envs: list[str] | None = None,
     workers: int = 2,
     force: bool = False,
+    *,
     progress: bool = True,
 ) -> tuple[dict, bool]:
     """(manifest, reused): an existing output made with the same preset, seed, environments and

@@ -125,7 +125,7 @@ class World:
         return _len(self.boxes) + _len(self.cylinders) + _len(self.spheroids)
 
 
-def boxes(cx, cy, hx, hy, yaw, z0, z1, kind) -> Boxes:
+def boxes(cx, cy, hx, hy, yaw, *, z0, z1, kind) -> Boxes:
     n = len(np.atleast_1d(cx))
     as_arr = lambda v: np.broadcast_to(np.asarray(v, float), (n,)).copy()  # noqa: E731
     return Boxes(*(as_arr(v) for v in (cx, cy, hx, hy, yaw, z0, z1, kind)))

@@ -32,7 +32,9 @@ def _box_intervals(world: World, ox, oy, ux, uy):
     return d_in, d_out
 
 
-def _circle_intervals(cx, cy, r, ox, oy, ux, uy):
+def _circle_intervals(circles, ox, oy, ux, uy):
+    """``circles``: cylinders or spheroids in plan (their ``cx``, ``cy``, ``r``)."""
+    cx, cy, r = circles.cx, circles.cy, circles.r
     dx, dy = ox[:, None] - cx, oy[:, None] - cy
     b = ux[:, None] * dx + uy[:, None] * dy
     disc = b * b - (dx * dx + dy * dy - r * r)
@@ -42,8 +44,10 @@ def _circle_intervals(cx, cy, r, ox, oy, ux, uy):
     return d_in, d_out
 
 
-def _prism_hits(d_in, d_out, z0, z1, oz, slope, cos_el):
-    """Nearest hit of each elevation with a vertical prism crossed in plan over [d_in, d_out]."""
+def _prism_hits(d_in, d_out, span, oz, slope, cos_el):
+    """Nearest hit of each elevation with a vertical prism (``span``: its bottom and top z)
+    crossed in plan over [d_in, d_out]."""
+    z0, z1 = span
     z_in = oz[:, None] + slope * d_in[:, None]  # (P, E)
     lo, hi = z0[:, None], z1[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -60,7 +64,10 @@ def _prism_hits(d_in, d_out, z0, z1, oz, slope, cos_el):
     return d / cos_el
 
 
-def _spheroid_hits(world: World, obj, ox, oy, oz, ux, uy, cos_el, sin_el):
+def _spheroid_hits(world: World, obj, origin, direction, elevation):
+    """``origin`` (ox, oy, oz) and ``direction`` (ux, uy) in plan of each ray, ``elevation``
+    (cos, sin) of each beam."""
+    (ox, oy, oz), (ux, uy), (cos_el, sin_el) = origin, direction, elevation
     s = world.spheroids
     k = (s.r / s.rz)[obj][:, None]  # scale z so the spheroid becomes a sphere of radius r
     px, py = (ox - s.cx[obj])[:, None], (oy - s.cy[obj])[:, None]
@@ -114,28 +121,28 @@ def cast(
             d_out,
             b.kind,
             lambda col, obj, di, do: _prism_hits(
-                di, do, b.z0[obj], b.z1[obj], oz[col], slope, cos_el
+                di, do, (b.z0[obj], b.z1[obj]), oz[col], slope, cos_el
             ),
         )
     if len(c.cx):
-        d_in, d_out = _circle_intervals(c.cx, c.cy, c.r, ox, oy, ux, uy)
+        d_in, d_out = _circle_intervals(c, ox, oy, ux, uy)
         keep(
             d_in,
             d_out,
             c.kind,
             lambda col, obj, di, do: _prism_hits(
-                di, do, c.z0[obj], c.z1[obj], oz[col], slope, cos_el
+                di, do, (c.z0[obj], c.z1[obj]), oz[col], slope, cos_el
             ),
         )
     s = world.spheroids
     if len(s.cx):
-        d_in, d_out = _circle_intervals(s.cx, s.cy, s.r, ox, oy, ux, uy)
+        d_in, d_out = _circle_intervals(s, ox, oy, ux, uy)
         keep(
             d_in,
             d_out,
             s.kind,
             lambda col, obj, di, do: _spheroid_hits(
-                world, obj, ox[col], oy[col], oz[col], ux[col], uy[col], cos_el, sin_el
+                world, obj, (ox[col], oy[col], oz[col]), (ux[col], uy[col]), (cos_el, sin_el)
             ),
         )
 

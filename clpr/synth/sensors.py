@@ -56,7 +56,7 @@ Sensor = Spinning | Pushbroom
 LateralFn = Callable[[np.ndarray], np.ndarray]
 
 
-def _points(origins, azimuths, elevations, ranges, rng, noise, dropout):
+def _points(origins, azimuths, elevations, ranges, rng, noise, *, dropout):
     hit = np.isfinite(ranges) & (rng.random(ranges.shape) >= dropout)
     col, el = np.nonzero(hit)
     r = ranges[col, el] + rng.normal(0.0, noise, len(col))
@@ -72,6 +72,7 @@ def simulate(
     s: float,
     lateral: LateralFn,
     reach_m: float,
+    *,
     rng: np.random.Generator,
     dropout: float = 0.0,
 ):
@@ -108,7 +109,7 @@ def simulate(
         )
     )
     ranges, _ = cast(near, origins, az, elevations, rng_m)
-    pts = _points(origins, az, elevations, ranges, rng, sensor.noise_m, dropout)
+    pts = _points(origins, az, elevations, ranges, rng, sensor.noise_m, dropout=dropout)
     return pts, centre[0], float(heading[0])
 
 

@@ -66,7 +66,7 @@ def _cars(base: BaseWorld, v: RunVariation, rng) -> P.Boxes:
     shift = np.where(persistent, 0.0, rng.uniform(-1.5, 1.5, n))
     cx = slots[:, 0] + shift * np.cos(slots[:, 2])
     cy = slots[:, 1] + shift * np.sin(slots[:, 2])
-    cars = P.boxes(cx, cy, length / 2, 0.9, yaw, 0.15, height, P.CAR)
+    cars = P.boxes(cx, cy, length / 2, 0.9, yaw, z0=0.15, z1=height, kind=P.CAR)
     return P.take(cars, present)
 
 

@@ -81,7 +81,7 @@ def _uniform(rng: np.random.Generator, rng_range: Range, n: int | None = None):
     return rng.uniform(rng_range[0], rng_range[1], size=n)
 
 
-def _clear_of_road(route: Route, cx, cy, hx, hy, yaw, clearance: float) -> np.ndarray:
+def _clear_of_road(route: Route, cx, cy, hx, hy, yaw, *, clearance: float) -> np.ndarray:
     """True where a box's corners and edge midpoints are all >= clearance from the route."""
     u = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
     v = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
@@ -111,18 +111,11 @@ def _frontage(route: Route, f: Frontage, rng, clearance: float) -> P.Boxes:
         n = len(s_mid)
         depth, setback = _uniform(rng, f.depth, n), _uniform(rng, f.setback, n)
         xy, heading = route.pose(s_mid, side * (setback + depth / 2))
-        b = P.boxes(
-            xy[:, 0],
-            xy[:, 1],
-            width / 2,
-            depth / 2,
-            heading,
-            0.0,
-            _uniform(rng, f.height, n),
-            f.kind,
-        )
+        height = _uniform(rng, f.height, n)
+        b = P.boxes(xy[:, 0], xy[:, 1], width / 2, depth / 2, heading, z0=0.0, z1=height,
+                    kind=f.kind)  # fmt: skip
         keep = (rng.random(n) < f.fill) & _clear_of_road(
-            route, b.cx, b.cy, b.hx, b.hy, b.yaw, clearance
+            route, b.cx, b.cy, b.hx, b.hy, b.yaw, clearance=clearance
         )
         parts.append(P.take(b, keep))
     return P.concat(P.Boxes, parts)
@@ -141,13 +134,12 @@ def _along_positions(route: Route, a: Along, rng):
     return s, side, lat
 
 
-def _linear(route: Route, a: Along, rng, kind: int, half_thick: float, z0: float, height: Range):
+def _linear(route: Route, a: Along, rng, kind: int, half_thick: float, z0: float, *, height: Range):
     s, side, lat = _along_positions(route, a, rng)
     length = _uniform(rng, a.length, len(s))
     xy, heading = route.pose(s, side * lat)
-    return P.boxes(
-        xy[:, 0], xy[:, 1], length / 2, half_thick, heading, z0, _uniform(rng, height, len(s)), kind
-    )
+    top = _uniform(rng, height, len(s))
+    return P.boxes(xy[:, 0], xy[:, 1], length / 2, half_thick, heading, z0=z0, z1=top, kind=kind)
 
 
 def _trees(xy: np.ndarray, shape: TreeShape, rng) -> P.World:
@@ -197,8 +189,8 @@ def generate_world(stats: WorldStats, route_length: float, rng: np.random.Genera
                 "rail": (P.RAIL, 0.1, 0.3, (0.8, 0.9)),
                 "wall": (P.WALL, 0.2, 0.0, (2.0, 3.5)),
             }[a.kind]
-            b = _linear(route, a, rng, kind, thick, z0, h)
-            keep = _clear_of_road(route, b.cx, b.cy, b.hx, b.hy, b.yaw, clear)
+            b = _linear(route, a, rng, kind, thick, z0, height=h)
+            keep = _clear_of_road(route, b.cx, b.cy, b.hx, b.hy, b.yaw, clearance=clear)
             boxes.append(P.take(b, keep))
             continue
         if a.kind == "pedestrian":

@@ -25,8 +25,8 @@ import numpy as np
 from scipy.cluster.vq import kmeans2
 from scipy.spatial.distance import cdist
 
-from clpr.data.memory_policies import MemoryPolicy, anchors_with_positives, take_pairs
 from clpr.registry import register
+from clpr.training.memory_policies import MemoryPolicy, anchors_with_positives, take_pairs
 
 
 def pair_losses(ts, embeddings: np.ndarray, margin: float) -> dict[int, dict[int, float]]:

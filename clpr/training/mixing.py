@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from clpr.data.memory import MemoryPair, ReplayMemory
 from clpr.data.records import Neighbours, TrainingSet
-from clpr.data.training import PairBatchSampler, make_batch
+from clpr.training.batches import PairBatchSampler, make_batch
+from clpr.training.memory import MemoryPair, ReplayMemory
 
 
 def mix(

@@ -14,8 +14,7 @@ import json
 import math
 from pathlib import Path
 
-from clpr.data.artifacts import load_eval_set
-from clpr.data.prepare import environment_root, read_index
+from clpr.data.artifacts import environment_root, load_eval_set, read_index
 from clpr.errors import ClprError
 from clpr.eval.runner import EnvironmentResult, evaluate_with_outcomes
 from clpr.place.recognizer import PlaceRecognizer
@@ -32,12 +31,13 @@ def evaluate_trained(
     step: int | None = None,
     device: str = "auto",
     batch: int = 32,
+    *,
     progress=None,
     records: list | None = None,
 ) -> tuple[dict, list[EnvironmentResult]]:
     """(meta of the model, one result per environment). ``progress(name)`` is called before
     each environment. An environment without evaluable queries is an error naming it. Given a
-    list, ``records`` receives each environment's retrieval record (``clpr.report.maps``)."""
+    list, ``records`` receives each environment's retrieval record (``clpr.run.retrieval``)."""
     prepared = Path(prepared)
     index = read_index(prepared)
     available = evaluable_environments(index)
@@ -67,7 +67,7 @@ def evaluate_trained(
             raise ClprError(f"{path}: {exc}; nothing to evaluate") from None
         results.append(result)
         if records is not None:
-            from clpr.report.maps import record_from
+            from clpr.run.retrieval import record_from
 
             step_done = recognizer.meta["step"]
             records.append(record_from(eval_set, outcomes, root, result.recall_at_1, step_done))

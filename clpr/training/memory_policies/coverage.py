@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.cluster.vq import kmeans2
 
-from clpr.data.memory_policies import MemoryPolicy, anchors_with_positives, take_pairs, unit
 from clpr.registry import register
+from clpr.training.memory_policies import MemoryPolicy, anchors_with_positives, take_pairs, unit
 
 
 def similarity(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -3,8 +3,8 @@ KDF paper); eviction at random. The default; it needs no embeddings."""
 
 from __future__ import annotations
 
-from clpr.data.memory_policies import MemoryPolicy, random_pairs
 from clpr.registry import register
+from clpr.training.memory_policies import MemoryPolicy, random_pairs
 
 
 @register("memory_policies", "random")

@@ -16,8 +16,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from clpr import registry
-from clpr.data.memory import MemoryPair, ReplayMemory
 from clpr.data.records import TrainingSet
+from clpr.training.memory import MemoryPair, ReplayMemory
 
 
 @dataclass

@@ -11,9 +11,9 @@ import numpy as np
 import torch
 
 from clpr.data import pointnetvlad as pnv
-from clpr.data.augment import AugmentConfig, augment_batch
 from clpr.data.records import TrainingSet
 from clpr.errors import ClprError
+from clpr.training.augment import AugmentConfig, augment_batch
 
 
 @dataclass

@@ -1,0 +1,61 @@
+"""The engine's evaluation of one environment: the method's descriptors of every evaluation
+scan (data parallel: each rank describes its shard of a batch, every rank gets all of them),
+Recall@1 and Recall@1% over the environment's evaluation sets, and every query's outcome."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+import torch
+
+from clpr.engine import distributed as ddp
+from clpr.engine.descriptors import DescriptorCache
+from clpr.eval.runner import evaluate_environment, evaluate_with_outcomes
+from clpr.models.describe import eval_mode
+from clpr.training.mixing import Environment
+
+
+@dataclass
+class Evaluation:
+    method: object  # its ``describe(model, teacher, clouds)`` makes the descriptor
+    device: torch.device
+    batch: int
+    world: ddp.World = field(default_factory=ddp.World)
+
+    def environment(
+        self,
+        model,
+        teacher,
+        env: Environment,
+        cache: Optional[DescriptorCache] = None,
+        record: Optional[Callable] = None,
+    ) -> tuple[float, float]:
+        """(Recall@1, Recall@1%) (%) of ``env``: means over its evaluation sets (Recall@1% is
+        NaN for single-session evaluation). ``cache``: last step's descriptors serve as the
+        teacher's, this step's are recorded (``clpr.engine.descriptors``). ``record(eval_set,
+        root, result, outcomes)``: every query's top-1 outcome, from the same descriptors."""
+        described, old = (model, teacher) if cache is None else (
+            cache.recording(model), cache.replaying(teacher))  # fmt: skip
+
+        def describe(clouds: np.ndarray) -> np.ndarray:
+            x = torch.from_numpy(clouds).to(self.device)
+            own = ddp.sharded_rows(lambda part: self.method.describe(described, old, part), x,
+                                   self.world)  # fmt: skip
+            return own.float().cpu().numpy()
+
+        results = []
+        # eval mode for both: fusion describes with the previous model's running statistics
+        with eval_mode(model, teacher), torch.no_grad():
+            for es, root in env.evals:
+                if record is None:  # e.g. a learning-curve point: the metrics only
+                    results.append(evaluate_environment(es, root, describe, self.batch))
+                    continue
+                result, outcomes = evaluate_with_outcomes(es, root, describe, self.batch)
+                record(es, root, result, outcomes)
+                results.append(result)
+        return (
+            float(np.mean([r.recall_at_1 for r in results])),
+            float(np.mean([r.recall_at_1pct for r in results])),
+        )
