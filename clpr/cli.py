@@ -150,7 +150,7 @@ def import_pickles(
     """Convert InCloud / PointNetVLAD pickles into clpr artifacts (paths re-rooted onto ROOT)."""
     from clpr.data.legacy_pickles import import_pickles as convert
 
-    ts, es = convert(root, env, family, out, train, database, query, force)
+    ts, es = convert(root, env, family, out, train, database, query=query, force=force)
     console.print(f"{out}: {len(ts) if ts else 0} training tuples, {es.num_queries()} queries")
 
 

@@ -15,8 +15,11 @@ def _world(boxes=(), cyls=(), sphs=()):
             return maker(*([np.zeros(0)] * n))
         return maker(*np.array(rows, float).T)
 
+    def boxes_of(cx, cy, hx, hy, yaw, z0, z1, kind):
+        return P.boxes(cx, cy, hx, hy, yaw, z0=z0, z1=z1, kind=kind)
+
     return P.World(
-        pack(list(boxes), P.boxes, 8),
+        pack(list(boxes), boxes_of, 8),
         pack(list(cyls), P.cylinders, 6),
         pack(list(sphs), P.spheroids, 6),
     )

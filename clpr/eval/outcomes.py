@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clpr.data.records import EvalSet
-from clpr.eval.retrieval import database_sizes, knn
+from clpr.eval.retrieval import RevisitSearch, pair_search, revisit_search
 
 CORRECT, WRONG, NO_MATCH = 0, 1, 2
 
@@ -70,13 +70,17 @@ def _nearest(query_xy: np.ndarray, db_xy: np.ndarray, candidates: np.ndarray) ->
     return int(candidates[np.argmin(d)])
 
 
-def multi_session_outcomes(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Outcomes:
+def multi_session_outcomes(
+    eval_set: EvalSet, embeddings: list[np.ndarray], searches: dict | None = None
+) -> Outcomes:
+    """``searches[(q, d)]``: the pairs' ``retrieval.pair_search`` (made here when not given)."""
     parts = []
     for (q, d), truth in sorted(eval_set.matches.items()):
         if q == d:
             continue
         queries = np.arange(len(eval_set.runs[q]))
-        dist, idx = knn(embeddings[d], embeddings[q], 1)
+        search = searches[(q, d)] if searches is not None else None
+        dist, idx = search if search is not None else pair_search(embeddings[d], embeddings[q])
         match = idx[:, 0].astype(np.int64)
         outcome = np.full(len(queries), NO_MATCH, np.uint8)
         nearest = np.full(len(queries), -1, np.int64)
@@ -98,6 +102,23 @@ def multi_session_outcomes(eval_set: EvalSet, embeddings: list[np.ndarray]) -> O
     return Outcomes.concat(parts)
 
 
+def search_outcomes(search: RevisitSearch, run: int = 0) -> Outcomes:
+    """The outcomes of one sequence's ``retrieval.revisit_search``."""
+    revisit = search.revisit
+    outcome = np.where(revisit, np.where(search.correct, CORRECT, WRONG), NO_MATCH)
+    m = len(search.query)
+    return Outcomes(
+        np.full(m, run, np.int64),
+        search.query.astype(np.int64),
+        np.full(m, run, np.int64),
+        search.match.astype(np.int64),
+        np.where(revisit, search.nearest, -1).astype(np.int64),
+        outcome.astype(np.uint8),
+        search.distance.astype(np.float32),
+        np.where(revisit, search.nearest_distance, np.nan).astype(np.float32),
+    )
+
+
 def revisit_outcomes(
     embedding: np.ndarray,
     positions: np.ndarray,
@@ -110,62 +131,23 @@ def revisit_outcomes(
 ) -> Outcomes:
     """Chronological queries of one sequence; the database of each is that of
     ``retrieval.database_sizes`` (indices in the sequence's own order)."""
-    order = np.argsort(timestamps_s, kind="stable")
-    emb = np.asarray(embedding, np.float64)
-    pos, t = np.asarray(positions, np.float64), np.asarray(timestamps_s, np.float64)
-    sorted_t = t[order]
-    rows = {k: [] for k in ("query", "match", "truth", "outcome", "distance", "truth_distance")}
-    sizes = database_sizes(sorted_t, time_window_s)
-    within = np.less_equal if inclusive else np.less
-    for rank, q in enumerate(order):
-        n = int(sizes[rank])
-        if n == 0:
-            continue
-        candidates = order[:n]
-        feat = np.linalg.norm(emb[candidates] - emb[q], axis=1)
-        top = int(candidates[np.argmin(feat)])
-        geo = np.linalg.norm(pos[candidates] - pos[q], axis=1)
-        revisit = within(geo, radius_m)
-        if not revisit.any():
-            outcome = NO_MATCH
-        else:
-            outcome = CORRECT if within(np.linalg.norm(pos[top] - pos[q]), radius_m) else WRONG
-        rows["query"].append(int(q))
-        rows["match"].append(top)
-        nearest = int(np.argmin(geo))
-        rows["truth"].append(int(candidates[nearest]) if revisit.any() else -1)
-        rows["outcome"].append(outcome)
-        rows["distance"].append(float(feat.min()))
-        rows["truth_distance"].append(float(feat[nearest]) if revisit.any() else np.nan)
-    m = len(rows["query"])
-    return Outcomes(
-        np.full(m, run, np.int64),
-        np.asarray(rows["query"], np.int64),
-        np.full(m, run, np.int64),
-        np.asarray(rows["match"], np.int64),
-        np.asarray(rows["truth"], np.int64),
-        np.asarray(rows["outcome"], np.uint8),
-        np.asarray(rows["distance"], np.float32),
-        np.asarray(rows["truth_distance"], np.float32),
-    )
+    search = revisit_search(embedding, positions, timestamps_s, radius_m, time_window_s,
+                            inclusive=inclusive)  # fmt: skip
+    return search_outcomes(search, run)
 
 
-def environment_outcomes(eval_set: EvalSet, embeddings: list[np.ndarray]) -> Outcomes:
-    """Every query outcome of an evaluation set from its per-run descriptors."""
+def environment_outcomes(
+    eval_set: EvalSet, embeddings: list[np.ndarray], searches=None
+) -> Outcomes:
+    """Every query outcome of an evaluation set from its per-run descriptors; ``searches``: the
+    set's searches (``clpr.eval.runner.search_environment``), made here when not given."""
     if eval_set.style == "multi_session":
-        return multi_session_outcomes(eval_set, embeddings)
-    th = eval_set.thresholds
-    return Outcomes.concat(
-        [
-            revisit_outcomes(
-                e,
-                run.positions,
-                run.timestamps / 1e6,
-                th.test_m,
-                th.time_window_s or 0.0,
-                k,
-                inclusive=th.test_inclusive,
-            )
-            for k, (e, run) in enumerate(zip(embeddings, eval_set.runs))
-        ]
-    )
+        return multi_session_outcomes(eval_set, embeddings, searches)
+    if searches is None:
+        th = eval_set.thresholds
+        searches = [
+            revisit_search(e, run.positions, run.timestamps / 1e6, th.test_m,
+                           th.time_window_s or 0.0, inclusive=th.test_inclusive)
+            for e, run in zip(embeddings, eval_set.runs)
+        ]  # fmt: skip
+    return Outcomes.concat([search_outcomes(s, k) for k, s in enumerate(searches)])

@@ -36,16 +36,36 @@ class PairRecall:
     num_queries: int  # queries with at least one true match
 
 
+def _one_percent(size: int) -> int:
+    return max(int(round(size / 100.0)), 1)
+
+
+def pair_search(
+    database: np.ndarray, queries: np.ndarray, num_neighbours: int = 25
+) -> tuple[np.ndarray, np.ndarray]:
+    """The one kNN search of a (database run, query run) pair that its recall and its queries'
+    outcomes are read from: (distances, indices) of every query, as deep as Recall@K and
+    Recall@1% need."""
+    k = min(num_neighbours, len(database))
+    return knn(database, queries, max(k, _one_percent(len(database))))
+
+
 def pair_recall(
-    database: np.ndarray, queries: np.ndarray, truth: Neighbours, num_neighbours: int = 25
+    database: np.ndarray,
+    queries: np.ndarray,
+    truth: Neighbours,
+    num_neighbours: int = 25,
+    search: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PairRecall | None:
-    """Recall of one (database run, query run) pair; None when no query has a true match."""
+    """Recall of one (database run, query run) pair; None when no query has a true match.
+    ``search``: the pair's ``pair_search`` (made here when not given)."""
     evaluated = np.flatnonzero(truth.counts() > 0)
     if len(evaluated) == 0:
         return None
     k = min(num_neighbours, len(database))
-    one_percent = max(int(round(len(database) / 100.0)), 1)
-    _, idx = knn(database, queries[evaluated], max(k, one_percent))
+    one_percent = _one_percent(len(database))
+    _, idx = pair_search(database, queries, num_neighbours) if search is None else search
+    idx = idx[evaluated]
     first_hit = np.full(len(evaluated), -1)
     hit_1pct = np.zeros(len(evaluated), bool)
     for row, q in enumerate(evaluated):
@@ -74,12 +94,15 @@ def multi_session_recall(
     embeddings: list[np.ndarray],
     matches: dict[tuple[int, int], Neighbours],
     num_neighbours: int = 25,
+    searches: dict | None = None,
 ) -> MultiSessionRecall:
-    """``embeddings[r]`` (N_r, D) per run; ``matches[(q, d)]`` true database indices per query."""
+    """``embeddings[r]`` (N_r, D) per run; ``matches[(q, d)]`` true database indices per query;
+    ``searches[(q, d)]``: the pairs' ``pair_search`` (made here when not given)."""
     pairs = []
     for (q, d), truth in sorted(matches.items()):
         if q != d:
-            result = pair_recall(embeddings[d], embeddings[q], truth, num_neighbours)
+            search = None if searches is None else searches[(q, d)]
+            result = pair_recall(embeddings[d], embeddings[q], truth, num_neighbours, search)
             if result is not None:
                 pairs.append(result)
     if not pairs:
@@ -133,6 +156,70 @@ def revisit_flags(
     return flags
 
 
+@dataclass(frozen=True)
+class RevisitSearch:
+    """Per query with a database (``database_sizes``), in the sequence's own scan indices: its
+    top-1, whether it is a true revisit and whether the top-1 is within the radius, the nearest
+    candidate in space (its true match where it is a revisit) and the descriptor distances."""
+
+    query: np.ndarray
+    match: np.ndarray
+    nearest: np.ndarray
+    revisit: np.ndarray  # bool
+    correct: np.ndarray  # bool (revisit and top-1 within the radius)
+    distance: np.ndarray  # descriptor distance to the top-1
+    nearest_distance: np.ndarray  # descriptor distance to the nearest candidate in space
+
+    def summary(self) -> RevisitRecall:
+        revisits, correct = int(self.revisit.sum()), int(self.correct.sum())
+        recall = 100.0 * correct / revisits if revisits else float("nan")
+        return RevisitRecall(recall, revisits, correct)
+
+
+def revisit_search(
+    embeddings: np.ndarray,
+    positions: np.ndarray,
+    timestamps_s: np.ndarray,
+    radius_m: float,
+    time_window_s: float,
+    chunk: int = 1024,
+    *,
+    inclusive: bool = False,
+) -> RevisitSearch:
+    """The one search of a sequence that its revisit recall and its queries' outcomes are read
+    from: chronological queries, each against its older scans; ``inclusive``: within means
+    <= radius (LoGG3D-Net's KITTI), else < (InCloud's MulRan)."""
+    within = np.less_equal if inclusive else np.less
+    order = np.argsort(timestamps_s, kind="stable")
+    emb = np.asarray(embeddings, np.float64)[order]
+    pos, t = np.asarray(positions, np.float64)[order], np.asarray(timestamps_s, np.float64)[order]
+    n_candidates = database_sizes(t, time_window_s)  # query q's database: scans [0, n[q])
+    parts = []
+    sq_norm = (emb**2).sum(axis=1)
+    for start in range(0, len(emb), chunk):
+        q = np.arange(start, min(start + chunk, len(emb)))
+        q = q[n_candidates[q] > 0]
+        if len(q) == 0:
+            continue
+        width = int(n_candidates[q].max())
+        valid = np.arange(width)[None, :] < n_candidates[q][:, None]
+        geo = np.linalg.norm(pos[q][:, None, :] - pos[None, :width, :], axis=2)
+        geo = np.where(valid, geo, np.inf)
+        is_revisit = within(geo, radius_m).any(axis=1)
+        feat = sq_norm[q][:, None] + sq_norm[None, :width] - 2.0 * emb[q] @ emb[:width].T
+        feat = np.where(valid, feat, np.inf)
+        rows = np.arange(len(q))
+        top1, nearest = np.argmin(feat, axis=1), np.argmin(geo, axis=1)
+        correct = is_revisit & within(geo[rows, top1], radius_m)
+        parts.append((q, top1, nearest, is_revisit, correct, feat[rows, top1], feat[rows, nearest]))
+    if not parts:
+        index, flag, value = np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0)
+        return RevisitSearch(index, index, index, flag, flag, value, value)
+    q, top1, nearest, revisit, correct, d_top, d_near = (np.concatenate(c) for c in zip(*parts))
+    d_top, d_near = np.sqrt(np.maximum(d_top, 0.0)), np.sqrt(np.maximum(d_near, 0.0))
+    return RevisitSearch(order[q], order[top1], order[nearest], revisit, correct, d_top, d_near)
+
+
 def revisit_recall(
     embeddings: np.ndarray,
     positions: np.ndarray,
@@ -143,27 +230,8 @@ def revisit_recall(
     *,
     inclusive: bool = False,
 ) -> RevisitRecall:
-    """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s); ``inclusive``:
-    within means <= radius (LoGG3D-Net's KITTI), else < (InCloud's MulRan)."""
-    within = np.less_equal if inclusive else np.less
-    order = np.argsort(timestamps_s, kind="stable")
-    emb = np.asarray(embeddings, np.float64)[order]
-    pos, t = np.asarray(positions, np.float64)[order], np.asarray(timestamps_s, np.float64)[order]
-    n_candidates = database_sizes(t, time_window_s)  # query q's database: scans [0, n[q])
-    revisits = correct = 0
-    sq_norm = (emb**2).sum(axis=1)
-    for start in range(0, len(emb), chunk):
-        q = np.arange(start, min(start + chunk, len(emb)))
-        q = q[n_candidates[q] > 0]
-        if len(q) == 0:
-            continue
-        width = int(n_candidates[q].max())
-        valid = np.arange(width)[None, :] < n_candidates[q][:, None]
-        geo = np.linalg.norm(pos[q][:, None, :] - pos[None, :width, :], axis=2)
-        is_revisit = within(np.where(valid, geo, np.inf), radius_m).any(axis=1)
-        feat = sq_norm[q][:, None] + sq_norm[None, :width] - 2.0 * emb[q] @ emb[:width].T
-        top1 = np.argmin(np.where(valid, feat, np.inf), axis=1)
-        revisits += int(is_revisit.sum())
-        correct += int((is_revisit & within(geo[np.arange(len(q)), top1], radius_m)).sum())
-    recall = 100.0 * correct / revisits if revisits else float("nan")
-    return RevisitRecall(recall, revisits, correct)
+    """Single-session revisit Recall@1 (MulRan 10 m / 90 s, KITTI 3 m / 30 s): the share of the
+    true revisits whose top-1 is within the radius (``revisit_search``)."""
+    search = revisit_search(embeddings, positions, timestamps_s, radius_m, time_window_s, chunk,
+                            inclusive=inclusive)  # fmt: skip
+    return search.summary()

@@ -10,7 +10,7 @@ import numpy as np
 from clpr.data import pointnetvlad as pnv
 from clpr.data.records import EvalSet
 from clpr.eval.outcomes import Outcomes, environment_outcomes
-from clpr.eval.retrieval import multi_session_recall, revisit_recall
+from clpr.eval.retrieval import multi_session_recall, pair_search, revisit_search
 from clpr.models.describe import Describe, describe_in_batches
 
 
@@ -56,31 +56,47 @@ def evaluate_environment(
 def evaluate_with_outcomes(
     eval_set: EvalSet, root: Path, describe: Describe, batch: int = 64
 ) -> tuple[EnvironmentResult, Outcomes]:
-    """The metrics and every query's top-1 outcome, from one pass of describing."""
+    """The metrics and every query's top-1 outcome, from one pass of describing and one search
+    per run pair (or sequence)."""
     embeddings = describe_runs(eval_set, root, describe, batch)
-    return score_environment(eval_set, embeddings), environment_outcomes(eval_set, embeddings)
+    searches = search_environment(eval_set, embeddings)
+    return (
+        score_environment(eval_set, embeddings, searches),
+        environment_outcomes(eval_set, embeddings, searches),
+    )
 
 
-def score_environment(eval_set: EvalSet, embeddings: list[np.ndarray]) -> EnvironmentResult:
-    """Metrics of precomputed per-run descriptors (pure)."""
-    th = eval_set.thresholds
+def search_environment(eval_set: EvalSet, embeddings: list[np.ndarray]):
+    """The kNN searches that both the metrics and the outcomes are read from: multi-session,
+    ``{(q, d): pair_search}`` of every pair of distinct runs with match lists; single-session,
+    one ``revisit_search`` per sequence (pure)."""
     if eval_set.style == "multi_session":
-        r = multi_session_recall(embeddings, eval_set.matches)
+        return {
+            (q, d): pair_search(embeddings[d], embeddings[q])
+            for (q, d) in sorted(eval_set.matches)
+            if q != d
+        }
+    th = eval_set.thresholds
+    return [
+        revisit_search(e, run.positions, run.timestamps / 1e6, th.test_m,
+                       th.time_window_s or 0.0, inclusive=th.test_inclusive)
+        for e, run in zip(embeddings, eval_set.runs)
+    ]  # fmt: skip
+
+
+def score_environment(
+    eval_set: EvalSet, embeddings: list[np.ndarray], searches=None
+) -> EnvironmentResult:
+    """Metrics of precomputed per-run descriptors (pure); ``searches``: the set's
+    ``search_environment``, made here when not given."""
+    searches = search_environment(eval_set, embeddings) if searches is None else searches
+    if eval_set.style == "multi_session":
+        r = multi_session_recall(embeddings, eval_set.matches, searches=searches)
         db = float(np.mean([len(run) for run in eval_set.runs]))
         return EnvironmentResult(
             eval_set.env, eval_set.style, r.recall_at_1, r.recall_at_1pct, r.num_queries, db
         )
-    results = [
-        revisit_recall(
-            e,
-            run.positions,
-            run.timestamps / 1e6,
-            th.test_m,
-            th.time_window_s or 0.0,
-            inclusive=th.test_inclusive,
-        )
-        for e, run in zip(embeddings, eval_set.runs)
-    ]
+    results = [s.summary() for s in searches]
     results = [r for r in results if r.num_revisits > 0]
     if not results:
         raise ValueError(f"environment '{eval_set.env}': no query has a true revisit")
