@@ -1,0 +1,86 @@
+"""Does a change keep training byte-identical? Trains the same short runs with the code of a base
+commit and with the working tree (one thread each) and compares the weights of every step
+checkpoint, the recall matrices, the metrics and every query's retrieval outcome.
+
+    python benchmarks/identical_results.py --base HEAD~1 --prepared data/synth-small-prepared \\
+        --protocol tests/protocols/tiny-2step.yaml
+
+A refactor of the engine, the run folder or the evaluation should print ``identical`` for every
+method; a change meant to alter training shows where it does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ["optim.epochs=2", "batch.initial=8", "memory.pairs=8", "eval.batch=64",
+         "backbone.params.voxel_size=0.03", "device=cpu"]  # fmt: skip
+METHODS = {
+    "kdf": ["method.name=kdf"],
+    "ccl": ["method.name=ccl"],
+    "micl-c": ["method.name=micl", "method.params.place=contrastive"],
+    "finetune-curves": ["method.name=finetune", "eval.curve_every=1"],
+}
+TRAIN = "import sys, torch; torch.set_num_threads(1); from clpr.cli import main; main()"
+
+
+def train(code: Path, out: Path, args: list[str]) -> None:
+    env = {**os.environ, "PYTHONPATH": str(code), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-c", TRAIN, "train", *args, "--out", str(out)]
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+
+
+def differences(a: Path, b: Path) -> list[str]:
+    found = []
+    for step in sorted(p.name for p in (a / "checkpoints").glob("step_*.pt")):
+        x = torch.load(a / "checkpoints" / step, weights_only=True)
+        y = torch.load(b / "checkpoints" / step, weights_only=True)
+        for part in ("model", "teacher"):
+            if x.get(part) is not None and not all(torch.equal(x[part][k], y[part][k])
+                                                   for k in x[part]):  # fmt: skip
+                found.append(f"{step} {part}")
+    for name in ("recall_matrix.json", "metrics.json"):
+        if json.loads((a / name).read_text()) != json.loads((b / name).read_text()):
+            found.append(name)
+    for record in sorted((a / "retrieval").rglob("*.npz")):
+        x, y = np.load(record), np.load(b / record.relative_to(a))
+        if not all(np.array_equal(x[k], y[k]) for k in ("query", "match", "truth", "outcome")):
+            found.append(str(record.relative_to(a)))
+    return found
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", required=True, help="the commit to compare with")
+    parser.add_argument("--prepared", required=True, type=Path)
+    parser.add_argument("--protocol", default=str(ROOT / "tests/protocols/tiny-2step.yaml"))
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="clpr-identity-") as tmp:
+        base = Path(tmp) / "base"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
+                        args.base], check=True, capture_output=True)  # fmt: skip
+        try:
+            for name, extra in METHODS.items():
+                common = ["--protocol", args.protocol, "--prepared", str(args.prepared), *SHORT,
+                          *extra]  # fmt: skip
+                train(base, Path(tmp) / f"{name}-base", common)
+                train(ROOT, Path(tmp) / f"{name}-new", common)
+                found = differences(Path(tmp) / f"{name}-base", Path(tmp) / f"{name}-new")
+                print(f"{name}: " + ("identical" if not found else "differs: " + ", ".join(found)))
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
+                           check=False, capture_output=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
