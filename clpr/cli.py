@@ -200,15 +200,32 @@ def train(
     resume: Optional[Path] = typer.Option(
         None, help="continue this interrupted run folder from its last checkpoint"
     ),
+    extend: Optional[Path] = typer.Option(
+        None, help="a finished run to extend with one more step training --env (into --out)"
+    ),
+    env: Optional[str] = typer.Option(None, help="with --extend: the new environment"),
 ) -> None:
     """Train a continual protocol and record the recall matrix.
 
     Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
+    Extend a finished run: clpr train --extend runs/ft --env suburb --out runs/ft+suburb
     """
     from clpr.eval.continual import summary_metrics
     from clpr.run import RunFolder
 
-    if resume is not None:
+    if extend is not None:
+        from clpr.engine.train import extend_protocol
+
+        if overrides or config or protocol or resume:
+            raise ClprError("--extend continues a run with its own config: give the run, "
+                            "--env, --out and optionally --prepared")  # fmt: skip
+        if env is None or out is None:
+            raise ClprError("--extend needs --env NAME (the new environment) and --out RUN_DIR")
+        matrix = extend_protocol(extend, env, out, prepared, force)
+        cfg, proto = RunFolder(out).definition()
+    elif env is not None:
+        raise ClprError("--env names the new environment of --extend; give --extend RUN too")
+    elif resume is not None:
         from clpr.engine.train import resume_protocol
 
         if overrides or config or protocol or out or force:
@@ -343,7 +360,8 @@ def sweep(
         "step 1 trained there is not trained again (repeatable)",
     ),
     ledger: Path = typer.Option(
-        Path("results"), help="results ledger: finished cells are recorded there, recorded "
+        Path("results"),
+        help="results ledger: finished cells are recorded there, recorded "
         "cells skipped (commit it: a table can be finished over days and machines)",
     ),
     no_ledger: bool = typer.Option(False, "--no-ledger", help="neither read nor write a ledger"),

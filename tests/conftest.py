@@ -25,6 +25,7 @@ torch.set_num_threads(1)
 # The cheapest continual protocols, for tests that only need "a protocol with two steps".
 TINY_2STEP = str(Path(__file__).parent / "protocols" / "tiny-2step.yaml")
 TINY_JOINT = str(Path(__file__).parent / "protocols" / "tiny-joint.yaml")
+TINY_3STEP = str(Path(__file__).parent / "protocols" / "tiny-3step.yaml")
 # What the engine's free-memory check sees in tests: an idle CI machine's (24 GB), not whatever
 # the host has free at the moment (a sweep beside the suite made a batch.max=256 test warn, and
 # the suite turns warnings into errors). tests/test_footprint.py checks the real reading.

@@ -248,6 +248,37 @@ def test_a_database_of_another_model_is_refused(kdf_run):
         PlaceRecognizer.from_run(kdf_run, step=3)
 
 
+def test_a_database_remembers_the_weights_and_width_that_built_it(kdf_run, tmp_path):
+    import dataclasses
+    import shutil
+
+    from clpr.run import RunFolder
+
+    run = tmp_path / "run"
+    shutil.copytree(kdf_run, run)
+    recognizer = PlaceRecognizer.from_run(run, device="cpu")
+    clouds = np.random.default_rng(0).uniform(-1, 1, (3, 4096, 3)).astype(np.float32)
+    db = recognizer.build_database(clouds)
+    assert db.meta["weights_sha256"] == recognizer.meta["weights_sha256"]
+    db.save(tmp_path / "map.npz")
+    saved = PlaceDatabase.load(tmp_path / "map.npz")
+    assert saved.meta["descriptor_dim"] == db.dim
+    PlaceRecognizer.from_run(run, device="cpu").use_database(saved)  # the same model: fine
+    folder = RunFolder(run)  # the same run folder trained again: other weights
+    state = folder.load_step(2)
+    model = {k: v + 1.0 if v.is_floating_point() else v for k, v in state.model.items()}
+    folder.save_step(2, dataclasses.replace(state, model=model))
+    with pytest.raises(ClprError, match="other weights of .* step 2 .*clpr index"):
+        PlaceRecognizer.from_run(run, device="cpu").use_database(saved)
+    narrow = PlaceDatabase(np.zeros((2, 8), np.float32), meta={"run": str(run.resolve()),
+                                                               "step": 2})  # fmt: skip
+    fresh = PlaceRecognizer.from_run(run, device="cpu")
+    fresh.meta.pop("weights_sha256")
+    fresh.describe(clouds[:1])  # it knows its width once it has described
+    with pytest.raises(ClprError, match="holds 8-d descriptors, this recognizer makes"):
+        fresh.use_database(narrow)
+
+
 def _invoke(*args):
     from typer.testing import CliRunner
 

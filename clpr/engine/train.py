@@ -17,6 +17,7 @@ import numpy as np
 
 from clpr.config import RunConfig
 from clpr.engine import distributed as ddp
+from clpr.engine.extend import plan_extension
 from clpr.engine.loop import ContinualRun
 from clpr.errors import ClprError
 from clpr.io.atomic import refuse_existing
@@ -69,6 +70,40 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
                 RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), True)
             run = ContinualRun(cfg, protocol, source, target, progress=progress and world.main,
                                resume=state)  # fmt: skip
+            recall = run.run()
+            target.remove_last()
+            return recall
+
+
+def extend_protocol(
+    parent_dir: Path,
+    env: str,
+    out: Path,
+    prepared: Path | None = None,
+    force: bool = False,
+    progress: bool = True,
+) -> np.ndarray:
+    """A new run folder ``out``: the finished run ``parent_dir`` and one more step training
+    ``env`` (``clpr.engine.extend``). The parent is only read; ``out`` names it (parent.json),
+    holds its records of the earlier steps, and resumes like any run."""
+    parent, folder = RunFolder(parent_dir), RunFolder(out)
+    if folder.path.resolve() == parent.path.resolve():
+        raise ClprError(f"{out}: the run being extended; give a new folder")
+    refuse_existing(folder.path, force)
+    plan = plan_extension(parent, env, prepared, folder.path)
+    world = ddp.world_from_env()
+    if force and world.main and folder.path.is_dir():
+        folder.refuse_if_locked()
+    with _written_folder(folder, world) as target:
+        run = ContinualRun(plan.cfg, plan.protocol, Path(plan.cfg.prepared), target,
+                           progress=progress and world.main, resume=plan.start)  # fmt: skip
+        ddp.barrier(world)
+        RunFolder.create(target.path, plan.cfg.model_dump(), plan.protocol.model_dump(),
+                         force or not world.main)  # fmt: skip
+        target.adopt_history(parent, plan.parent["steps"])
+        target.write_parent(plan.parent)
+        with target.lock() if world.main else contextlib.nullcontext():
+            target.save_last(plan.start)  # --resume works from the new step's first epoch
             recall = run.run()
             target.remove_last()
             return recall

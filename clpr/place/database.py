@@ -76,7 +76,8 @@ class PlaceDatabase:
         self.names = [str(i) for i in range(n)] if names is None else [str(x) for x in names]
         if len(self.names) != n:
             raise ClprError(f"{len(self.names)} names for {n} descriptors")
-        self.meta = {**(meta or {}), "search": search}
+        # which model built it: run, step and weights (``PlaceRecognizer.meta``), and the width
+        self.meta = {**(meta or {}), "search": search, "descriptor_dim": self.dim}
         self.index = _faiss_index(self.descriptors.shape[1], search)
         self.index.add(self.descriptors)
 

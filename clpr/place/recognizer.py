@@ -7,6 +7,7 @@ reproduces the run's recall (tested).
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from clpr.models.describe import describe_in_batches, on_device
 from clpr.models.precision import resolve_precision, set_precision
 from clpr.place.database import Match, PlaceDatabase
 from clpr.place.scans import load_scan
+from clpr.run.checkpoint import weights_sha256
 
 
 class PlaceRecognizer:
@@ -65,6 +67,7 @@ class PlaceRecognizer:
             "step": step,
             "method": cfg.method.name,
             "backbone": cfg.backbone.name,
+            "weights_sha256": described_by(state),
         }
         return cls(method, model.to(dev), teacher, dev, meta)
 
@@ -74,7 +77,10 @@ class PlaceRecognizer:
         time). ``progress(n)``: after each batch of n scans."""
         describe = on_device(lambda x: self.method.describe(self.model, self.teacher, x),
                              self.device)  # fmt: skip
-        return describe_in_batches(describe, _as_clouds(scans), batch, progress)
+        out = describe_in_batches(describe, _as_clouds(scans), batch, progress)
+        if out.size:
+            self.meta["descriptor_dim"] = int(out.shape[1])
+        return out
 
     def build_database(
         self, scans, positions=None, names=None, search: str = "exact"
@@ -88,13 +94,27 @@ class PlaceRecognizer:
         return self.database
 
     def use_database(self, database: PlaceDatabase) -> None:
-        """Query a saved database; refused when another model (run/step) described it."""
+        """Query a saved database; refused when another model described it: another run or
+        step, the same run folder trained again since (other weights), or descriptors of
+        another width."""
         mine = (self.meta.get("run"), self.meta.get("step"))
         theirs = (database.meta.get("run"), database.meta.get("step"))
         if theirs != mine and theirs != (None, None):
             raise ClprError(
                 f"the database was built with {theirs[0]} step {theirs[1]}; this recognizer is "
                 f"{mine[0]} step {mine[1]} (their descriptors are not comparable)"
+            )
+        built, now = database.meta.get("weights_sha256"), self.meta.get("weights_sha256")
+        if built and now and built != now:
+            raise ClprError(
+                f"the database was built with other weights of {theirs[0]} step {theirs[1]} "
+                f"(trained again since?): build it again with clpr index"
+            )
+        width = database.meta.get("descriptor_dim")
+        if width is not None and self.meta.get("descriptor_dim") not in (None, width):
+            raise ClprError(
+                f"the database holds {width}-d descriptors, this recognizer makes "
+                f"{self.meta['descriptor_dim']}-d ones"
             )
         self.database = database
 
@@ -103,6 +123,14 @@ class PlaceRecognizer:
         if self.database is None:
             raise ClprError("no database: call build_database or use_database first")
         return self.database.matches(self.describe(scan)[0], k)
+
+
+def described_by(state) -> str:
+    """One hash of the weights that make a step's descriptors (model, and teacher for fusion)."""
+    parts = [weights_sha256(state.model)]
+    if state.teacher is not None:
+        parts.append(weights_sha256(state.teacher))
+    return hashlib.sha256(":".join(parts).encode()).hexdigest()
 
 
 def _are_files(scans) -> bool:

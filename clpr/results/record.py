@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from clpr.errors import ClprError
+from clpr.run.checkpoint import weights_sha256  # noqa: F401  (records name step-1 weights)
 
 FORMAT = "clpr.result"
 VERSION = 1
@@ -146,18 +147,6 @@ def _differences(config: dict, defaults: dict, prefix: str = "") -> dict:
         elif mine != theirs:
             out[name] = mine
     return out
-
-
-def weights_sha256(model_state: dict) -> str:
-    """A hash of a model's weights (names, shapes, dtypes and bytes, in name order)."""
-    import torch
-
-    digest = hashlib.sha256()
-    for name in sorted(model_state):
-        tensor = model_state[name].detach().cpu().contiguous()
-        digest.update(f"{name}:{tuple(tensor.shape)}:{tensor.dtype}".encode())
-        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
-    return digest.hexdigest()
 
 
 def _finite(value):

@@ -149,3 +149,13 @@ def read_step(path: Path) -> Checkpoint:
     if not path.is_file():
         raise ClprError(f"{path}: not found")
     return Checkpoint.from_payload(safe_load(path, path), path)
+
+
+def weights_sha256(model_state: dict) -> str:
+    """A hash of a model's weights (names, shapes, dtypes and bytes, in name order)."""
+    digest = hashlib.sha256()
+    for name in sorted(model_state):
+        tensor = model_state[name].detach().cpu().contiguous()
+        digest.update(f"{name}:{tuple(tensor.shape)}:{tensor.dtype}".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()

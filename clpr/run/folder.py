@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import platform
 import shutil
 import subprocess
@@ -45,22 +46,10 @@ class RunFolder:
     TENSORBOARD = "tensorboard"
     REPORT = "report"
     RETRIEVAL = "retrieval"
+    PARENT = "parent.json"  # an extended run: the finished run it continues
     ENTRIES = frozenset(
-        {
-            CONFIG,
-            PROTOCOL,
-            VERSIONS,
-            CHECKPOINTS,
-            RECALL,
-            RECALL_CSV,
-            METRICS,
-            SCALARS,
-            STEP_LOG,
-            CURVE,
-            TENSORBOARD,
-            REPORT,
-            RETRIEVAL,
-        }  # fmt: skip
+        (CONFIG, PROTOCOL, VERSIONS, CHECKPOINTS, RECALL, RECALL_CSV, METRICS, SCALARS)
+        + (STEP_LOG, CURVE, TENSORBOARD, REPORT, RETRIEVAL, PARENT)
     )
 
     def __init__(self, path: str | Path) -> None:
@@ -226,6 +215,27 @@ class RunFolder:
         except (json.JSONDecodeError, ValueError, AttributeError):
             raise ClprError(f"{path}: not a clpr step log (invalid JSON)") from None
 
+    # -- an extended run's parent ----------------------------------------------------------
+    def adopt_history(self, parent: "RunFolder", steps: int) -> None:
+        """The records of the parent's first ``steps`` steps, so that this folder tells its whole
+        story (per-epoch logs, step log, learning curve, retrieval records, step checkpoints;
+        hard links where the file system allows: the parent's files are never written)."""
+        for name in (self.SCALARS, self.STEP_LOG, self.CURVE):
+            if (parent.path / name).is_file():
+                shutil.copy2(parent.path / name, self.path / name)
+        for step in range(1, steps + 1):
+            _link_or_copy(parent.step_path(step), self.step_path(step))
+            for record in sorted((parent.path / self.RETRIEVAL / f"step_{step}").glob("*.npz")):
+                _link_or_copy(record, self.path / record.relative_to(parent.path))
+
+    def write_parent(self, info: dict) -> None:
+        write_json(self.path / self.PARENT, info)
+
+    def parent(self) -> dict | None:
+        """What an extended run continues (run folder, its steps, its final weights' hash)."""
+        path = self.path / self.PARENT
+        return _json(path) if path.is_file() else None
+
     # -- retrieval records ------------------------------------------------------------------
     def write_retrieval(self, record: retrieval.RetrievalRecord) -> Path:
         """``retrieval/step_N/<set>.npz`` of the record's step and evaluation set."""
@@ -268,6 +278,14 @@ def _git(*args: str) -> str:
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return ""
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.link(source, target)
+    except OSError:  # another file system, or links not allowed
+        shutil.copy2(source, target)
 
 
 def _rows(matrix) -> list:
