@@ -57,13 +57,21 @@ def _scan_rng(seed: int, env: str, run: str, index: int) -> np.random.Generator:
 _JOB: dict = {}
 
 
-def _init(cfg: PreprocessConfig, seed: int, env: str, run: str) -> None:
-    _JOB.update(cfg=cfg, seed=seed, env=env, run=run)
+def _init(cfg: PreprocessConfig, seed: int, env: str, run: str, reader=None) -> None:
+    _JOB.update(cfg=cfg, seed=seed, env=env, run=run, reader=reader or read_float32_xyzi)
+
+
+def _is_model_input(points: np.ndarray) -> bool:
+    """Already a clpr/PointNetVLAD cloud: (4096, 3), finite, inside [-1, 1]."""
+    return (points.shape == (pnv.NUM_POINTS, 3) and bool(np.isfinite(points).all())
+            and float(np.abs(points).max()) <= 1.0 + 1e-6)  # fmt: skip
 
 
 def _convert(item: tuple[int, RawScan]) -> tuple[int, np.ndarray]:
     index, scan = item
-    points = read_float32_xyzi(scan.source)
+    points = _JOB["reader"](scan.source)
+    if _JOB["reader"] is not read_float32_xyzi and _is_model_input(points):
+        return index, np.asarray(points, np.float64)  # e.g. a PointNetVLAD .bin: kept as it is
     rng = _scan_rng(_JOB["seed"], _JOB["env"], _JOB["run"], index)
     return index, preprocess(points, _JOB["cfg"], rng, source=str(scan.source))
 
@@ -78,8 +86,11 @@ def convert_run(
     *,
     workers: int = 2,
     progress: bool = True,
+    reader=None,
 ) -> Path:
-    """Write one run's clouds and CSVs under ``out/env/run``; returns that folder."""
+    """Write one run's clouds and CSVs under ``out/env/run``; returns that folder. ``reader``:
+    a scan file's points (default: float32 (x, y, z, intensity) ``.bin`` rows; a picklable
+    function, it runs in the worker processes)."""
     if not scans:
         raise ClprError(f"{env}/{run}: no scans to convert")
     stamps = np.array([s.timestamp_us for s in scans], dtype=np.int64)
@@ -90,7 +101,8 @@ def convert_run(
     items = list(enumerate(scans))
     quiet = None if progress else True  # None: a bar on a terminal only, quiet in logs
     bar = tqdm(total=len(items), desc=f"prepare {env}/{run}", unit="scan", disable=quiet)
-    with worker_results(_convert, items, workers, _init, (cfg, seed, env, run), 8) as results:
+    init = (cfg, seed, env, run, reader)
+    with worker_results(_convert, items, workers, _init, init, 8) as results:
         try:
             for index, cloud in results:
                 pnv.write_cloud(folder / f"{scans[index].timestamp_us}.bin", cloud)
