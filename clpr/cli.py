@@ -369,6 +369,9 @@ def sweep(
     no_report: bool = typer.Option(
         False, "--no-report", help="tables only, without the HTML report and retrieval maps"
     ),
+    devices: Optional[str] = typer.Option(
+        None, help="GPUs for the workers, one each, e.g. 0,1,2,3 [default: the visible GPUs]"
+    ),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
@@ -395,9 +398,12 @@ def sweep(
     if background:
         os.nice(19)  # inherited by the worker processes
         threads = 1
+    from clpr.sweep.runner import visible_gpus
+
+    gpus = [d for d in devices.split(",") if d.strip()] if devices else visible_gpus()
     rendered = run_sweep(
         spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
-        ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report,
+        ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report, devices=gpus,
     )  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")

@@ -38,12 +38,20 @@ def _cpuinfo() -> str:
 
 def describe(device: str) -> dict:
     """The machine as a record field: CPU model and kernel flags, torch threads, device."""
+    import os
+
     import torch
 
+    gpu = None
+    if str(device).startswith("cuda") and torch.cuda.is_available():
+        gpu = torch.cuda.get_device_name(torch.device(device))
     return {
         "cpu": cpu_model(),
         "cpu_flags": cpu_flags(),
         "threads": torch.get_num_threads(),
         "device": str(device),
+        "gpu": gpu,
+        # which GPUs the process was given (a sweep worker's one; None: not restricted)
+        "visible_devices": os.environ.get("CUDA_VISIBLE_DEVICES"),
         "torch": torch.__version__,
     }

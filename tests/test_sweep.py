@@ -13,6 +13,7 @@ import yaml
 from conftest import TINY_2STEP
 
 from clpr.errors import ClprError
+from clpr.run import RunFolder
 from clpr.sweep.cells import build_cells, state
 from clpr.sweep.runner import commands, run_sweep
 from clpr.sweep.spec import load_sweep
@@ -119,11 +120,26 @@ def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
     spec = load_sweep(_file(tmp_path, tiny_prepared, overrides=overrides))
     assert [c.leader is None for c in build_cells(spec, tmp_path / "out")] == [True, False]
     messages = []
-    run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1, report=False)
+    run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1, report=False,
+              devices=["5", "7"])  # fmt: skip
     events = [m for m in messages if not m.startswith("[sweep] 0") and "[sweep] 1 done" not in m]
     started = events.index("[sweep] minkloc3d/kdf/seed0: running in a worker")
     assert started < events.index("[sweep] minkloc3d/finetune/seed0: done")
-    assert all(state(c, 2) == "done" for c in build_cells(spec, tmp_path / "out"))
+    cells = build_cells(spec, tmp_path / "out")
+    assert all(state(c, 2) == "done" for c in cells)
+    # each worker was given its own GPU (on a GPU machine: the only one it sees, as cuda:0)
+    seen = [{e["visible_devices"] for e in RunFolder(c.folder).step_log().values()} for c in cells]
+    assert all(len(s) == 1 for s in seen) and seen[0] | seen[1] == {"5", "7"}
+
+
+def test_each_worker_gets_its_own_device():
+    from clpr.sweep.runner import worker_devices
+
+    assert worker_devices(4, ["0", "1", "2", "3"]) == ["0", "1", "2", "3"]
+    assert worker_devices(4, ["0", "1"]) == ["0", "1", "0", "1"]  # two workers per GPU
+    assert worker_devices(2, None) == [] and worker_devices(1, ["3"]) == ["3"]
+    with pytest.raises(ClprError, match="'cuda:1' is not a GPU index"):
+        worker_devices(2, ["cuda:1"])
 
 
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):

@@ -70,11 +70,36 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     )
 
 
+def worker_devices(jobs: int, devices: list[str] | None) -> list[str]:
+    """The GPU each of ``jobs`` workers sees (``CUDA_VISIBLE_DEVICES``): worker i gets
+    ``devices[i]``; fewer devices than workers share them round-robin; none: nothing is set
+    (every worker sees what the sweep sees)."""
+    if not devices:
+        return []
+    bad = [d for d in devices if not d.strip().isdigit()]
+    if bad:
+        raise ClprError(f"--devices: '{bad[0]}' is not a GPU index (e.g. --devices 0,1,2,3)")
+    return [devices[i % len(devices)].strip() for i in range(max(jobs, 1))]
+
+
+def visible_gpus() -> list[str]:
+    """The GPUs torch sees here ([] on a CPU machine): the default of ``--devices``."""
+    import torch
+
+    return [str(i) for i in range(torch.cuda.device_count())] if torch.cuda.is_available() else []
+
+
+def _own_device(queue) -> None:
+    """A worker's initializer: take one device of the plan, before CUDA starts in this process."""
+    os.environ["CUDA_VISIBLE_DEVICES"] = queue.get(timeout=60)
+
+
 def _run_all(
     batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, *, threads: int = 0,
-    finished=None,
+    finished=None, devices: list[str] | None = None,
 ) -> None:  # fmt: skip
-    """``finished(cell)``: called as each cell ends (its record goes to the ledger at once)."""
+    """``finished(cell)``: called as each cell ends (its record goes to the ledger at once).
+    ``devices``: one GPU per worker (``worker_devices``)."""
     if not batch:
         return
     progress = progress or (lambda running: None)
@@ -82,7 +107,10 @@ def _run_all(
     for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
         if cell.folder.exists() and not is_run_folder(cell.folder):
             raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
+    plan = worker_devices(jobs, devices)
     if jobs <= 1:
+        if plan:  # this process: no CUDA has started in the sweep's own process
+            os.environ["CUDA_VISIBLE_DEVICES"] = plan[0]
         for cell in batch:
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
@@ -95,7 +123,15 @@ def _run_all(
     threads = threads or max(1, (os.cpu_count() or 1) // jobs)
     pending, running = list(batch), {}
     # spawn, not fork: forking a process that has run torch threads can deadlock
-    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+    context = get_context("spawn")
+    owned = {}
+    if plan:
+        queue = context.Queue()
+        for device in plan:
+            queue.put(device)
+        owned = {"initializer": _own_device, "initargs": (queue,)}
+        echo(f"[sweep] workers' GPUs: {', '.join(plan)}")
+    with ProcessPoolExecutor(jobs, mp_context=context, **owned) as pool:
         while pending or running:
             # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
             # when its leader's whole cell is done: the workers stay busy
@@ -164,10 +200,12 @@ def run_sweep(
     ledger: Path | None = None,
     rerun: bool = False,
     report: bool = True,
+    devices: list[str] | None = None,
 ) -> dict[str, str]:
     """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
     in and recorded cells are skipped from (``rerun``: trained again all the same). ``report``:
-    also the HTML report with every finished cell's retrieval maps (seconds per cell)."""
+    also the HTML report with every finished cell's retrieval maps (seconds per cell).
+    ``devices``: the GPUs the workers get, one each (``worker_devices``)."""
     out = Path(out)
     total = len(load_protocol(spec.protocol).steps)
     cells = build_cells(spec, out, total)
@@ -183,13 +221,14 @@ def run_sweep(
         if book is not None and not render_only:
             book.write_spec()
         if not render_only:
-            _run_cells(
-                spec, cells, total, prepared, jobs, echo, threads=threads, book=book, rerun=rerun
-            )
+            _run_cells(spec, cells, total, prepared, jobs, echo, threads=threads, book=book,
+                       rerun=rerun, devices=devices)  # fmt: skip
         return render(spec, cells, total, out, book, report)
 
 
-def _run_cells(spec, cells, total, prepared, jobs, echo, *, threads, book, rerun) -> None:
+def _run_cells(
+    spec, cells, total, prepared, jobs, echo, *, threads, book, rerun, devices=None
+) -> None:
     states = {c.name: state(c, total) for c in cells}
     skipped: set[str] = set()
     for cell in cells:
@@ -214,7 +253,8 @@ def _run_cells(spec, cells, total, prepared, jobs, echo, *, threads, book, rerun
         echo(progress_line(cells, total, running, jobs))
 
     todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
-    _run_all(todo, spec, prepared, jobs, echo, progress, threads=threads, finished=finished)
+    _run_all(todo, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
+             devices=devices)  # fmt: skip
     if book is None:
         return
     for cell in cells:  # finished here before the ledger knew it
@@ -225,7 +265,8 @@ def _run_cells(spec, cells, total, prepared, jobs, echo, *, threads, book, rerun
     for cell in again:
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
              f"than {cell.leader.name} trained here")  # fmt: skip
-    _run_all(again, spec, prepared, jobs, echo, progress, threads=threads, finished=finished)
+    _run_all(again, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
+             devices=devices)  # fmt: skip
 
 
 def render(
