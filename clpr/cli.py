@@ -372,6 +372,12 @@ def sweep(
     devices: Optional[str] = typer.Option(
         None, help="GPUs for the workers, one each, e.g. 0,1,2,3 [default: the visible GPUs]"
     ),
+    executor: str = typer.Option(
+        "local", help="local (--jobs worker processes) | ray (tasks of a Ray cluster)"
+    ),
+    ray_address: Optional[str] = typer.Option(
+        None, help="--executor ray: the cluster to join (e.g. auto) [default: a local one]"
+    ),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
@@ -404,6 +410,7 @@ def sweep(
     rendered = run_sweep(
         spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
         ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report, devices=gpus,
+        executor=executor, ray_address=ray_address,
     )  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")

@@ -36,7 +36,7 @@ def test_list_shows_every_registered_name_under_its_kind():
         (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
         (
             ("prepare", "oxfordx", "/nonexistent"),
-            "unknown dataset 'oxfordx'; valid: inhouse, kitti, mulran, oxford, synth",
+            "unknown dataset 'oxfordx'; valid: inhouse, kitti, mulran, oxford, scans, synth",
         ),
         (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
         (("list", "widgets"), "unknown kind 'widgets'"),

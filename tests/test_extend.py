@@ -47,6 +47,10 @@ def test_extending_a_finished_run_equals_training_the_longer_protocol_in_one_go(
     for step in (1, 2):  # the extended folder tells the whole story
         assert RunFolder(extended).has_step(step)
     assert not RunFolder(extended).last_path.exists()
+    from clpr.report.runner import write_report
+
+    write_report([parent, extended], tmp_path / "report")  # shown like any other run
+    assert "riverside" in (tmp_path / "report" / "results.md").read_text()
 
 
 def test_an_extended_run_interrupted_in_its_new_step_resumes_to_the_same_result(

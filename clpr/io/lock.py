@@ -64,7 +64,18 @@ class FolderLock:
 
 
 def refuse_if_locked(folder: Path, what: str = "run folder") -> None:
-    """Before replacing a folder (``--force``): refused while a writer holds it."""
-    if (Path(folder) / LOCK_FILE).is_file():
-        with FolderLock(folder, what):
-            pass
+    """Refused while a writer holds the folder (before replacing it with ``--force``, before
+    extending a run). Only looks: the lock file is opened read-only, nothing is written."""
+    path = Path(folder) / LOCK_FILE
+    if fcntl is None or not path.is_file():
+        return
+    with open(path) as handle:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = handle.read().strip() or "unknown"
+            raise ClprError(
+                f"{folder}: {what} in use by another clpr process (pid {holder}); "
+                "wait for it to finish or stop it"
+            ) from None
+        fcntl.flock(handle.fileno(), fcntl.LOCK_UN)

@@ -62,7 +62,7 @@ class SweepLedger:
 
     def write_spec(self) -> None:
         keep = self.spec.model_dump(
-            mode="json", exclude={"base_dir", "prepared", "reuse_from", "config"}
+            mode="json", exclude={"base_dir", "prepared", "reuse_from", "config", "resources"}
         )
         self.ledger.write_spec(self.spec.name, keep)
 

@@ -201,11 +201,17 @@ def run_sweep(
     rerun: bool = False,
     report: bool = True,
     devices: list[str] | None = None,
+    executor: str = "local",
+    ray_address: str | None = None,
 ) -> dict[str, str]:
     """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
     in and recorded cells are skipped from (``rerun``: trained again all the same). ``report``:
     also the HTML report with every finished cell's retrieval maps (seconds per cell).
-    ``devices``: the GPUs the workers get, one each (``worker_devices``)."""
+    ``devices``: the GPUs the workers get, one each (``worker_devices``). ``executor``:
+    ``local`` (``jobs`` worker processes here) or ``ray`` (tasks of the Ray cluster at
+    ``ray_address``, or a local one; ``clpr.sweep.ray_executor``)."""
+    if executor not in ("local", "ray"):
+        raise ClprError(f"--executor: '{executor}' is not local or ray")
     out = Path(out)
     total = len(load_protocol(spec.protocol).steps)
     cells = build_cells(spec, out, total)
@@ -221,14 +227,39 @@ def run_sweep(
         if book is not None and not render_only:
             book.write_spec()
         if not render_only:
-            _run_cells(spec, cells, total, prepared, jobs, echo, threads=threads, book=book,
-                       rerun=rerun, devices=devices)  # fmt: skip
+            run = _pool(jobs, threads, devices) if executor == "local" else _ray(out, ray_address)
+            _run_cells(spec, cells, total, prepared, echo, run=run, jobs=jobs, book=book,
+                       rerun=rerun)  # fmt: skip
         return render(spec, cells, total, out, book, report)
 
 
-def _run_cells(
-    spec, cells, total, prepared, jobs, echo, *, threads, book, rerun, devices=None
-) -> None:
+def _pool(jobs: int, threads: int, devices):
+    """Cells run by this process's worker pool (``jobs`` workers)."""
+
+    def run(batch, spec, prepared, echo, progress, finished) -> None:
+        _run_all(batch, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
+                 devices=devices)  # fmt: skip
+
+    return run
+
+
+def _ray(out: Path, address: str | None):
+    """Cells run as tasks of a Ray cluster."""
+
+    def run(batch, spec, prepared, echo, progress, finished) -> None:
+        from clpr.sweep.ray_executor import run_on_ray
+
+        for cell in batch:  # as the local pool: a folder clpr did not make is refused
+            if cell.folder.exists() and not is_run_folder(cell.folder):
+                raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
+        run_on_ray(batch, spec, prepared, out, echo=echo, finished=finished, address=address)
+
+    return run
+
+
+def _run_cells(spec, cells, total, prepared, echo, *, run, jobs, book, rerun) -> None:
+    """``run(batch, spec, prepared, echo, progress, finished)``: the executor; ``jobs``: how many
+    cells it runs at once, for the time-left estimate."""
     states = {c.name: state(c, total) for c in cells}
     skipped: set[str] = set()
     for cell in cells:
@@ -253,8 +284,7 @@ def _run_cells(
         echo(progress_line(cells, total, running, jobs))
 
     todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
-    _run_all(todo, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
-             devices=devices)  # fmt: skip
+    run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
     for cell in cells:  # finished here before the ledger knew it
@@ -265,8 +295,7 @@ def _run_cells(
     for cell in again:
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
              f"than {cell.leader.name} trained here")  # fmt: skip
-    _run_all(again, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
-             devices=devices)  # fmt: skip
+    run(again, spec, prepared, echo, progress, finished)
 
 
 def render(

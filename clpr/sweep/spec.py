@@ -57,6 +57,15 @@ class BackboneEntry(_Strict):
     params: dict[str, Any] = Field(default_factory=dict)
 
 
+class CellResources(_Strict):
+    """What one cell asks a cluster for (``clpr sweep --executor ray``): CPUs (also its torch
+    threads), GPUs, memory. The local pool takes none of these: it runs ``--jobs`` cells."""
+
+    cpus: float = Field(1.0, gt=0)
+    gpus: float = Field(0.0, ge=0)
+    memory_gb: Optional[float] = Field(None, gt=0)
+
+
 class SweepSpec(_Strict):
     name: str
     protocol: str
@@ -75,6 +84,7 @@ class SweepSpec(_Strict):
     # Claims about its rows, evaluated seed by seed (clpr.results.claims), e.g.
     # "F[KDF] <= 0.17 * F[Fine-tuning]".
     claims: list[str] = Field(default_factory=list)
+    resources: CellResources = Field(default_factory=CellResources)
     # Sweep (or run) folders whose finished runs are reused (``clpr sweep --reuse-from``).
     reuse_from: list[str] = Field(default_factory=list)
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
