@@ -140,6 +140,22 @@ def test_each_worker_gets_its_own_device():
     assert worker_devices(2, None) == [] and worker_devices(1, ["3"]) == ["3"]
     with pytest.raises(ClprError, match="'cuda:1' is not a GPU index"):
         worker_devices(2, ["cuda:1"])
+    # data-parallel cells of 2 processes: each worker gets two GPUs, one per process
+    assert worker_devices(2, ["0", "1", "2", "3"], per_cell=2) == ["0,1", "2,3"]
+
+
+@pytest.mark.two_cores
+def test_a_data_parallel_cell_runs_with_the_processes_it_asks_for(tmp_path, tiny_prepared):
+    """resources.processes: 2 -> the cell is trained by torchrun with two processes (gloo on the
+    CPU), and its step log says so; the table renders from it like any other."""
+    path = _file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}],
+                 resources={"processes": 2})  # fmt: skip
+    spec = load_sweep(path)
+    rendered = run_sweep(spec, tmp_path / "out", echo=lambda m: None, threads=1, report=False)
+    (cell,) = build_cells(spec, tmp_path / "out")
+    assert state(cell, 2) == "done"
+    assert {e["processes"] for e in RunFolder(cell.folder).step_log().values()} == {2}
+    assert "Fine-tuning" in rendered["methods"] or "finetune" in rendered["methods"]
 
 
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):

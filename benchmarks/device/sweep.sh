@@ -12,6 +12,8 @@
 # last epoch on the next call), and packs the sweep folder without checkpoints into
 # $OUT/sweep.tgz with the rendered tables in $OUT. Env: PYTHON, PRESET (small), JOBS (2),
 # BUDGET_S (540), WORK (/tmp/clpr). On a CPU (PYTHON=.venv/bin/python) it is a smoke test.
+# The workers get the visible GPUs (clpr sweep --devices, default): each step's steps.json names
+# the GPU and CUDA_VISIBLE_DEVICES its process saw, so the packed folder shows the assignment.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 start=$(date +%s)

@@ -416,7 +416,8 @@ class ContinualRun:
         }
         self.log.recall(t + 1, row)
         if self.world.main:  # where and how long (a step taken from initial_from: not here)
-            entry = {"eval_s": self.eval_seconds, **machine.describe(self.device)}
+            entry = {"eval_s": self.eval_seconds, **machine.describe(self.device),
+                     "processes": self.world.size}  # fmt: skip
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]
         self.folder.write_recall(

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Optional
 
 from clpr.config import ComponentConfig, RunConfig, load_config
-from clpr.errors import print_warnings_as_lines
+from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
 from clpr.run import RunFolder
@@ -135,12 +135,13 @@ def is_run_folder(folder: Path) -> bool:
 
 def run_cell(
     config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool,
-    *, parent: int | None = None,
+    *, parent: int | None = None, processes: int = 1,
 ):  # fmt: skip
     """One cell, from plain data (picklable for a worker process). An interrupted cell continues
     from its last checkpoint (same result as uninterrupted); one killed before its first
     checkpoint starts again. ``parent``: the sweep process of a worker, which stops when that
-    process is gone."""
+    process is gone. ``processes`` > 1: data parallel, ``torchrun`` with that many processes
+    (one GPU each of those this process sees)."""
     import torch
 
     if parent is not None:
@@ -152,6 +153,8 @@ def run_cell(
         torch.set_num_threads(threads)
     print_warnings_as_lines()  # a worker process did not go through the CLI's main
     run = RunFolder(folder)
+    if processes > 1:
+        return run_data_parallel(config, protocol, prepared, run, threads, processes)
     if run.is_run() and run.last_path.is_file():
         resume_protocol(run.path, Path(prepared), progress=progress)
         return str(run.path)
@@ -173,3 +176,32 @@ def exit_with_parent(parent: int, poll_s: float = 2.0) -> None:
         os._exit(143)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def run_data_parallel(config, protocol, prepared, run: RunFolder, threads: int, processes: int):
+    """One cell trained by ``processes`` data-parallel processes (``torchrun``, as
+    docs/scale-out.md starts them by hand), resumed when its folder has a checkpoint."""
+    import subprocess
+    import sys
+    import tempfile
+
+    import yaml
+
+    launcher = [sys.executable, "-m", "torch.distributed.run", "--standalone",
+                f"--nproc_per_node={processes}", "-m", "clpr.cli", "train"]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": str(max(threads, 1))}
+    with tempfile.TemporaryDirectory(prefix="clpr-cell-") as tmp:
+        if run.is_run() and run.last_path.is_file():
+            cmd = [*launcher, "--resume", str(run.path), "--prepared", str(prepared)]
+        else:
+            path = Path(tmp) / "config.yaml"
+            path.write_text(yaml.safe_dump(config, sort_keys=False))
+            cmd = [*launcher, "--config", str(path), "--protocol", protocol, "--prepared",
+                   str(prepared), "--out", str(run.path), "--force"]  # fmt: skip
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]
+        lines = errors or done.stderr.strip().splitlines() or ["?"]
+        why = lines[-1].removeprefix("error: ")
+        raise ClprError(f"{run.path}: {processes} data-parallel processes failed: {why}")
+    return str(run.path)

@@ -44,13 +44,14 @@ def log_path(out: Path, cell: Cell) -> Path:
     return Path(out) / "logs" / f"{cell.name.replace('/', '__')}.log"
 
 
-def _cell_task(config, protocol, prepared, folder, threads, log, *ready):
+def _cell_task(config, protocol, prepared, folder, threads, log, *ready, processes=1):
     """One cell in a Ray worker, its output in its log (``ready``: the leader's step 1, waited
     for by Ray before this starts)."""
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as handle, contextlib.redirect_stdout(handle):
         with contextlib.redirect_stderr(handle):
-            return run_cell(config, protocol, prepared, folder, threads, False)
+            return run_cell(config, protocol, prepared, folder, threads, False,
+                            processes=processes)  # fmt: skip
 
 
 def _wait_for_step_one(leader_folder: str, leader: list) -> str:
@@ -92,6 +93,8 @@ def _submit(ray, batch, spec, prepared, out, echo) -> dict:
     """{task: cell} of every cell submitted, followers depending on their leader's step 1."""
     res = spec.resources
     options = {"num_cpus": res.cpus, "num_gpus": res.gpus, "max_retries": 0}
+    if res.gpus and res.processes > res.gpus:  # data parallel on GPUs: one GPU per process
+        options["num_gpus"] = res.processes
     if res.memory_gb:
         options["memory"] = int(res.memory_gb * 2**30)
     task = ray.remote(_cell_task).options(**options)
@@ -107,7 +110,7 @@ def _submit(ray, batch, spec, prepared, out, echo) -> dict:
             ready = [waits[cell.leader.name]]
         args = (cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads,
                 str(log_path(out, cell)))  # fmt: skip
-        submitted[task.remote(*args, *ready)] = cell
+        submitted[task.remote(*args, *ready, processes=res.processes)] = cell
         echo(f"[sweep] {cell.name}: submitted to Ray"
              + (f" (after {cell.leader.name}'s step 1)" if ready else ""))  # fmt: skip
     return submitted

@@ -70,16 +70,20 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     )
 
 
-def worker_devices(jobs: int, devices: list[str] | None) -> list[str]:
-    """The GPU each of ``jobs`` workers sees (``CUDA_VISIBLE_DEVICES``): worker i gets
-    ``devices[i]``; fewer devices than workers share them round-robin; none: nothing is set
-    (every worker sees what the sweep sees)."""
+def worker_devices(jobs: int, devices: list[str] | None, per_cell: int = 1) -> list[str]:
+    """What each of ``jobs`` workers sees (``CUDA_VISIBLE_DEVICES``): worker i gets the i-th
+    ``per_cell`` devices (a data-parallel cell's processes one each); fewer devices than
+    workers need are shared round-robin; none: nothing is set (every worker sees what the sweep
+    sees)."""
     if not devices:
         return []
     bad = [d for d in devices if not d.strip().isdigit()]
     if bad:
         raise ClprError(f"--devices: '{bad[0]}' is not a GPU index (e.g. --devices 0,1,2,3)")
-    return [devices[i % len(devices)].strip() for i in range(max(jobs, 1))]
+    devices = [d.strip() for d in devices]
+    pick = [[devices[(i * per_cell + k) % len(devices)] for k in range(per_cell)]
+            for i in range(max(jobs, 1))]  # fmt: skip
+    return [",".join(p) for p in pick]
 
 
 def visible_gpus() -> list[str]:
@@ -107,16 +111,16 @@ def _run_all(
     for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
         if cell.folder.exists() and not is_run_folder(cell.folder):
             raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
-    plan = worker_devices(jobs, devices)
+    processes = spec.resources.processes
+    plan = worker_devices(jobs, devices, processes)
     if jobs <= 1:
         if plan:  # this process: no CUDA has started in the sweep's own process
             os.environ["CUDA_VISIBLE_DEVICES"] = plan[0]
         for cell in batch:
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
-            run_cell(
-                cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads, True
-            )
+            run_cell(cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads,
+                     True, processes=processes)  # fmt: skip
             echo(f"[sweep] {cell.name}: done")
             finished(cell)
         return
@@ -138,7 +142,8 @@ def _run_all(
             for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
                 config = cell.config.model_dump()
                 args = (config, spec.protocol, prepared, str(cell.folder), threads, False)
-                running[pool.submit(run_cell, *args, parent=os.getpid())] = cell
+                own = {"parent": os.getpid(), "processes": processes}
+                running[pool.submit(run_cell, *args, **own)] = cell
                 pending.remove(cell)
                 echo(f"[sweep] {cell.name}: running in a worker")
                 progress({c.name for c in running.values()})

@@ -58,12 +58,15 @@ class BackboneEntry(_Strict):
 
 
 class CellResources(_Strict):
-    """What one cell asks a cluster for (``clpr sweep --executor ray``): CPUs (also its torch
-    threads), GPUs, memory. The local pool takes none of these: it runs ``--jobs`` cells."""
+    """What one cell asks for: CPUs (also its torch threads) and GPUs and memory (from a Ray
+    cluster, ``--executor ray``), and its data-parallel processes (every executor)."""
 
     cpus: float = Field(1.0, gt=0)
     gpus: float = Field(0.0, ge=0)
     memory_gb: Optional[float] = Field(None, gt=0)
+    # data-parallel processes per cell (torchrun; one GPU each where there are GPUs): the local
+    # pool gives each worker this many of --devices, Ray asks for this many GPUs at least
+    processes: int = Field(1, ge=1)
 
 
 class SweepSpec(_Strict):
