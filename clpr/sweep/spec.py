@@ -12,6 +12,7 @@
       - {name: minkloc3d, params: {voxel_size: 0.02}}
     seeds: [0]
     tables: [methods, generalization]
+    resources: {cpus: 1, gpus: 0, processes: 1}  # per cell (Ray's request; data parallel)
 
 Cells sharing (backbone, seed, place-recognition loss) share step 1: the first trains it, the
 others start from its checkpoint (``initial_from``), which gives the same result as training it
