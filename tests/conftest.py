@@ -231,3 +231,16 @@ def tiny_checkpoint(**fields):
         rng={}, recall=[[float("nan")]], recall_at_1pct=[[float("nan")]], global_epoch=0,
     )  # fmt: skip
     return Checkpoint(**{**base, **fields})
+
+
+def cli_refused(monkeypatch, capsys, argv) -> str:
+    """``clpr ARGV`` refused: exit status 2 and one ``error: …`` line on stderr (returned)."""
+    from clpr.cli import main
+
+    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: "), err
+    return err

@@ -8,9 +8,8 @@ import shutil
 
 import pytest
 import torch
-from conftest import TINY_3STEP
+from conftest import TINY_3STEP, cli_refused
 
-from clpr.cli import main
 from clpr.engine import loop
 from clpr.engine.train import extend_protocol, resume_protocol
 from clpr.run import RunFolder
@@ -75,16 +74,6 @@ def test_an_extended_run_interrupted_in_its_new_step_resumes_to_the_same_result(
     _same_training(tmp_path / "run", reference, 3)
 
 
-def _refused(monkeypatch, capsys, argv) -> str:
-    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("error: ")
-    return err
-
-
 def test_bad_extensions_are_refused_in_one_line_before_anything_is_written(
     trained_run, tiny_prepared, tmp_path, monkeypatch, capsys
 ):
@@ -97,11 +86,11 @@ def test_bad_extensions_are_refused_in_one_line_before_anything_is_written(
         "unseen": "holds no training tuples and evaluation set of 'unseen'",  # evaluation only
     }
     for env, message in cases.items():
-        assert message in _refused(monkeypatch, capsys, [*base, "--env", env])
+        assert message in cli_refused(monkeypatch, capsys, [*base, "--env", env])
     unfinished = tmp_path / "unfinished"
     shutil.copytree(parent, unfinished)
     RunFolder(unfinished).step_path(2).unlink()
-    err = _refused(monkeypatch, capsys, ["train", "--extend", unfinished, "--env", "riverside",
+    err = cli_refused(monkeypatch, capsys, ["train", "--extend", unfinished, "--env", "riverside",
                                          "--out", out, "--prepared", tiny_prepared])  # fmt: skip
     assert "not a finished run" in err
     lacking = tmp_path / "lacking"  # a prepared folder without the run's urban
@@ -109,10 +98,10 @@ def test_bad_extensions_are_refused_in_one_line_before_anything_is_written(
     index = json.loads((lacking / "prepared.json").read_text())
     del index["environments"]["urban"]
     (lacking / "prepared.json").write_text(json.dumps(index))
-    err = _refused(monkeypatch, capsys, [*base[:-1], lacking, "--env", "riverside"])
+    err = cli_refused(monkeypatch, capsys, [*base[:-1], lacking, "--env", "riverside"])
     assert "holds no evaluation set of 'urban', which the run trained" in err
-    assert "--env NAME" in _refused(monkeypatch, capsys, base)
-    assert "give --extend RUN" in _refused(monkeypatch, capsys, ["train", "--env", "riverside"])
+    assert "--env NAME" in cli_refused(monkeypatch, capsys, base)
+    assert "give --extend RUN" in cli_refused(monkeypatch, capsys, ["train", "--env", "riverside"])
     assert not out.exists()
-    err = _refused(monkeypatch, capsys, [*base[:3], "--out", parent, "--env", "riverside"])
+    err = cli_refused(monkeypatch, capsys, [*base[:3], "--out", parent, "--env", "riverside"])
     assert "the run being extended" in err

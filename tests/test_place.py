@@ -9,7 +9,7 @@ import struct
 
 import numpy as np
 import pytest
-from conftest import TINY_2STEP, TINY_ARGS
+from conftest import TINY_2STEP, TINY_ARGS, cli_refused
 
 from clpr.cli import main
 from clpr.data.artifacts import environment_root, load_eval_set, read_index
@@ -359,16 +359,6 @@ class _Payload:
         return (os.system, (f"touch {self.marker}",))
 
 
-def _refused(monkeypatch, capsys, argv) -> str:
-    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("error: ")
-    return err
-
-
 def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
     kdf_run, tiny_prepared, tmp_path, monkeypatch, capsys
 ):
@@ -401,14 +391,14 @@ def test_a_checkpoint_carrying_code_is_refused_everywhere_and_never_run(
                          *TINY_ARGS],
     }  # fmt: skip
     for name, argv in commands.items():
-        err = _refused(monkeypatch, capsys, argv)
+        err = cli_refused(monkeypatch, capsys, argv)
         assert "step_2.pt" in err or "step_1.pt" in err, (name, err)
         assert "refused to load" in err, (name, err)
     assert not (tmp_path / "new").exists() and not (tmp_path / "x.npz").exists()
     payload = io.BytesIO()
     torch.save({**clean, "extra": _Payload(marker)}, payload)
     RunFolder(run).last_path.write_bytes(framed(payload.getvalue()))  # a valid checksum
-    err = _refused(monkeypatch, capsys, ["train", "--resume", run])
+    err = cli_refused(monkeypatch, capsys, ["train", "--resume", run])
     assert "last.pt: refused to load" in err
     assert not marker.exists()  # nothing ran
     # checkpoints clpr writes (before and after this change) are plain and still load
