@@ -7,6 +7,7 @@ of the wrong type is a one-line error naming the key; component parameters (``ba
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any, Literal, Optional
 
@@ -202,3 +203,22 @@ def resolve_device(name: str):
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ClprError(f"config key 'device': '{name}' requested but torch sees no CUDA device")
     return device
+
+
+def step_one_config(cfg) -> str:
+    """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
+    a row's overrides ...) but the method and what only a continual step reads."""
+    data = cfg.model_dump(
+        exclude={
+            "method": True,
+            "teacher": True,
+            "memory": {"share", "policy", "policy_params"},  # choices made after step 1
+            "eval": {"curve_every", "curve_environments"},  # curves do not change training
+            "initial_from": True,
+            "optim": True,  # only its step-1 part below: later steps' epochs are not step 1's
+        }
+    )
+    epochs, milestones = cfg.optim.schedule(0)
+    keep = cfg.optim.model_dump(include={"lr", "weight_decay", "gamma"})
+    data["optim"] = {**keep, "step_1": [epochs, milestones]}
+    return json.dumps(data, sort_keys=True, default=str)

@@ -89,11 +89,10 @@ def definition(config: dict, protocol: dict, prepared_index: dict, method_params
     """From the resolved run config (a dict), the protocol it ran and the prepared index.
     Machine-dependent paths (``prepared``, ``initial_from``) are replaced by what they stand
     for: the prepared data's identity, and nothing (a shared step 1 is the same step 1)."""
-    from clpr.config import RunConfig
+    from clpr.config import RunConfig, step_one_config
 
     cfg = {k: v for k, v in config.items() if k not in ("prepared", "initial_from")}
     cfg["method"] = {"name": config["method"]["name"], "params": method_params}
-    from clpr.sweep.cells import step_one_config
 
     data = {
         "protocol": {"name": protocol.get("name"), "sha256": canonical_sha256(protocol)},

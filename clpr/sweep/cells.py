@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
-from clpr.config import ComponentConfig, RunConfig, load_config
+from clpr.config import ComponentConfig, RunConfig, load_config, step_one_config
 from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
@@ -33,25 +33,6 @@ class Cell:
     @property
     def name(self) -> str:
         return f"{self.backbone.name}/{self.method.slug()}/seed{self.seed}"
-
-
-def step_one_config(cfg) -> str:
-    """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
-    a row's overrides ...) but the method and what only a continual step reads."""
-    data = cfg.model_dump(
-        exclude={
-            "method": True,
-            "teacher": True,
-            "memory": {"share", "policy", "policy_params"},  # choices made after step 1
-            "eval": {"curve_every", "curve_environments"},  # curves do not change training
-            "initial_from": True,
-            "optim": True,  # only its step-1 part below: later steps' epochs are not step 1's
-        }
-    )
-    epochs, milestones = cfg.optim.schedule(0)
-    keep = cfg.optim.model_dump(include={"lr", "weight_decay", "gamma"})
-    data["optim"] = {**keep, "step_1": [epochs, milestones]}
-    return json.dumps(data, sort_keys=True, default=str)
 
 
 def _comparable(cfg: RunConfig, protocol: str) -> RunConfig:
