@@ -28,6 +28,7 @@ class Rendered:
     means: list[RunSummary]  # the mean recall matrix of every row with several seeds
     verdicts: list[tuple[str, Verdict]]  # (backbone, verdict)
     claims: str  # the claims table ("" without claims)
+    tables: dict  # {table name: (markdown, csv)} of every table the sweep file asks for
 
 
 def summary_of(record: ResultRecord, where: str = "") -> RunSummary:
@@ -91,10 +92,14 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     if not shown.seeds:
         shown = spec
     md, csv_text = tables.methods_table(shown, done)
+    built = {"methods": (md, csv_text)}
     parts = [md]
     if "generalization" in spec.tables:
-        gen_md, _ = tables.generalization_table(shown, done)
-        parts.append("unseen environments, Recall@1 (%) after the last step:\n\n" + gen_md)
+        built["generalization"] = tables.generalization_table(shown, done)
+        parts.append(
+            "unseen environments, Recall@1 (%) after the last step:\n\n"
+            + built["generalization"][0]
+        )
     verdicts = _verdicts(spec, done)
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:
@@ -104,7 +109,7 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
         for (title, backbone), runs in done.items()
         if len(runs) > 1
     ]
-    return Rendered("\n".join(parts), csv_text, means, verdicts, claims)
+    return Rendered("\n".join(parts), csv_text, means, verdicts, claims, built)
 
 
 def _verdicts(spec: SweepSpec, done) -> list[tuple[str, Verdict]]:

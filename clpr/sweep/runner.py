@@ -21,7 +21,7 @@ from clpr.report.runner import write_report
 from clpr.report.tables import to_markdown
 from clpr.results.ledger import Ledger
 from clpr.run import RunFolder
-from clpr.sweep import seeds, tables
+from clpr.sweep import seeds
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
 from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
 from clpr.sweep.spec import SweepSpec
@@ -326,11 +326,9 @@ def render(
     result = render_records(spec, records)
     if result.means:  # with several seeds: the per-seed mean recall matrix of every cell
         write_bytes(out / "heatmaps-mean.png", heatmaps_png(result.means))
-    done = _summaries(records)
     rendered = {}
-    for name in spec.tables:
-        builder = tables.methods_table if name == "methods" else tables.generalization_table
-        md, csv_text = builder(spec, done)
+    for name in spec.tables:  # the tables the records' rendering built (clpr.results.render)
+        md, csv_text = result.tables[name]
         if name == "methods" and result.verdicts:
             md += "\n" + result.claims
         if result.means and name == "methods":
@@ -342,13 +340,3 @@ def render(
         table, _ = write_report(finished, out / "report", title=spec.name, labels=titles)
         rendered["final recall per environment"] = to_markdown(table)
     return rendered
-
-
-def _summaries(records) -> dict:
-    from clpr.results.render import summary_of
-
-    done: dict = {}
-    for where, record in sorted(records, key=lambda x: x[1].cell.seed):
-        key = (record.cell.row, record.cell.backbone)
-        done.setdefault(key, []).append(summary_of(record, where))
-    return done
