@@ -61,16 +61,19 @@ def _init(cfg: PreprocessConfig, seed: int, env: str, run: str, reader=None) -> 
     _JOB.update(cfg=cfg, seed=seed, env=env, run=run, reader=reader or read_float32_xyzi)
 
 
-def _is_model_input(points: np.ndarray) -> bool:
-    """Already a clpr/PointNetVLAD cloud: (4096, 3), finite, inside [-1, 1]."""
-    return (points.shape == (pnv.NUM_POINTS, 3) and bool(np.isfinite(points).all())
-            and float(np.abs(points).max()) <= 1.0 + 1e-6)  # fmt: skip
+def is_cloud(points: np.ndarray) -> bool:
+    """Already a model input (a clpr / PointNetVLAD cloud): (4096, 3), finite, inside [-1, 1]."""
+    return (
+        points.shape == (pnv.NUM_POINTS, 3)
+        and bool(np.isfinite(points).all())
+        and float(np.abs(points).max()) <= 1.0 + 1e-6
+    )
 
 
 def _convert(item: tuple[int, RawScan]) -> tuple[int, np.ndarray]:
     index, scan = item
     points = _JOB["reader"](scan.source)
-    if _JOB["reader"] is not read_float32_xyzi and _is_model_input(points):
+    if _JOB["reader"] is not read_float32_xyzi and is_cloud(points):
         return index, np.asarray(points, np.float64)  # e.g. a PointNetVLAD .bin: kept as it is
     rng = _scan_rng(_JOB["seed"], _JOB["env"], _JOB["run"], index)
     return index, preprocess(points, _JOB["cfg"], rng, source=str(scan.source))

@@ -13,7 +13,7 @@ import torch
 from clpr.engine import distributed as ddp
 from clpr.engine.descriptors import DescriptorCache
 from clpr.eval.runner import evaluate_environment, evaluate_with_outcomes
-from clpr.models.describe import eval_mode
+from clpr.models.describe import eval_mode, on_device
 from clpr.training.mixing import Environment
 
 
@@ -39,11 +39,11 @@ class Evaluation:
         described, old = (model, teacher) if cache is None else (
             cache.recording(model), cache.replaying(teacher))  # fmt: skip
 
-        def describe(clouds: np.ndarray) -> np.ndarray:
-            x = torch.from_numpy(clouds).to(self.device)
-            own = ddp.sharded_rows(lambda part: self.method.describe(described, old, part), x,
-                                   self.world)  # fmt: skip
-            return own.float().cpu().numpy()
+        def sharded(x: torch.Tensor) -> torch.Tensor:  # each rank its share of the batch
+            return ddp.sharded_rows(lambda part: self.method.describe(described, old, part), x,
+                                    self.world)  # fmt: skip
+
+        describe = on_device(sharded, self.device)
 
         results = []
         # eval mode for both: fusion describes with the previous model's running statistics

@@ -15,21 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from clpr.data import pointnetvlad as pnv
-from clpr.data.convert import read_float32_xyzi
+from clpr.data.convert import is_cloud, read_float32_xyzi
 from clpr.data.preprocess import RAW_SCAN_PREPROCESS, PreprocessConfig, preprocess
 from clpr.errors import ClprError
 from clpr.place.pcd import read_pcd
 
 SUFFIXES = (".bin", ".npy", ".pcd")
-
-
-def is_cloud(points: np.ndarray) -> bool:
-    """Already a model input: (4096, 3), finite, inside [-1, 1]."""
-    return (
-        points.shape == (pnv.NUM_POINTS, 3)
-        and bool(np.isfinite(points).all())
-        and float(np.abs(points).max()) <= 1.0 + 1e-6
-    )
 
 
 def raw_points(path: Path) -> np.ndarray:

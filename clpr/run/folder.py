@@ -211,9 +211,9 @@ class RunFolder:
         if not path.is_file():
             return {}
         try:
-            return {int(k): v for k, v in json.loads(path.read_text()).items()}
-        except (json.JSONDecodeError, ValueError, AttributeError):
-            raise ClprError(f"{path}: not a clpr step log (invalid JSON)") from None
+            return {int(k): v for k, v in _json(path).items()}
+        except (ValueError, AttributeError):
+            raise ClprError(f"{path}: not a clpr step log (steps must be numbered)") from None
 
     # -- an extended run's parent ----------------------------------------------------------
     def adopt_history(self, parent: "RunFolder", steps: int) -> None:

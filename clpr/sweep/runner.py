@@ -70,6 +70,13 @@ def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 
     )
 
 
+def refuse_foreign_folders(batch: list[Cell]) -> None:
+    """An interrupted cell is continued; a folder clpr did not make is refused, not written."""
+    for cell in batch:
+        if cell.folder.exists() and not is_run_folder(cell.folder):
+            raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
+
+
 def worker_devices(jobs: int, devices: list[str] | None, per_cell: int = 1) -> list[str]:
     """What each of ``jobs`` workers sees (``CUDA_VISIBLE_DEVICES``): worker i gets the i-th
     ``per_cell`` devices (a data-parallel cell's processes one each); fewer devices than
@@ -108,9 +115,7 @@ def _run_all(
         return
     progress = progress or (lambda running: None)
     finished = finished or (lambda cell: None)
-    for cell in batch:  # an interrupted cell is continued; a folder clpr did not make is refused
-        if cell.folder.exists() and not is_run_folder(cell.folder):
-            raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
+    refuse_foreign_folders(batch)
     processes = spec.resources.processes
     plan = worker_devices(jobs, devices, processes)
     if jobs <= 1:
@@ -254,9 +259,7 @@ def _ray(out: Path, address: str | None):
     def run(batch, spec, prepared, echo, progress, finished) -> None:
         from clpr.sweep.ray_executor import run_on_ray
 
-        for cell in batch:  # as the local pool: a folder clpr did not make is refused
-            if cell.folder.exists() and not is_run_folder(cell.folder):
-                raise ClprError(f"{cell.folder} exists and is not a clpr run folder; move it away")
+        refuse_foreign_folders(batch)
         run_on_ray(batch, spec, prepared, out, echo=echo, finished=finished, address=address)
 
     return run
