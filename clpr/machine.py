@@ -37,7 +37,8 @@ def _cpuinfo() -> str:
 
 
 def describe(device: str) -> dict:
-    """The machine as a record field: CPU model and kernel flags, torch threads, device."""
+    """The machine as a record field: CPU model, kernel flags and the kernels torch uses, torch
+    threads, device."""
     import os
 
     import torch
@@ -48,6 +49,8 @@ def describe(device: str) -> dict:
     return {
         "cpu": cpu_model(),
         "cpu_flags": cpu_flags(),
+        # the vectorised kernels torch dispatches to (ATEN_CPU_CAPABILITY can lower them)
+        "kernels": torch.backends.cpu.get_cpu_capability(),
         "threads": torch.get_num_threads(),
         "device": str(device),
         "gpu": gpu,

@@ -34,6 +34,7 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.produced["unseen_recall_at_1"].keys() == {"unseen"}
     assert record.steps[0]["train_s"] > 0 and record.steps[1]["eval_s"] > 0
     assert record.steps[1]["cpu"] and record.steps[1]["threads"] == 1
+    assert record.steps[1]["kernels"] == torch.backends.cpu.get_cpu_capability()
     assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
     assert record.definition["method"]["name"] == "kdf"
     assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}
@@ -152,6 +153,24 @@ def test_records_that_do_not_pair_or_average_are_refused_in_one_line():
     for _, r in records[3:]:
         r.step_one = {**r.step_one, "sha256": "contrastive", "place_kind": "contrastive"}
     render(spec(), records)
+
+
+def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed_spread():
+    from clpr.results.machines import across_machines
+
+    def on(machine, kernels, r):
+        r.steps = [{"step": 2, "cpu": machine, "cpu_flags": ["avx2"], "kernels": kernels}]
+        return r
+
+    records = [on("EPYC", "AVX2", r) for _, r in hand_made()]
+    assert across_machines(records) == ""  # every definition from one machine
+    again = on("EPYC", "DEFAULT", record("KDF", 0, 51.5, 2.5))  # KDF seed 0 is (50, 2) on AVX2
+    table = across_machines(records + [again])
+    assert "| t / KDF / seed 0 | EPYC [avx2], AVX2 kernels | 50.00 / 2.00 | – | " \
+           "2.65 / 1.00 (3 seeds) |" in table  # fmt: skip
+    assert "| t / KDF / seed 0 | EPYC [avx2], DEFAULT kernels | 51.50 / 2.50 | +1.50 / +0.50 |" \
+           in table  # fmt: skip
+    assert table.count("| t / ") == 2  # only the definition measured twice
 
 
 def _ledger_of_hand_made(root):

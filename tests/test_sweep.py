@@ -322,6 +322,25 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
     assert not needs_step_one(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"})
 
 
+def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+
+    first = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}]))
+    run_sweep(first, tmp_path / "first", echo=lambda line: None, report=False)
+    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
+    second.reuse_from = [str(tmp_path / "first")]
+    messages = []
+    run_sweep(second, tmp_path / "second", echo=messages.append, ledger=tmp_path / "results",
+              report=False)  # fmt: skip
+    assert "[sweep] minkloc3d/finetune/seed0: reused from " in " ".join(messages)
+    reused = Ledger(tmp_path / "results").get("second", "minkloc3d", "finetune", 0)
+    assert reused is not None and reused.cell.sweep == "second"  # its table reads it
+    trained = Ledger(tmp_path / "results").get("second", "minkloc3d", "KDF", 0)
+    assert trained.step_one["sha256"] == reused.step_one["sha256"]  # KDF began at its step 1
+
+
 def test_a_worker_stops_when_its_sweep_process_is_killed(tmp_path):
     """A sweep killed with SIGKILL leaves no worker training on (holding its cell's lock)."""
     import os

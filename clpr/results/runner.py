@@ -9,6 +9,7 @@ from pathlib import Path
 from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
+from clpr.results.machines import across_machines
 from clpr.results.record import ResultRecord
 from clpr.results.render import Rendered, render
 
@@ -66,9 +67,11 @@ def collect(sources: list[Path]) -> list[SweepResults]:
 def markdown(results: list[SweepResults], image_dir: str) -> str:
     """The generated block: per sweep its tables, claims, heat-map and where it was measured."""
     parts = [BEGIN, ""]
-    if not results:
+    if not any(r.records for r in results):
         parts.append("*No records in the ledger yet.*\n")
     for r in results:
+        if not r.records:  # a sweep started but with no cell finished: nothing to show yet
+            continue
         name = r.spec.name
         parts.append(f"### {name}\n")
         if r.spec.description:
@@ -77,6 +80,9 @@ def markdown(results: list[SweepResults], image_dir: str) -> str:
         if r.rendered.means:
             parts.append(f"![mean recall matrices, {name}]({image_dir}/results-{name}.png)\n")
         parts.append(_provenance(r))
+    elsewhere = across_machines([rec for r in results for _, rec in r.records])
+    if elsewhere:
+        parts.append(elsewhere)
     parts.append(END)
     return "\n".join(parts) + "\n"
 

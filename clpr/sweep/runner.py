@@ -295,8 +295,8 @@ def _run_cells(spec, cells, total, prepared, echo, *, run, jobs, book, rerun) ->
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
-    for cell in cells:  # finished here before the ledger knew it
-        if states[cell.name] == "done" and not cell.reused and book.recorded(cell) is None:
+    for cell in cells:  # finished here before the ledger knew it, or reused from another sweep
+        if states[cell.name] == "done" and book.recorded(cell) is None:
             finished(cell)
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped}
     again = stale(cells, skipped, recorded)
