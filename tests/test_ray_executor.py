@@ -97,13 +97,13 @@ def test_a_sweep_through_ray_gives_the_local_pools_table_and_continues_a_stopped
     local = run_sweep(spec, tmp_path / "local", jobs=1, echo=lambda m: None, threads=1,
                       report=False)  # fmt: skip
     out = tmp_path / "ray"
-    leader, follower = build_cells(spec, out, 2)
+    leader, follower = build_cells(spec, out)
     _stopped_in_step_1(leader, spec, tiny_prepared, monkeypatch)
     messages = []
     on_ray = run_sweep(spec, out, echo=messages.append, report=False, executor="ray",
                        ray_address=ray_cluster)  # fmt: skip
     assert on_ray == local  # the same cells, the same table
-    assert all(state(c, 2) == "done" for c in (leader, follower))
+    assert all(state(c) == "done" for c in (leader, follower))
     assert "[sweep] minkloc3d/kdf/seed0: submitted to Ray (after minkloc3d/finetune/seed0's " \
         "step 1)" in messages  # fmt: skip
     # the follower started only once its leader's step 1 was on disk

@@ -10,9 +10,10 @@ import time
 
 import pytest
 import yaml
-from conftest import TINY_2STEP
+from conftest import TINY_2STEP, TINY_JOINT
 
 from clpr.errors import ClprError
+from clpr.protocol import load_protocol
 from clpr.run import RunFolder
 from clpr.sweep.cells import build_cells, state
 from clpr.sweep.runner import commands, run_sweep
@@ -126,7 +127,7 @@ def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
     started = events.index("[sweep] minkloc3d/kdf/seed0: running in a worker")
     assert started < events.index("[sweep] minkloc3d/finetune/seed0: done")
     cells = build_cells(spec, tmp_path / "out")
-    assert all(state(c, 2) == "done" for c in cells)
+    assert all(state(c) == "done" for c in cells)
     # each worker was given its own GPU (on a GPU machine: the only one it sees, as cuda:0)
     seen = [{e["visible_devices"] for e in RunFolder(c.folder).step_log().values()} for c in cells]
     assert all(len(s) == 1 for s in seen) and seen[0] | seen[1] == {"5", "7"}
@@ -153,7 +154,7 @@ def test_a_data_parallel_cell_runs_with_the_processes_it_asks_for(tmp_path, tiny
     spec = load_sweep(path)
     rendered = run_sweep(spec, tmp_path / "out", echo=lambda m: None, threads=1, report=False)
     (cell,) = build_cells(spec, tmp_path / "out")
-    assert state(cell, 2) == "done"
+    assert state(cell) == "done"
     assert {e["processes"] for e in RunFolder(cell.folder).step_log().values()} == {2}
     assert "Fine-tuning" in rendered["methods"] or "finetune" in rendered["methods"]
 
@@ -172,11 +173,11 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     spec = load_sweep(path)
     leader, follower = build_cells(spec, out)
     deadline = time.time() + 300
-    while state(leader, 2) != "done" and proc.poll() is None and time.time() < deadline:
+    while state(leader) != "done" and proc.poll() is None and time.time() < deadline:
         time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)  # mid-sweep: the first cell finished, the second not
     proc.wait()
-    assert state(leader, 2) == "done" and state(follower, 2) != "done"
+    assert state(leader) == "done" and state(follower) != "done"
     stamp = (leader.folder / "recall_matrix.json").stat().st_mtime_ns
     ledger = tmp_path / "results" / "t" / "minkloc3d"
     assert not (ledger / "kdf" / "seed0.json").exists()
@@ -189,7 +190,7 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     line = next(m for m in messages if m.startswith("[sweep] 1 done, 1 running or queued"))
     assert "unknown" not in line and "(from 1 finished cells)" in line
     assert (leader.folder / "recall_matrix.json").stat().st_mtime_ns == stamp
-    assert state(follower, 2) == "done"
+    assert state(follower) == "done"
     scalars = (follower.folder / "scalars.csv").read_text().splitlines()[1:]
     assert scalars and all(line.startswith("2,") for line in scalars)  # step 1 shared
     kdf = json.loads((follower.folder / "metrics.json").read_text())
@@ -234,6 +235,8 @@ def _fake_finished_run(folder, cfg, steps):
     """A run folder as a finished run leaves it (the files reuse looks at)."""
     (folder / "checkpoints").mkdir(parents=True)
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg.model_dump(), sort_keys=False))
+    protocol = load_protocol(cfg.protocol).model_dump()
+    (folder / "protocol.yaml").write_text(yaml.safe_dump(protocol, sort_keys=False))
     for k in range(1, steps + 1):
         (folder / "checkpoints" / f"step_{k}.pt").write_bytes(b"")
     rows = [f"step {k}" for k in range(1, steps + 1)]
@@ -257,22 +260,22 @@ def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_pa
     }
     spec = load_sweep(_file(tmp_path, tiny_prepared, **mine))
     spec.reuse_from = [str(other)]
-    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out", total_steps=2)}
+    cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
     assert cells["KDF"].reused and cells["KDF"].folder == theirs["kdf"].folder
-    assert state(cells["KDF"], 2) == "done"
+    assert state(cells["KDF"]) == "done"
     assert not cells["KL"].reused and cells["KL"].folder.parent.parent.parent.name == "out"
     assert cells["KL"].config.initial_from in {str(theirs[m].folder) for m in theirs}
     lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
     assert len(lines) == 1 and "# after" in lines[0]  # only KL trains, from their step 1
     # another seed: nothing to reuse, its own step 1
     spec.seeds = [1]
-    cells = build_cells(spec, tmp_path / "out", total_steps=2)
+    cells = build_cells(spec, tmp_path / "out")
     assert not any(c.reused for c in cells) and cells[0].leader is None
     # a folder of ours that exists is ours, never replaced by theirs
     spec.seeds = [0]
     ours = tmp_path / "out" / "minkloc3d" / "kdf" / "seed0"
     ours.mkdir(parents=True)
-    assert not {c.method.label: c for c in build_cells(spec, tmp_path / "out", 2)}["KDF"].reused
+    assert not {c.method.label: c for c in build_cells(spec, tmp_path / "out")}["KDF"].reused
 
 
 def _hand_made(book, cell, step_one="bogus", mr1=10.0):
@@ -280,7 +283,8 @@ def _hand_made(book, cell, step_one="bogus", mr1=10.0):
     from clpr.results.collect import definition_of
     from clpr.results.record import ResultRecord
 
-    definition = definition_of(cell.config.model_dump(), book.protocol, book.prepared)
+    protocol = load_protocol(cell.protocol).model_dump()
+    definition = definition_of(cell.config.model_dump(), protocol, book.prepared)
     produced = {"environments": ["urban", "campus", "unseen"], "trained": ["urban", "campus"],
                 "steps": ["step 1", "step 2"], "recall_at_1": [[mr1, None, None], [mr1] * 3],
                 "recall_at_1pct": None}  # fmt: skip
@@ -291,14 +295,13 @@ def _hand_made(book, cell, step_one="bogus", mr1=10.0):
 def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_pair(
     tmp_path, tiny_prepared
 ):
-    from clpr.protocol import load_protocol
     from clpr.results.ledger import Ledger
     from clpr.sweep.recorded import SweepLedger
 
     spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1]))
     out, ledger = tmp_path / "out", Ledger(tmp_path / "results")
-    cells = {c.name: c for c in build_cells(spec, out, 2)}
-    book = SweepLedger(ledger, spec, load_protocol(spec.protocol).model_dump(), tiny_prepared)
+    cells = {c.name: c for c in build_cells(spec, out)}
+    book = SweepLedger(ledger, spec, tiny_prepared)
     # seed 1 finished elsewhere; seed 0's KDF too, but from a step 1 that is not this one
     for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1", "minkloc3d/kdf/seed0"):
         ledger.put(_hand_made(book, cells[name], step_one="theirs", mr1=10.0))
@@ -316,7 +319,7 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
     # a cell left to run whose leader is recorded but has no step 1 here: the leader runs again
     from clpr.sweep.recorded import needs_step_one
 
-    other = {c.name: c for c in build_cells(spec, tmp_path / "elsewhere", 2)}
+    other = {c.name: c for c in build_cells(spec, tmp_path / "elsewhere")}
     follower = other["minkloc3d/kdf/seed0"]
     assert needs_step_one(follower, {"minkloc3d/finetune/seed0"})
     assert not needs_step_one(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"})
@@ -339,6 +342,29 @@ def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
     assert reused is not None and reused.cell.sweep == "second"  # its table reads it
     trained = Ledger(tmp_path / "results").get("second", "minkloc3d", "KDF", 0)
     assert trained.step_one["sha256"] == reused.step_one["sha256"]  # KDF began at its step 1
+
+
+def test_a_row_on_its_own_protocol_is_the_joint_bound_of_the_table(tmp_path, tiny_prepared):
+    from clpr.results.ledger import Ledger
+
+    rows = [{"name": "kdf", "label": "KDF"},
+            {"name": "joint", "protocol": TINY_JOINT, "label": "Joint"}]  # fmt: skip
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows,
+                            claims=["mR@1[KDF] >= mR@1[Joint] - 100"]))  # fmt: skip
+    kdf, joint = build_cells(spec, tmp_path / "out")
+    assert joint.protocol == TINY_JOINT and joint.total_steps == 1 and kdf.total_steps == 2
+    assert joint.leader is None and kdf.leader is None  # joint's one step is not KDF's step 1
+    rendered = run_sweep(spec, tmp_path / "out", echo=lambda line: None,
+                         ledger=tmp_path / "results", report=False)  # fmt: skip
+    record = Ledger(tmp_path / "results").get("t", "minkloc3d", "Joint", 0)
+    assert record.definition["protocol"]["name"] == "tiny-joint"
+    assert len(record.produced["steps"]) == 1 and state(joint) == "done"
+    assert "| Joint | " in rendered["methods"] and "holds (1/1 seeds)" in rendered["methods"]
+    other = load_sweep(_file(tmp_path, tiny_prepared, methods=[
+        {"name": "joint", "protocol": "synth-joint", "label": "Joint"}]))  # fmt: skip
+    with pytest.raises(ClprError, match="row 'Joint' has protocol 'synth-joint', which reads "
+                                        "other prepared data"):  # fmt: skip
+        build_cells(other, tmp_path / "other")
 
 
 def test_a_worker_stops_when_its_sweep_process_is_killed(tmp_path):

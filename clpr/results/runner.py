@@ -39,15 +39,13 @@ def load_sweep_results(folder: Path, relative_to: Path | None = None) -> SweepRe
 
 
 def _records_of_runs(spec, folder: Path) -> list[tuple[str, ResultRecord]]:
-    from clpr.protocol import load_protocol
     from clpr.results.collect import record_of_run
     from clpr.sweep.cells import build_cells, state
     from clpr.sweep.recorded import ledger_cell
 
-    total = len(load_protocol(spec.protocol).steps)
     out = []
-    for cell in build_cells(spec, folder, total):
-        if state(cell, total) == "done":
+    for cell in build_cells(spec, folder):
+        if state(cell) == "done":
             out.append((str(cell.folder), record_of_run(cell.folder, ledger_cell(spec, cell))))
     return out
 

@@ -34,6 +34,15 @@ class Cell:
     def name(self) -> str:
         return f"{self.backbone.name}/{self.method.slug()}/seed{self.seed}"
 
+    @property
+    def protocol(self) -> str:
+        """The protocol the cell runs (the sweep's, or its row's own)."""
+        return self.config.protocol
+
+    @property
+    def total_steps(self) -> int:
+        return len(load_protocol(self.protocol).steps)
+
 
 def _comparable(cfg: RunConfig, protocol: str) -> RunConfig:
     """``prepared`` as the run resolves it (a run records the absolute folder it read)."""
@@ -41,13 +50,13 @@ def _comparable(cfg: RunConfig, protocol: str) -> RunConfig:
     return cfg.model_copy(update={"prepared": str(folder.resolve())})
 
 
-def _reusable(spec: SweepSpec, total_steps: int):
+def _reusable(spec: SweepSpec):
     """(finished runs by whole config, runs by step-1 config and loss kind) of ``reuse_from``."""
     whole, first = {}, {}
-    runs = finished_runs([Path(r) for r in spec.reuse_from], total_steps)
+    runs = finished_runs([Path(r) for r in spec.reuse_from])
     # a run that trained its step 1 itself first: its step_1.pt holds its own method's state
     for run in sorted(runs, key=lambda r: r.config.initial_from is not None):
-        cfg = _comparable(run.config, spec.protocol)
+        cfg = _comparable(run.config, run.config.protocol)
         if run.complete:
             whole.setdefault(run_key(cfg), run)
         if cfg.memory.policy == "random":  # a random draw every policy can redo
@@ -55,14 +64,33 @@ def _reusable(spec: SweepSpec, total_steps: int):
     return whole, first
 
 
-def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
+def _row_configs(spec: SweepSpec) -> dict[int, RunConfig]:
+    """Each row's base config (by ``id`` of its entry): the sweep's, its protocol, overrides."""
+    bases = {}
+    for m in spec.methods:
+        overrides = [f"protocol={m.protocol or spec.protocol}", *spec.overrides, *m.overrides]
+        bases[id(m)] = load_config(spec.config_path(), overrides)
+        if m.protocol:  # one prepared folder serves the whole sweep
+            _same_data(spec, m)
+    return bases
+
+
+def _same_data(spec: SweepSpec, row: MethodEntry) -> None:
+    ours, theirs = load_protocol(spec.protocol), load_protocol(row.protocol)
+    if ours.prepared != theirs.prepared:
+        raise ClprError(
+            f"sweep '{spec.name}': row '{row.title()}' has protocol '{row.protocol}', which reads "
+            f"other prepared data than '{spec.protocol}'"
+        )
+
+
+def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     """Cells in the sweep file's order (backbone, seed, method); a leader (the cell that trains
     a step 1) comes before the cells that share it. With
     ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
-    there is not trained again (``total_steps``: the protocol's, to tell finished runs)."""
-    common = [f"protocol={spec.protocol}", *spec.overrides]
-    bases = {id(m): load_config(spec.config_path(), common + m.overrides) for m in spec.methods}
-    whole, first = _reusable(spec, total_steps) if spec.reuse_from else ({}, {})
+    there is not trained again."""
+    bases = _row_configs(spec)
+    whole, first = _reusable(spec) if spec.reuse_from else ({}, {})
     cells, leaders = [], {}
     for backbone in spec.backbones:
         for seed in spec.seeds:
@@ -82,7 +110,7 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
                     # (a random-policy step 1 serves every policy, see load_initial)
                     key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
                 if whole or first:
-                    same = _comparable(cfg, spec.protocol)
+                    same = _comparable(cfg, cfg.protocol)
                     found = whole.get(run_key(same)) if not folder.exists() else None
                     if found is not None:  # the same run, finished elsewhere
                         cell.folder, cell.reused = found.folder, True
@@ -102,11 +130,12 @@ def build_cells(spec: SweepSpec, out: Path, total_steps: int = 0) -> list[Cell]:
     return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
 
 
-def state(cell: Cell, total_steps: int) -> str:
-    """``done`` (every step recorded and checkpointed), ``partial`` or ``todo``."""
+def state(cell: Cell) -> str:
+    """``done`` (every step of its protocol recorded and checkpointed), ``partial`` or
+    ``todo``."""
     if not cell.folder.exists():
         return "todo"
-    return "done" if is_complete(cell.folder, total_steps) else "partial"
+    return "done" if is_complete(cell.folder, cell.total_steps) else "partial"
 
 
 def is_run_folder(folder: Path) -> bool:

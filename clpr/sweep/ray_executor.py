@@ -108,7 +108,7 @@ def _submit(ray, batch, spec, prepared, out, echo) -> dict:
                 leader = [r for r, c in submitted.items() if c.name == cell.leader.name]
                 waits[cell.leader.name] = wait_task.remote(str(cell.leader.folder), leader)
             ready = [waits[cell.leader.name]]
-        args = (cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads,
+        args = (cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
                 str(log_path(out, cell)))  # fmt: skip
         submitted[task.remote(*args, *ready, processes=res.processes)] = cell
         echo(f"[sweep] {cell.name}: submitted to Ray"

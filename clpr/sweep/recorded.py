@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from clpr.protocol import load_protocol
 from clpr.results.collect import definition_of, record_of_run, step_one_of
 from clpr.results.ledger import Ledger
 from clpr.results.record import Cell as LedgerCell
@@ -28,8 +29,8 @@ def ledger_cell(spec, cell) -> LedgerCell:
 
 
 class SweepLedger:
-    def __init__(self, ledger: Ledger, spec, protocol: dict, prepared: Path) -> None:
-        self.ledger, self.spec, self.protocol, self.prepared = ledger, spec, protocol, prepared
+    def __init__(self, ledger: Ledger, spec, prepared: Path) -> None:
+        self.ledger, self.spec, self.prepared = ledger, spec, prepared
         self._definitions: dict[str, str] = {}
 
     def name_of(self, cell) -> LedgerCell:
@@ -37,7 +38,8 @@ class SweepLedger:
 
     def definition_sha256(self, cell) -> str:
         if cell.name not in self._definitions:
-            data = definition_of(cell.config.model_dump(), self.protocol, self.prepared)
+            protocol = load_protocol(cell.protocol).model_dump()
+            data = definition_of(cell.config.model_dump(), protocol, self.prepared)
             self._definitions[cell.name] = data["sha256"]
         return self._definitions[cell.name]
 

@@ -41,8 +41,9 @@ def is_complete(folder: Path, total_steps: int) -> bool:
     return RunFolder(folder).is_complete(total_steps)
 
 
-def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
-    """Run folders under ``roots`` that finished step 1 at least (checkpoint on disk)."""
+def finished_runs(roots: list[Path]) -> list[FinishedRun]:
+    """Run folders under ``roots`` that finished step 1 at least (checkpoint on disk); complete:
+    every step of the protocol the run recorded."""
     runs = []
     for root in roots:
         if not Path(root).is_dir():
@@ -52,6 +53,7 @@ def finished_runs(roots: list[Path], total_steps: int) -> list[FinishedRun]:
             if not RunFolder(folder).has_step(1):
                 continue
             cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
+            total_steps = len(RunFolder(folder).protocol_data()["steps"])
             complete = is_complete(folder, total_steps)
             kind = build_method(cfg.method.name, cfg.method.params).place_kind
             runs.append(FinishedRun(folder, cfg, kind, complete))

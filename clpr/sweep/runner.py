@@ -38,10 +38,10 @@ def _training_seconds(folder: Path) -> float | None:
     return sum(per_step.values()) if per_step else None
 
 
-def progress_line(cells: list[Cell], total: int, running: set[str], jobs: int = 1) -> str:
+def progress_line(cells: list[Cell], running: set[str], jobs: int = 1) -> str:
     """``done / running / left`` and the time left, estimated from finished cells' training
     times (cells that train their own step 1 and cells that share one apart)."""
-    states = {c.name: state(c, total) for c in cells}
+    states = {c.name: state(c) for c in cells}
     finished: dict[bool, list[float]] = {True: [], False: []}
     left, unfinished, spent = [], [], []
     for c in cells:
@@ -124,7 +124,7 @@ def _run_all(
         for cell in batch:
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
-            run_cell(cell.config.model_dump(), spec.protocol, prepared, str(cell.folder), threads,
+            run_cell(cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
                      True, processes=processes)  # fmt: skip
             echo(f"[sweep] {cell.name}: done")
             finished(cell)
@@ -146,7 +146,7 @@ def _run_all(
             # when its leader's whole cell is done: the workers stay busy
             for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
                 config = cell.config.model_dump()
-                args = (config, spec.protocol, prepared, str(cell.folder), threads, False)
+                args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
                 own = {"parent": os.getpid(), "processes": processes}
                 running[pool.submit(run_cell, *args, **own)] = cell
                 pending.remove(cell)
@@ -178,8 +178,7 @@ def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
     """One ``clpr train`` command per cell for a cluster scheduler; leaders first (the others
     start from their step 1)."""
     lines = []
-    total = len(load_protocol(spec.protocol).steps)
-    for cell in build_cells(spec, out, total):
+    for cell in build_cells(spec, out):
         if cell.reused:
             continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
@@ -191,8 +190,7 @@ def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
 
 
 def write_cell_configs(spec: SweepSpec, out: Path) -> None:
-    total = len(load_protocol(spec.protocol).steps)
-    for cell in build_cells(spec, out, total):
+    for cell in build_cells(spec, out):
         if cell.reused:
             continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
@@ -223,13 +221,11 @@ def run_sweep(
     if executor not in ("local", "ray"):
         raise ClprError(f"--executor: '{executor}' is not local or ray")
     out = Path(out)
-    total = len(load_protocol(spec.protocol).steps)
-    cells = build_cells(spec, out, total)
+    cells = build_cells(spec, out)
     prepared = _prepared(spec, cells)
     book = None
     if ledger is not None:
-        protocol = load_protocol(spec.protocol).model_dump()
-        book = SweepLedger(Ledger(ledger), spec, protocol, Path(prepared))
+        book = SweepLedger(Ledger(ledger), spec, Path(prepared))
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out, "sweep folder"):  # one sweep process per folder
         dump = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
@@ -238,9 +234,8 @@ def run_sweep(
             book.write_spec()
         if not render_only:
             run = _pool(jobs, threads, devices) if executor == "local" else _ray(out, ray_address)
-            _run_cells(spec, cells, total, prepared, echo, run=run, jobs=jobs, book=book,
-                       rerun=rerun)  # fmt: skip
-        return render(spec, cells, total, out, book, report)
+            _run_cells(spec, cells, prepared, echo, run=run, jobs=jobs, book=book, rerun=rerun)
+        return render(spec, cells, out, book, report)
 
 
 def _pool(jobs: int, threads: int, devices):
@@ -265,10 +260,10 @@ def _ray(out: Path, address: str | None):
     return run
 
 
-def _run_cells(spec, cells, total, prepared, echo, *, run, jobs, book, rerun) -> None:
+def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     """``run(batch, spec, prepared, echo, progress, finished)``: the executor; ``jobs``: how many
     cells it runs at once, for the time-left estimate."""
-    states = {c.name: state(c, total) for c in cells}
+    states = {c.name: state(c) for c in cells}
     skipped: set[str] = set()
     for cell in cells:
         if cell.reused:
@@ -289,7 +284,7 @@ def _run_cells(spec, cells, total, prepared, echo, *, run, jobs, book, rerun) ->
             echo(f"[sweep] {cell.name}: recorded -> {book.put(cell)}")
 
     def progress(running: set[str]) -> None:
-        echo(progress_line(cells, total, running, jobs))
+        echo(progress_line(cells, running, jobs))
 
     todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
     run(todo, spec, prepared, echo, progress, finished)
@@ -307,7 +302,7 @@ def _run_cells(spec, cells, total, prepared, echo, *, run, jobs, book, rerun) ->
 
 
 def render(
-    spec: SweepSpec, cells: list[Cell], total: int, out: Path, book=None, report: bool = True
+    spec: SweepSpec, cells: list[Cell], out: Path, book=None, report: bool = True
 ) -> dict[str, str]:
     """The tables from the cells' records (the ledger's, or made from the finished run folders
     here), the mean heat-maps, and the report of the run folders on this machine."""
@@ -316,7 +311,7 @@ def render(
 
     records, finished, titles = [], [], []
     for cell in cells:
-        local = state(cell, total) == "done"
+        local = state(cell) == "done"
         record = book.recorded(cell) if book is not None else None
         if record is None and local:
             record = record_of_run(cell.folder, ledger_cell(spec, cell))

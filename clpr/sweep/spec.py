@@ -8,6 +8,7 @@
       - {name: finetune}
       - {name: kdf, params: {divergence: kl}, label: "KDF (KL)"}
       - {name: incloud, overrides: [teacher.mode=train], label: "InCloud (BN train)"}
+      - {name: joint, protocol: synth-joint, label: Joint}   # a row on its own protocol
     backbones:
       - {name: minkloc3d, params: {voxel_size: 0.02}}
     seeds: [0]
@@ -43,6 +44,9 @@ class MethodEntry(_Strict):
     label: Optional[str] = None
     group: Literal["triplet", "contrastive"] = "triplet"
     overrides: list[str] = Field(default_factory=list)  # config key=value for this row's cells
+    # A row on another protocol than the sweep's, over the same prepared data: the joint
+    # bound of Table II (``protocol: synth-joint``, every environment in one step).
+    protocol: Optional[str] = None
 
     def title(self) -> str:
         return self.label or label_of({"name": self.name, "params": self.params})
