@@ -37,6 +37,9 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.steps[1]["kernels"] == torch.backends.cpu.get_cpu_capability()
     assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
     assert record.definition["method"]["name"] == "kdf"
+    assert "learning_curve" not in record.produced  # no curves asked for
+    curved = record_of_run(trained_run("eval.curve_every=1"), cell).produced["learning_curve"]
+    assert sorted(curved) == ["1", "2"] and curved["1"][0][:2] == [1, "urban"]
     assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}
     # the definition of a cell before it runs is the record's
     cfg = yaml.safe_load((source / "config.yaml").read_text())
@@ -219,3 +222,24 @@ def test_the_committed_results_page_is_current_with_the_ledger():
     diff = check_docs(found, repo / "docs" / "results.md", repo / "docs" / "img")
     again = "\nregenerate: clpr results results --docs docs/results.md"
     assert diff == [], "\n".join(diff[:20]) + again
+
+
+def test_learning_curves_say_which_steps_levelled_off():
+    from clpr.results.plateau import plateau_table, trends
+
+    rising = [[e, "a", 10.0 + e] for e in range(2, 13, 2)]  # +1 per epoch: +4 over the last third
+    flat = [[e, env, 50.0 + (0.5 if e % 4 else -0.5)] for e in range(2, 13, 2) for env in "ab"]
+    curve = {"1": rising, "2": [[e, "a", 30.0] for e in range(2, 13, 2)] + flat[1::2]}
+    first, second = trends(curve)
+    assert first.environments == ("a",) and first.gain == pytest.approx(4.0)
+    assert not first.levelled() and first.final == pytest.approx(22.0) and first.epochs == 12
+    assert second.environments == ("b",)  # a step's own environment, not the ones before it
+    assert abs(second.gain) <= 1.0 and second.levelled()
+    r = record("KDF", 0, 50, 2)
+    r.produced["learning_curve"] = curve
+    table = plateau_table([("KDF/0", r)])
+    assert "| KDF / 0 | 22.0 (+4.0) @12 | 49.5 (" in table and table.splitlines()[2].endswith(
+        "| yes |")  # fmt: skip
+    curve["2"] = [[e, "b", 40.0 + e] for e in range(2, 13, 2)]
+    assert "| no: step 2 +4.0 |" in plateau_table([("KDF/0", r)])
+    assert plateau_table(hand_made()) == ""  # no record with a curve: no table

@@ -56,6 +56,9 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         "unseen_recall_at_1": {e: final.get(e) for e in unseen},
         "loss_terms": run.loss_terms_per_step(),
     }
+    curve = learning_curve(run)
+    if curve:
+        produced["learning_curve"] = curve
     return rec.ResultRecord(
         cell=cell,
         definition=definition_of(config, protocol, Path(config["prepared"])),
@@ -75,4 +78,15 @@ def steps_of(folder: Path, total: int) -> list[dict]:
     for step in range(1, total + 1):
         entry = logged.get(step, {})
         out.append({"step": step, "train_s": train.get(str(step)), **entry})
+    return out
+
+
+def learning_curve(run: RunFolder) -> dict[str, list]:
+    """The run's learning curve (``eval.curve_every``) as ``{step: [[epoch, environment,
+    R@1], ...]}``; {} when it recorded none (a shared step 1's curve is its leader's)."""
+    out: dict[str, list] = {}
+    for row in run.curve():
+        out.setdefault(str(row["step"]), []).append(
+            [row["epoch"], row["environment"], round(row["recall_at_1"], 4)]
+        )
     return out

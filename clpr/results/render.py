@@ -16,6 +16,7 @@ import numpy as np
 from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
 from clpr.results.claims import Verdict, evaluate, parse_claim
+from clpr.results.plateau import plateau_table
 from clpr.results.record import ResultRecord
 from clpr.sweep import seeds, tables
 from clpr.sweep.spec import SweepSpec
@@ -104,6 +105,9 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:
         parts.append(claims)
+    levelled = plateau_table(records)
+    if levelled:
+        parts.append(levelled)
     means = [
         seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
         for (title, backbone), runs in done.items()

@@ -1,0 +1,105 @@
+"""Whether each step of a run had levelled off, from a record's learning curve (pure).
+
+For every step, the curve of the environments that step trains (its own): Recall@1 at the
+step's last curve point, and the *gain over the last third* of the step, the slope of a
+least-squares line through the curve points of that third times its length. The line keeps a
+single noisy evaluation from deciding the verdict, as the difference of two points would.
+A step has levelled off when that gain is at most ``LEVEL_POINTS``.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LEVEL_POINTS = 1.0  # Recall@1 points over a step's last third
+
+
+@dataclass(frozen=True)
+class StepTrend:
+    step: int
+    environments: tuple[str, ...]
+    epochs: int  # the step's last curve point
+    final: float  # own environments' mean Recall@1 there
+    gain: float  # over the step's last third; nan with fewer than two points there
+
+    def levelled(self) -> bool:
+        return math.isfinite(self.gain) and self.gain <= LEVEL_POINTS
+
+
+def trends(curve: dict[str, list]) -> list[StepTrend]:
+    """``curve``: a record's ``learning_curve`` ({step: [[epoch, environment, R@1], ...]})."""
+    out, seen = [], set()
+    for step in sorted(curve, key=int):
+        rows = curve[step]
+        own = sorted({env for _, env, _ in rows if env not in seen})
+        seen.update(env for _, env, _ in rows)
+        by_epoch: dict[int, list[float]] = {}
+        for epoch, env, recall in rows:
+            if env in own:
+                by_epoch.setdefault(int(epoch), []).append(float(recall))
+        if not by_epoch:
+            continue
+        epochs = max(by_epoch)
+        points = sorted((e, float(np.mean(v))) for e, v in by_epoch.items())
+        out.append(StepTrend(int(step), tuple(own), epochs, points[-1][1], _gain(points, epochs)))
+    return out
+
+
+def _gain(points: list[tuple[int, float]], epochs: int) -> float:
+    start = epochs - epochs / 3
+    last = [(e, r) for e, r in points if e >= start]
+    if len(last) < 2:
+        return math.nan
+    slope = np.polyfit([e for e, _ in last], [r for _, r in last], 1)[0]
+    return float(slope * (epochs / 3))
+
+
+def plateau_table(records: list) -> str:
+    """Markdown over the records that have learning curves ('' when none has): per row and
+    seed, each step's final own-environment Recall@1 and gain over its last third."""
+    rows, steps = [], set()
+    for _, record in sorted(records, key=lambda x: (x[1].cell.row, x[1].cell.seed)):
+        curve = record.produced.get("learning_curve")
+        if curve:
+            found = trends(curve)
+            rows.append((record, found))
+            steps.update(t.step for t in found)
+    if not rows:
+        return ""
+    order = sorted(steps)
+    buf = io.StringIO()
+    head = " | ".join(f"step {s}" for s in order)
+    buf.write(f"| row / seed | {head} | later steps levelled off |\n")
+    buf.write("|---|" + "---|" * len(order) + "---|\n")
+    for record, found in rows:
+        by = {t.step: t for t in found}
+        cells = [_cell(by.get(s)) for s in order]
+        later = [t for t in found if t.step > 1]
+        buf.write(f"| {record.cell.row} / {record.cell.seed} | {' | '.join(cells)} | "
+                  f"{_verdict(later)} |\n")  # fmt: skip
+    buf.write(
+        f"\nlearning curves: the step's own environments' Recall@1 (%) at the step's end (epochs) "
+        f"and, in brackets, its gain over the step's last third (least-squares line); levelled "
+        f"off: a gain of at most {LEVEL_POINTS:g} point\n"
+    )
+    return buf.getvalue()
+
+
+def _cell(trend: StepTrend | None) -> str:
+    if trend is None:
+        return "–"
+    gain = "–" if not math.isfinite(trend.gain) else f"{trend.gain:+.1f}"
+    return f"{trend.final:.1f} ({gain}) @{trend.epochs}"
+
+
+def _verdict(later: list[StepTrend]) -> str:
+    if not later:
+        return "–"
+    rising = [t for t in later if not t.levelled()]
+    if not rising:
+        return "yes"
+    return "no: " + ", ".join(f"step {t.step} {t.gain:+.1f}" for t in rising)
