@@ -38,6 +38,7 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
     assert record.definition["method"]["name"] == "kdf"
     assert "learning_curve" not in record.produced  # no curves asked for
+    assert record.produced["batch_sizes"] == {"1": [8, 8], "2": [8, 8]}  # batch.initial=8
     curved = record_of_run(trained_run("eval.curve_every=1"), cell).produced["learning_curve"]
     assert sorted(curved) == ["1", "2"] and curved["1"][0][:2] == [1, "urban"]
     assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}

@@ -192,6 +192,9 @@ class RunFolder:
     def train_seconds_per_step(self) -> dict[str, float]:
         return logs.train_seconds_per_step(self.path / self.SCALARS)
 
+    def batch_sizes_per_step(self) -> dict[str, list[int]]:
+        return logs.batch_sizes_per_step(self.path / self.SCALARS)
+
     def curve_log(self, keep=None) -> logs.CurveLog:
         return logs.CurveLog(self.path / self.CURVE, keep)
 

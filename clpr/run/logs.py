@@ -107,6 +107,16 @@ def train_seconds_per_step(path: Path) -> dict[str, float]:
     return {k: round(v, 2) for k, v in out.items()}
 
 
+def batch_sizes_per_step(path: Path) -> dict[str, list[int]]:
+    """Per step: the batch size of each epoch in order (batch expansion grows it)."""
+    out: dict[str, list[int]] = {}
+    if path.is_file():
+        with path.open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                out.setdefault(row["step"], []).append(int(row["batch_size"]))
+    return out
+
+
 class CurveLog:
     """A run's learning curve (``learning_curve.csv``). ``keep(step, epoch) -> bool``: continue an
     existing file, keeping only the rows of epochs that the resumed checkpoint includes."""

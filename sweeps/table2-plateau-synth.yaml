@@ -1,0 +1,42 @@
+# Paper Table II on the embedded benchmark with seeds, on the plateaued schedule: step 1 of 40
+# epochs (where its recall levels off) and later steps of the length that
+# sweeps/schedule-synth.yaml measured (configs/synth-small-minkloc3d.yaml). Joint training, the
+# upper bound, learns every environment at once for step 1's 40 epochs (each environment gets as
+# many epochs as the first one does in the protocol). Key rows first: cells run seed by seed, in
+# this order, and a sweep spread over sessions measures the key pairs first. Cells of one seed
+# and loss kind share step 1, so seeds pair; paired differences are to KDF.
+name: table2-plateau-synth
+protocol: synth-4step
+config: ../configs/synth-small-minkloc3d.yaml
+# learning curves of each step's own environment (they do not change training): every cell
+# shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
+overrides: [eval.curve_every=2, eval.curve_environments=current]
+methods:
+  - {name: finetune, label: Fine-tuning}
+  - {name: kdf, label: KDF}
+  - {name: incloud, label: InCloud}
+  - {name: lwf, label: LwF}
+  - {name: ewc, label: EWC}
+  - {name: micl, label: MICL-T}
+  - {name: joint, protocol: synth-joint, label: Joint}
+  - {name: ccl, label: CCL, group: contrastive}
+  - {name: micl, params: {place: contrastive}, label: MICL-C, group: contrastive}
+  - {name: kdf-c, label: KDF-C, group: contrastive}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1, 2]
+reference: KDF
+tables: [methods, generalization]
+description: >
+  Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
+  (40 + 3 x 12 epochs; joint training 40 epochs over every environment). Command:
+  `clpr sweep sweeps/table2-plateau-synth.yaml --reuse-from runs/sweeps/schedule-synth
+  --background --jobs 2`.
+claims:
+  - "F[KDF] <= 0.17 * F[Fine-tuning]"
+  - "mR@1[KDF] >= mR@1[Joint] - 3"
+  - "mR@1[KDF] >= mR@1[InCloud]"
+  - "mR@1[LwF] >= mR@1[Fine-tuning]"
+  - "mR@1[EWC] >= mR@1[Fine-tuning]"
+  - "mR@1[KDF-C] >= mR@1[CCL]"
+  - "mR@1[KDF-C] >= mR@1[MICL-C]"

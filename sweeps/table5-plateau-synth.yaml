@@ -1,0 +1,33 @@
+# Paper Table V on the embedded benchmark with seeds: L_RKD, L_DKD and knowledge
+# fusion added to "Base" (the place loss with the replay memory, paper-notes 9), on the plateaued
+# schedule of sweeps/table2-plateau-synth.yaml. Run with `--reuse-from runs/sweeps/table2-plateau-synth`:
+# the last row is Table II's KDF and every cell starts from Table II's step 1 of its seed.
+name: table5-plateau-synth
+protocol: synth-4step
+config: ../configs/synth-small-minkloc3d.yaml
+# learning curves of each step's own environment (they do not change training): every cell
+# shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
+overrides: [eval.curve_every=2, eval.curve_environments=current]
+methods:
+  - {name: finetune, params: {replay: true}, label: Base}
+  - {name: kdf, params: {dkd: false, fusion: false}, label: Base + RKD}
+  - {name: kdf, params: {rkd: false, fusion: false}, label: Base + DKD}
+  - {name: kdf, params: {fusion: false}, label: Base + RKD + DKD}
+  - {name: kdf, params: {rkd: false, dkd: false}, label: Base + fusion}
+  - {name: kdf, params: {dkd: false}, label: Base + RKD + fusion}
+  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
+  - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1, 2]
+reference: Base + RKD + DKD + fusion (KDF)
+tables: [methods]
+description: >
+  Table V (ablation of KDF's parts) on the plateaued schedule of table2-plateau-synth. Command:
+  `clpr sweep sweeps/table5-plateau-synth.yaml --reuse-from runs/sweeps/table2-plateau-synth
+  --background --jobs 2`.
+claims:
+  - "mR@1[Base + RKD] >= mR@1[Base]"
+  - "mR@1[Base + DKD] >= mR@1[Base]"
+  - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base + DKD + fusion]"
+  - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base]"
