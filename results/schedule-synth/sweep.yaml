@@ -9,11 +9,13 @@ methods:
   label: Fine-tuning, 12
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params: {}
   label: KDF, 12
   group: triplet
   overrides: []
+  protocol: null
 - name: finetune
   params: {}
   label: Fine-tuning, 24
@@ -21,6 +23,7 @@ methods:
   overrides:
   - optim.epochs=24
   - optim.milestones=[12]
+  protocol: null
 - name: kdf
   params: {}
   label: KDF, 24
@@ -28,6 +31,7 @@ methods:
   overrides:
   - optim.epochs=24
   - optim.milestones=[12]
+  protocol: null
 backbones:
 - name: minkloc3d
   params:
