@@ -1,0 +1,25 @@
+# Is EWC only as good as fine-tuning because its weight is too small? EWC at λ = 100 (the
+# Table II row), 1000 and 10000 beside fine-tuning, on the plateaued schedule, seeds 0 and 1.
+# Run with `--reuse-from runs/sweeps/table2-plateau-synth`: the λ = 100 and fine-tuning cells are
+# Table II's, every cell starts from Table II's step 1 of its seed.
+name: ewc-weight-plateau-synth
+protocol: synth-4step
+config: ../configs/synth-small-minkloc3d.yaml
+overrides: [eval.curve_every=2, eval.curve_environments=current]
+methods:
+  - {name: finetune, label: Fine-tuning}
+  - {name: ewc, label: EWC}
+  - {name: ewc, params: {weight: 1000.0}, label: "EWC, λ 1000"}
+  - {name: ewc, params: {weight: 10000.0}, label: "EWC, λ 10000"}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1]
+reference: Fine-tuning
+tables: [methods]
+description: >
+  EWC's weight λ on the plateaued schedule (the hypothesis for `mR@1[EWC] >= mR@1[Fine-tuning]`).
+  Command: `clpr sweep sweeps/ewc-weight-plateau-synth.yaml --reuse-from
+  runs/sweeps/table2-plateau-synth --background --jobs 2`.
+claims:
+  - "mR@1[EWC, λ 1000] >= mR@1[Fine-tuning]"
+  - "mR@1[EWC, λ 10000] >= mR@1[Fine-tuning]"

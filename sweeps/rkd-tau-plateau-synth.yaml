@@ -1,0 +1,25 @@
+# Does L_RKD help once its soft rank is less sharp? Base + RKD (KDF without DKD and fusion) at
+# τ 0.01 (the Table V row), 0.05 and 0.1 beside Base, on the plateaued schedule, seeds 0 and 1.
+# Run with `--reuse-from runs/sweeps/table5-plateau-synth`: Base and the τ 0.01 row are Table V's
+# cells, and every cell starts from Table II's step 1 of its seed.
+name: rkd-tau-plateau-synth
+protocol: synth-4step
+config: ../configs/synth-small-minkloc3d.yaml
+overrides: [eval.curve_every=2, eval.curve_environments=current]
+methods:
+  - {name: finetune, params: {replay: true}, label: Base}
+  - {name: kdf, params: {dkd: false, fusion: false}, label: "Base + RKD"}
+  - {name: kdf, params: {dkd: false, fusion: false, tau: 0.05}, label: "Base + RKD, τ 0.05"}
+  - {name: kdf, params: {dkd: false, fusion: false, tau: 0.1}, label: "Base + RKD, τ 0.1"}
+backbones:
+  - {name: minkloc3d, params: {voxel_size: 0.02}}
+seeds: [0, 1]
+reference: Base
+tables: [methods]
+description: >
+  L_RKD's soft-rank temperature on the plateaued schedule (the hypothesis for
+  `mR@1[Base + RKD] >= mR@1[Base]`). Command: `clpr sweep sweeps/rkd-tau-plateau-synth.yaml
+  --reuse-from runs/sweeps/table5-plateau-synth --background --jobs 2`.
+claims:
+  - "mR@1[Base + RKD, τ 0.05] >= mR@1[Base]"
+  - "mR@1[Base + RKD, τ 0.1] >= mR@1[Base]"
