@@ -10,11 +10,13 @@ config: ../configs/synth-small-minkloc3d.yaml
 overrides:
   - eval.curve_every=2
   - eval.curve_environments=current
+# Fine-tuning first at each length: a length that fails for it fails the rule, and its KDF cell
+# is not needed (it comes last).
 methods:
   - {name: finetune, label: "Fine-tuning, 12"}
-  - {name: kdf, label: "KDF, 12"}
   - {name: finetune, overrides: [optim.epochs=24, "optim.milestones=[12]"], label: "Fine-tuning, 24"}
   - {name: kdf, overrides: [optim.epochs=24, "optim.milestones=[12]"], label: "KDF, 24"}
+  - {name: kdf, label: "KDF, 12"}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0]

@@ -10,12 +10,6 @@ methods:
   group: triplet
   overrides: []
   protocol: null
-- name: kdf
-  params: {}
-  label: KDF, 12
-  group: triplet
-  overrides: []
-  protocol: null
 - name: finetune
   params: {}
   label: Fine-tuning, 24
@@ -31,6 +25,12 @@ methods:
   overrides:
   - optim.epochs=24
   - optim.milestones=[12]
+  protocol: null
+- name: kdf
+  params: {}
+  label: KDF, 12
+  group: triplet
+  overrides: []
   protocol: null
 backbones:
 - name: minkloc3d
