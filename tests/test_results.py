@@ -169,7 +169,7 @@ def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed
     records = [on("EPYC", "AVX2", r) for _, r in hand_made()]
     assert across_machines(records) == ""  # every definition from one machine
     again = on("EPYC", "DEFAULT", record("KDF", 0, 51.5, 2.5))  # KDF seed 0 is (50, 2) on AVX2
-    table = across_machines(records + [again])
+    table = across_machines([again] + records)  # the machine with most records comes first
     assert "| t / KDF / seed 0 | EPYC [avx2], AVX2 kernels | 50.00 / 2.00 | – | " \
            "2.65 / 1.00 (3 seeds) |" in table  # fmt: skip
     assert "| t / KDF / seed 0 | EPYC [avx2], DEFAULT kernels | 51.50 / 2.50 | +1.50 / +0.50 |" \

@@ -3,8 +3,8 @@ CPU or torch's kernels change, beside the seed spread that is the yardstick for 
 
 Records with one ``definition_sha256`` are one experiment; where the ledger holds such a
 definition from more than one machine (CPU model, its kernel flags, the kernels torch used), the
-table shows each measurement, its difference to the first, and the standard deviation over seeds
-of that row on the first machine.
+table shows each measurement, its difference to the first (the machine with the most records),
+and the standard deviation over seeds of that row on the first machine.
 """
 
 from __future__ import annotations
@@ -54,12 +54,14 @@ def _seed_spread(record: ResultRecord, machine: str, records: list[ResultRecord]
 def across_machines(records: list[ResultRecord]) -> str:
     """Markdown: every definition recorded on more than one machine ('' when none is)."""
     groups: dict[str, list[ResultRecord]] = {}
+    measured: dict[str, int] = {}  # records per machine: the one with most comes first
     for r in records:
         groups.setdefault(r.definition_sha256, []).append(r)
+        measured[machine_of(r)] = measured.get(machine_of(r), 0) + 1
     rows = []
     for group in groups.values():
         machines: dict[str, ResultRecord] = {}
-        for r in group:
+        for r in sorted(group, key=lambda r: (-measured[machine_of(r)], machine_of(r))):
             machines.setdefault(machine_of(r), r)
         if len(machines) < 2:
             continue
