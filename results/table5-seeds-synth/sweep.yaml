@@ -8,6 +8,7 @@ methods:
   label: Base
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     dkd: false
@@ -15,6 +16,7 @@ methods:
   label: Base + RKD
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     rkd: false
@@ -22,12 +24,14 @@ methods:
   label: Base + DKD
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     fusion: false
   label: Base + RKD + DKD
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     rkd: false
@@ -35,23 +39,27 @@ methods:
   label: Base + fusion
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     dkd: false
   label: Base + RKD + fusion
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params:
     rkd: false
   label: Base + DKD + fusion
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params: {}
   label: Base + RKD + DKD + fusion (KDF)
   group: triplet
   overrides: []
+  protocol: null
 backbones:
 - name: minkloc3d
   params:
