@@ -11,6 +11,8 @@ config: ../configs/synth-small-minkloc3d.yaml
 # learning curves of each step's own environment (they do not change training): every cell
 # shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
 overrides: [eval.curve_every=2, eval.curve_environments=current]
+# Not run yet: L (optim.epochs, 12 in the config) is set here from schedule-synth's verdict,
+# where 12 failed (suburb still rising); the 24-epoch cells decide next.
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: kdf, label: KDF}
@@ -29,7 +31,8 @@ reference: KDF
 tables: [methods, generalization]
 description: >
   Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
-  (40 + 3 x 12 epochs; joint training 40 epochs over every environment). Command:
+  (40 + 3 x L epochs, L as schedule-synth measured; joint training 40 epochs over every
+  environment). Command:
   `clpr sweep sweeps/table2-plateau-synth.yaml --reuse-from runs/sweeps/schedule-synth
   --background --jobs 2`.
 claims:
