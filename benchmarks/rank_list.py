@@ -39,12 +39,6 @@ def positives_per_element(ts, batch_size: int, seed: int = 0) -> tuple[float, fl
     return float(np.mean(counts)), float(np.mean(shares))
 
 
-def batch_sizes(folder: Path) -> dict[str, tuple[int, int]]:
-    """Per step: (first, largest) batch size the run trained with."""
-    sizes = RunFolder(folder).batch_sizes_per_step()
-    return {step: (b[0], max(b)) for step, b in sizes.items()}
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--prepared", type=Path, default=Path("data/synth-small-prepared"))
@@ -64,7 +58,7 @@ def main() -> None:
         print(f"| {name} | {len(ts)} | " + " | ".join(cells) + " |")
     print("\npositives per element in its batch, mean over one epoch (share of the ranked list)")
     for folder in args.runs:
-        sizes = batch_sizes(folder)
+        sizes = RunFolder(folder).batch_sizes_per_step()  # [first, largest] per step
         text = ", ".join(f"step {s}: {a} -> {b}" for s, (a, b) in sizes.items())
         print(f"\n{folder}: batch size (first -> largest) {text}")
 

@@ -56,7 +56,7 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         "unseen_recall_at_1": {e: final.get(e) for e in unseen},
         "loss_terms": run.loss_terms_per_step(),
         # per step: the first and the largest batch (the list a batch-wide loss ranks)
-        "batch_sizes": {s: [b[0], max(b)] for s, b in run.batch_sizes_per_step().items()},
+        "batch_sizes": run.batch_sizes_per_step(),
     }
     curve = learning_curve(run)
     if curve:

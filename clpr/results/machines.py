@@ -38,11 +38,12 @@ def _metrics(record: ResultRecord) -> tuple[float, float]:
     return summary.mean_recall, summary.forgetting
 
 
-def _seed_spread(record: ResultRecord, machine: str, records: list[ResultRecord]) -> str:
-    """Std over seeds of ``record``'s row on ``machine`` (mR@1 / F), '–' with fewer than 2."""
+def _seed_spread(record: ResultRecord, machine: str, named: list[tuple[str, ResultRecord]]) -> str:
+    """Std over seeds of ``record``'s row on ``machine`` (mR@1 / F), '–' with fewer than 2;
+    ``named``: (machine, record) of the ledger."""
     same = {}
-    for r in records:
-        if r.row_sha256 == record.row_sha256 and machine_of(r) == machine:
+    for name, r in named:
+        if r.row_sha256 == record.row_sha256 and name == machine:
             same.setdefault(r.cell.seed, _metrics(r))
     if len(same) < 2:
         return "–"
@@ -53,16 +54,17 @@ def _seed_spread(record: ResultRecord, machine: str, records: list[ResultRecord]
 
 def across_machines(records: list[ResultRecord]) -> str:
     """Markdown: every definition recorded on more than one machine ('' when none is)."""
-    groups: dict[str, list[ResultRecord]] = {}
+    named = [(machine_of(r), r) for r in records]
+    groups: dict[str, list[tuple[str, ResultRecord]]] = {}
     measured: dict[str, int] = {}  # records per machine: the one with most comes first
-    for r in records:
-        groups.setdefault(r.definition_sha256, []).append(r)
-        measured[machine_of(r)] = measured.get(machine_of(r), 0) + 1
+    for name, r in named:
+        groups.setdefault(r.definition_sha256, []).append((name, r))
+        measured[name] = measured.get(name, 0) + 1
     rows = []
     for group in groups.values():
         machines: dict[str, ResultRecord] = {}
-        for r in sorted(group, key=lambda r: (-measured[machine_of(r)], machine_of(r))):
-            machines.setdefault(machine_of(r), r)
+        for name, r in sorted(group, key=lambda x: (-measured[x[0]], x[0])):
+            machines.setdefault(name, r)
         if len(machines) < 2:
             continue
         first_machine, first = next(iter(machines.items()))
@@ -70,7 +72,7 @@ def across_machines(records: list[ResultRecord]) -> str:
         for machine, r in machines.items():
             recall, forgetting = _metrics(r)
             diff = "–" if r is first else _difference(recall - base[0], forgetting - base[1])
-            spread = _seed_spread(first, first_machine, records) if r is first else ""
+            spread = _seed_spread(first, first_machine, named) if r is first else ""
             rows.append(
                 f"| {r.cell.sweep} / {r.cell.row} / seed {r.cell.seed} | {machine} | "
                 f"{recall:.2f} / {forgetting:.2f} | {diff} | {spread} |"

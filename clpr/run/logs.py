@@ -108,13 +108,13 @@ def train_seconds_per_step(path: Path) -> dict[str, float]:
 
 
 def batch_sizes_per_step(path: Path) -> dict[str, list[int]]:
-    """Per step: the batch size of each epoch in order (batch expansion grows it)."""
-    out: dict[str, list[int]] = {}
+    """Per step: [first, largest] batch size of its epochs (batch expansion grows it)."""
+    sizes: dict[str, list[int]] = {}
     if path.is_file():
         with path.open(newline="") as handle:
             for row in csv.DictReader(handle):
-                out.setdefault(row["step"], []).append(int(row["batch_size"]))
-    return out
+                sizes.setdefault(row["step"], []).append(int(row["batch_size"]))
+    return {step: [b[0], max(b)] for step, b in sizes.items()}
 
 
 class CurveLog:

@@ -8,6 +8,7 @@ import os
 import threading
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Optional
 
@@ -39,14 +40,14 @@ class Cell:
         """The protocol the cell runs (the sweep's, or its row's own)."""
         return self.config.protocol
 
-    @property
+    @cached_property  # state() asks on every progress line: read the protocol once
     def total_steps(self) -> int:
         return len(load_protocol(self.protocol).steps)
 
 
-def _comparable(cfg: RunConfig, protocol: str) -> RunConfig:
+def _comparable(cfg: RunConfig) -> RunConfig:
     """``prepared`` as the run resolves it (a run records the absolute folder it read)."""
-    folder = prepared_folder(load_protocol(protocol), cfg.prepared)
+    folder = prepared_folder(load_protocol(cfg.protocol), cfg.prepared)
     return cfg.model_copy(update={"prepared": str(folder.resolve())})
 
 
@@ -56,7 +57,7 @@ def _reusable(spec: SweepSpec):
     runs = finished_runs([Path(r) for r in spec.reuse_from])
     # a run that trained its step 1 itself first: its step_1.pt holds its own method's state
     for run in sorted(runs, key=lambda r: r.config.initial_from is not None):
-        cfg = _comparable(run.config, run.config.protocol)
+        cfg = _comparable(run.config)
         if run.complete:
             whole.setdefault(run_key(cfg), run)
         if cfg.memory.policy == "random":  # a random draw every policy can redo
@@ -110,7 +111,7 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
                     # (a random-policy step 1 serves every policy, see load_initial)
                     key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
                 if whole or first:
-                    same = _comparable(cfg, cfg.protocol)
+                    same = _comparable(cfg)
                     found = whole.get(run_key(same)) if not folder.exists() else None
                     if found is not None:  # the same run, finished elsewhere
                         cell.folder, cell.reused = found.folder, True
