@@ -1,6 +1,6 @@
 # The later steps' length, from evidence (the plateaued schedule of the paper's Tables II and V
 # on the embedded benchmark): fine-tuning and KDF, seed 0, step 1 of 40 epochs (its plateau,
-# docs/benchmarks.md), later steps of 12 (rate drop at 6) or 24 (drop at 12) epochs, learning
+# docs/benchmarks.md), later steps of 12 (rate drop at 6), 24 (drop at 12) or 36 (drop at 18) epochs, learning
 # curves every 2 epochs of the step's own environment. The rule: the shortest length after
 # which every later step's own environment gains <= 1 point of Recall@1 over its last third
 # (read from learning_curve.csv of each cell; `clpr report` draws them).
@@ -11,12 +11,13 @@ overrides:
   - eval.curve_every=2
   - eval.curve_environments=current
 # Fine-tuning first at each length: a length that fails for it fails the rule, and its KDF cell
-# is not needed (it comes last).
+# is not needed. 12 failed (suburb +5.2), so KDF has no 12-epoch cell; 24 failed by 0.2 point
+# (campus +1.2), so fine-tuning measures 36 (drop at 18) while KDF's 24 finishes.
 methods:
   - {name: finetune, label: "Fine-tuning, 12"}
   - {name: finetune, overrides: [optim.epochs=24, "optim.milestones=[12]"], label: "Fine-tuning, 24"}
   - {name: kdf, overrides: [optim.epochs=24, "optim.milestones=[12]"], label: "KDF, 24"}
-  - {name: kdf, label: "KDF, 12"}
+  - {name: finetune, overrides: [optim.epochs=36, "optim.milestones=[18]"], label: "Fine-tuning, 36"}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0]
