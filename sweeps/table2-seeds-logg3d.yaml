@@ -22,4 +22,4 @@ backbones:
   - {name: logg3d}
 seeds: [0]
 reference: KDF
-tables: [methods, generalization]
+tables: [methods, generalization, cost]  # cost: step-1 recall and minutes per cell

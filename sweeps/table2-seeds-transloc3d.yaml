@@ -4,7 +4,7 @@
 # over sessions (`clpr sweep ... --reuse-from` resumes it; each record carries its cells' seconds).
 # batch.max 48: beside a PointNetVLAD sweep on the 24 GB machine (TransLoc3D keeps 61-203 MB per
 # cloud for its backward pass, its NetVLAD input padded to the densest cloud; the batch stays at 16
-# while batch-all has >= 30 % non-zero triplets). Not run yet: each record carries its cells' seconds.
+# while batch-all has >= 30 % non-zero triplets). Each record carries its cells' seconds.
 name: table2-seeds-transloc3d
 protocol: synth-4step
 config: ../configs/demo.yaml
@@ -23,4 +23,4 @@ backbones:
   - {name: transloc3d}
 seeds: [0]
 reference: KDF
-tables: [methods, generalization]
+tables: [methods, generalization, cost]  # cost: step-1 recall and minutes per cell

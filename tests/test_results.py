@@ -244,3 +244,44 @@ def test_learning_curves_say_which_steps_levelled_off():
     curve["2"] = [[e, "b", 40.0 + e] for e in range(2, 13, 2)]
     assert "| no: step 2 +4.0 |" in plateau_table([("KDF/0", r)])
     assert plateau_table(hand_made()) == ""  # no record with a curve: no table
+
+
+def test_the_cost_table_counts_a_shared_step_1_at_what_its_training_took():
+    from clpr.results.cost import cost_table
+
+    records = [r for _, r in hand_made()]
+    for r in records:
+        shared = r.cell.row == "KDF"  # continued from fine-tuning's step 1 of its seed
+        r.step_one["trained_here"] = not shared
+        r.steps = [
+            {"step": 1, "cpu": "EPYC", "train_s": None if shared else 600.0 + 60 * r.cell.seed,
+             "eval_s": None if shared else 30.0},
+            {"step": 2, "cpu": "EPYC", "train_s": 120.0 * (2 if shared else 1), "eval_s": 30.0},
+        ]  # fmt: skip
+    md, text = cost_table(records, ["Fine-tuning", "KDF"])
+    # step 1 R@1: environment a after step 1, mR@1 + F / 2 in matrix_with; mean over seeds
+    step_one = sum(mr + f / 2 for mr, f in VALUES["Fine-tuning"]) / 3
+    line = f"| Fine-tuning | minkloc3d | 3 | {step_one:.1f} | 42.0 / 16.0 | 11.0 | 2.0 | 1.0 |"
+    assert line in md
+    # KDF paid no step 1 of its own: its 11.0 minutes are fine-tuning's, seed by seed
+    assert "| KDF | minkloc3d | 3 |" in md and "| 52.0 / 2.0 | 11.0 | 4.0 | 0.5 |" in md
+    assert text.splitlines()[0].startswith("method,backbone,seeds,step 1 R@1")
+    records[3].step_one["sha256"] = "from another sweep"  # its trainer is not recorded here
+    md, _ = cost_table(records, ["Fine-tuning", "KDF"])
+    assert "| 52.0 / 2.0 | 11.5 | 4.0 | 0.5 |" in md  # seeds 1 and 2 alone: 660 and 720 s
+
+
+def test_a_claim_stated_by_two_sweeps_shows_both_verdicts_side_by_side():
+    from clpr.results.claims_across import claims_across_sweeps
+
+    text = "mR@1[KDF] >= mR@1[Fine-tuning] + 9"  # margins per seed: +1, 0, +2
+    demo = render(spec([text, "F[KDF] <= F[Fine-tuning]"]), hand_made())
+    later = [(n, r) for n, r in hand_made()]
+    later[3][1].produced["recall_at_1"] = matrix_with(45, 2)  # KDF seed 0: margin -4
+    plateau = render(spec([text]), later)
+    table = claims_across_sweeps([("demo", demo.verdicts), ("plateau", plateau.verdicts)])
+    assert "| claim | backbone | demo | plateau |" in table
+    both = "holds (3/3 seeds), +1.00 | within noise (2/3 seeds), -0.67"
+    assert f"| `{text}` | minkloc3d | {both} |" in table
+    assert "F[KDF] <= F[Fine-tuning]" not in table  # stated by one sweep only
+    assert claims_across_sweeps([("demo", demo.verdicts)]) == ""

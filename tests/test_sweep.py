@@ -61,6 +61,21 @@ def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):
     assert len(lines) == 3 and "# after" in lines[1] and "# after" not in lines[2]
 
 
+def test_row_order_runs_a_rows_seeds_first_and_keeps_each_seeds_step_1(tmp_path, tiny_prepared):
+    spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1], order="row"))
+    cells = build_cells(spec, tmp_path / "out")
+    assert [(c.method.name, c.seed) for c in cells] == [
+        ("finetune", 0), ("finetune", 1), ("kdf", 0), ("kdf", 1)
+    ]  # fmt: skip
+    assert [c.leader.seed if c.leader else None for c in cells] == [None, None, 0, 1]
+    by_seed = build_cells(load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1])), tmp_path / "o")
+    assert [(c.method.name, c.seed) for c in by_seed] == [
+        ("finetune", 0), ("kdf", 0), ("finetune", 1), ("kdf", 1)
+    ]  # fmt: skip
+    with pytest.raises(ClprError, match="'order'"):
+        load_sweep(_file(tmp_path, tiny_prepared, order="method"))
+
+
 def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
     methods = [
         {"name": "incloud", "label": "eval"},

@@ -16,6 +16,7 @@ import numpy as np
 from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
 from clpr.results.claims import Verdict, evaluate, parse_claim
+from clpr.results.cost import cost_table
 from clpr.results.plateau import plateau_table
 from clpr.results.record import ResultRecord
 from clpr.sweep import seeds, tables
@@ -101,6 +102,9 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
             "unseen environments, Recall@1 (%) after the last step:\n\n"
             + built["generalization"][0]
         )
+    if "cost" in spec.tables:
+        built["cost"] = cost_table([r for _, r in records], [m.title() for m in spec.methods])
+        parts.append(built["cost"][0])
     verdicts = _verdicts(spec, done)
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
+from clpr.results.claims_across import claims_across_sweeps
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
 from clpr.results.machines import across_machines
 from clpr.results.record import ResultRecord
@@ -78,6 +79,10 @@ def markdown(results: list[SweepResults], image_dir: str) -> str:
         if r.rendered.means:
             parts.append(f"![mean recall matrices, {name}]({image_dir}/results-{name}.png)\n")
         parts.append(_provenance(r))
+    stated = [(r.spec.name, r.rendered.verdicts) for r in results if r.records]
+    side_by_side = claims_across_sweeps(stated)
+    if side_by_side:
+        parts.append(side_by_side)
     elsewhere = across_machines([rec for r in results for _, rec in r.records])
     if elsewhere:
         parts.append(elsewhere)

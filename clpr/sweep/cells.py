@@ -85,49 +85,56 @@ def _same_data(spec: SweepSpec, row: MethodEntry) -> None:
         )
 
 
+def _seed_and_row(spec: SweepSpec) -> list[tuple[int, MethodEntry]]:
+    """One backbone's (seed, row) pairs in the order its cells run (``spec.order``)."""
+    if spec.order == "row":
+        return [(seed, method) for method in spec.methods for seed in spec.seeds]
+    return [(seed, method) for seed in spec.seeds for method in spec.methods]
+
+
 def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
-    """Cells in the sweep file's order (backbone, seed, method); a leader (the cell that trains
-    a step 1) comes before the cells that share it. With
+    """Cells in the sweep file's order (backbone, then seed and row as ``spec.order`` says); a
+    leader (the cell that trains a step 1) is the first cell of its step 1, so it comes before
+    the cells that share it. With
     ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
     there is not trained again."""
     bases = _row_configs(spec)
     whole, first = _reusable(spec) if spec.reuse_from else ({}, {})
     cells, leaders = [], {}
     for backbone in spec.backbones:
-        for seed in spec.seeds:
-            for method in spec.methods:
-                cfg = bases[id(method)].model_copy(deep=True)
-                cfg.seed = seed
-                cfg.backbone = ComponentConfig(name=backbone.name, params=backbone.params)
-                cfg.method = ComponentConfig(name=method.name, params=method.params)
-                if spec.prepared:
-                    cfg.prepared = spec.prepared
-                folder = out / backbone.name / method.slug() / f"seed{seed}"
-                cell = Cell(method, backbone, seed, folder, cfg)
-                kind = build_method(method.name, method.params).place_kind
-                key = (step_one_config(cfg), kind)
-                if cfg.memory.policy != "random" and key not in leaders:
-                    # its step 1 ends with its own memory choice: a leader only for its policy
-                    # (a random-policy step 1 serves every policy, see load_initial)
-                    key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
-                if whole or first:
-                    same = _comparable(cfg)
-                    found = whole.get(run_key(same)) if not folder.exists() else None
-                    if found is not None:  # the same run, finished elsewhere
-                        cell.folder, cell.reused = found.folder, True
-                        cells.append(cell)
-                        leaders.setdefault(key, cell)
-                        continue
-                    source = first.get((step_one_config(same), kind))
-                    if spec.share_initial and key not in leaders and source is not None:
-                        # a step 1 trained by another sweep
-                        leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
-                if spec.share_initial and key in leaders:
-                    cell.leader = leaders[key]
-                    cell.config.initial_from = str(cell.leader.folder)
-                else:
-                    leaders[key] = cell
-                cells.append(cell)
+        for seed, method in _seed_and_row(spec):
+            cfg = bases[id(method)].model_copy(deep=True)
+            cfg.seed = seed
+            cfg.backbone = ComponentConfig(name=backbone.name, params=backbone.params)
+            cfg.method = ComponentConfig(name=method.name, params=method.params)
+            if spec.prepared:
+                cfg.prepared = spec.prepared
+            folder = out / backbone.name / method.slug() / f"seed{seed}"
+            cell = Cell(method, backbone, seed, folder, cfg)
+            kind = build_method(method.name, method.params).place_kind
+            key = (step_one_config(cfg), kind)
+            if cfg.memory.policy != "random" and key not in leaders:
+                # its step 1 ends with its own memory choice: a leader only for its policy
+                # (a random-policy step 1 serves every policy, see load_initial)
+                key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
+            if whole or first:
+                same = _comparable(cfg)
+                found = whole.get(run_key(same)) if not folder.exists() else None
+                if found is not None:  # the same run, finished elsewhere
+                    cell.folder, cell.reused = found.folder, True
+                    cells.append(cell)
+                    leaders.setdefault(key, cell)
+                    continue
+                source = first.get((step_one_config(same), kind))
+                if spec.share_initial and key not in leaders and source is not None:
+                    # a step 1 trained by another sweep
+                    leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
+            if spec.share_initial and key in leaders:
+                cell.leader = leaders[key]
+                cell.config.initial_from = str(cell.leader.folder)
+            else:
+                leaders[key] = cell
+            cells.append(cell)
     return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
 
 

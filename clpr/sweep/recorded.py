@@ -63,9 +63,8 @@ class SweepLedger:
         return self.ledger.put(record_of_run(cell.folder, self.name_of(cell)))
 
     def write_spec(self) -> None:
-        keep = self.spec.model_dump(
-            mode="json", exclude={"base_dir", "prepared", "reuse_from", "config", "resources"}
-        )
+        how_run = {"base_dir", "prepared", "reuse_from", "config", "resources", "order"}
+        keep = self.spec.model_dump(mode="json", exclude=how_run)  # what it measures
         self.ledger.write_spec(self.spec.name, keep)
 
 

@@ -12,7 +12,8 @@
     backbones:
       - {name: minkloc3d, params: {voxel_size: 0.02}}
     seeds: [0]
-    tables: [methods, generalization]
+    order: row           # each row's seeds before the next row (default seed: by seed)
+    tables: [methods, generalization, cost]   # cost: step-1 recall and minutes per cell
     resources: {cpus: 1, gpus: 0, processes: 1}  # per cell (Ray's request; data parallel)
 
 Cells sharing (backbone, seed, place-recognition loss) share step 1: the first trains it, the
@@ -31,7 +32,7 @@ from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
 from clpr.report.summary import label_of
 
-TABLES = ("methods", "generalization")
+TABLES = ("methods", "generalization", "cost")
 
 
 class _Strict(BaseModel):
@@ -85,6 +86,10 @@ class SweepSpec(_Strict):
     seeds: list[int] = Field(default_factory=lambda: [0])
     tables: list[str] = Field(default_factory=lambda: ["methods"])
     share_initial: bool = True
+    # The order cells run in: ``seed`` (every row of a seed before the next seed) or ``row``
+    # (every seed of a row before the next row: a sweep spread over sessions gets its first
+    # rows' seed spread, which a claim needs, before its last rows start).
+    order: Literal["seed", "row"] = "seed"
     # The row the paired differences are taken to (a method's label/title; default: the last).
     reference: Optional[str] = None
     # What the sweep measures, for the generated results page (clpr results).

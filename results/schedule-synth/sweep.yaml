@@ -26,11 +26,13 @@ methods:
   - optim.epochs=24
   - optim.milestones=[12]
   protocol: null
-- name: kdf
+- name: finetune
   params: {}
-  label: KDF, 12
+  label: Fine-tuning, 36
   group: triplet
-  overrides: []
+  overrides:
+  - optim.epochs=36
+  - optim.milestones=[18]
   protocol: null
 backbones:
 - name: minkloc3d
