@@ -279,6 +279,34 @@ def test_the_evaluation_cache_reuses_last_steps_descriptors_for_the_teacher_half
     assert len(cache) == 0
 
 
+def test_the_frozen_teacher_describes_a_batch_once_per_step():
+    """Learning-curve points describe the step's environment again and again: the teacher,
+    frozen for the step, runs once per batch and answers the same bits after."""
+    from clpr.engine.descriptors import DescriptorCache
+
+    class Counting(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.inner = torch.nn.Sequential(torch.nn.Flatten(), torch.nn.Linear(48, 5))
+            self.calls = 0
+
+        def forward(self, clouds):
+            self.calls += 1
+            return ModelOutput(self.inner(clouds))
+
+    torch.manual_seed(0)
+    kdf, cache, teacher, model = build_method("kdf", {}), DescriptorCache(), Counting(), Counting()
+    clouds = torch.randn(3, 16, 3)
+    first = kdf.describe(model, cache.replaying(teacher), clouds)  # a curve point
+    again = kdf.describe(cache.recording(model), cache.replaying(teacher), clouds)  # step's end
+    assert teacher.calls == 1 and model.calls == 2
+    torch.testing.assert_close(again[:, :5], first[:, :5], rtol=0, atol=0)
+    cache.advance()  # the next step has another teacher: nothing of this one's answers stays
+    assert not cache.teacher_now
+    kdf.describe(model, cache.replaying(Counting()), torch.randn(2, 16, 3))
+    assert len(cache.teacher_now) == 1
+
+
 def test_a_kdf_recogniser_keeps_nothing_per_query():
     """describe is pure: 2 000 queries through a fusing recogniser leave no state behind."""
     from clpr.place.recognizer import PlaceRecognizer

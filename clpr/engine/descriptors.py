@@ -6,7 +6,10 @@ exactly the model that step t-1 evaluated (frozen, in eval mode), so its half is
 already computed — reusing it halves the evaluation. The cache belongs to the engine's
 evaluation, not to the method: ``Method.describe`` stays a pure function (a recogniser querying
 scans for days keeps nothing), and the engine drops all but one step's worth after each step.
-Keys are a hash of the clouds' bytes, so a batch not seen last step runs the teacher.
+Keys are a hash of the clouds' bytes, so a batch not seen last step runs the teacher, once per
+step: the teacher is frozen for the whole step, so what it computed for a learning-curve point
+answers the later points and the step's own evaluation (the same bits: the same frozen model on
+the same batch).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ class DescriptorCache:
     def __init__(self) -> None:
         self.previous: dict[bytes, torch.Tensor] = {}  # last step's model = this step's teacher
         self.current: dict[bytes, torch.Tensor] = {}
+        self.teacher_now: dict[bytes, torch.Tensor] = {}  # the teacher's, run this step
 
     def recording(self, model):
         """``model`` whose outputs are remembered for the next step."""
@@ -43,16 +47,19 @@ class DescriptorCache:
             return None
 
         def forward(clouds: torch.Tensor) -> ModelOutput:
-            old = self.previous.get(_key(clouds))
+            key = _key(clouds)
+            old = self.previous.get(key, self.teacher_now.get(key))
             if old is None or old.device != clouds.device:
-                return teacher(clouds)
+                out = teacher(clouds)
+                self.teacher_now[key] = out.embedding.detach()
+                return out
             return ModelOutput(old)
 
         return forward
 
     def advance(self) -> None:
         """After a step's evaluation: its records serve the next step; older ones are dropped."""
-        self.previous, self.current = self.current, {}
+        self.previous, self.current, self.teacher_now = self.current, {}, {}
 
     def __len__(self) -> int:
-        return len(self.previous) + len(self.current)
+        return len(self.previous) + len(self.current) + len(self.teacher_now)

@@ -31,13 +31,18 @@ class Evaluation:
         env: Environment,
         cache: Optional[DescriptorCache] = None,
         record: Optional[Callable] = None,
+        remember: bool = True,
     ) -> tuple[float, float]:
         """(Recall@1, Recall@1%) (%) of ``env``: means over its evaluation sets (Recall@1% is
         NaN for single-session evaluation). ``cache``: last step's descriptors serve as the
         teacher's, this step's are recorded (``clpr.engine.descriptors``). ``record(eval_set,
-        root, result, outcomes)``: every query's top-1 outcome, from the same descriptors."""
-        described, old = (model, teacher) if cache is None else (
-            cache.recording(model), cache.replaying(teacher))  # fmt: skip
+        root, result, outcomes)``: every query's top-1 outcome, from the same descriptors.
+        ``remember=False`` (a learning-curve point): the cache answers for the teacher but keeps
+        none of the model's descriptors."""
+        described, old = model, teacher
+        if cache is not None:
+            described = cache.recording(model) if remember else model
+            old = cache.replaying(teacher)
 
         def sharded(x: torch.Tensor) -> torch.Tensor:  # each rank its share of the batch
             return ddp.sharded_rows(lambda part: self.method.describe(described, old, part), x,

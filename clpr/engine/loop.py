@@ -201,11 +201,13 @@ class ContinualRun:
         self.descriptors.advance()  # this step's model is the next step's teacher
 
     def _curve_point(self, step: Step, epoch: int) -> None:
-        """Recall@1 within the step (``eval.curve_every``), without the descriptor cache: the
-        cache records only each step's final descriptors."""
+        """Recall@1 within the step (``eval.curve_every``). The descriptor cache records only
+        each step's final descriptors; it answers for the frozen teacher here."""
         chosen = curve.curve_environments(self.protocol, step.t, self.cfg.eval.curve_environments)
         row = {
-            e: self.evaluation.environment(self.model, self.teacher, self.envs[e])[0]
+            e: self.evaluation.environment(
+                self.model, self.teacher, self.envs[e], self.descriptors, remember=False
+            )[0]
             for e in chosen
         }
         self._write_curve(step.t, epoch + 1, row)
