@@ -14,8 +14,9 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+order: row  # each row's seeds before the next row
 reference: Fine-tuning
-tables: [methods]
+tables: [methods, cost]
 description: >
   EWC's weight λ on the plateaued schedule (the hypothesis for `mR@1[EWC] >= mR@1[Fine-tuning]`).
   Command: `clpr sweep sweeps/ewc-weight-plateau-synth.yaml --reuse-from

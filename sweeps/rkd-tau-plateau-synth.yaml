@@ -14,8 +14,9 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+order: row  # each row's seeds before the next row
 reference: Base
-tables: [methods]
+tables: [methods, cost]
 description: >
   L_RKD's soft-rank temperature on the plateaued schedule (the hypothesis for
   `mR@1[Base + RKD] >= mR@1[Base]`). Command: `clpr sweep sweeps/rkd-tau-plateau-synth.yaml

@@ -2,9 +2,10 @@
 # epochs (where its recall levels off) and later steps of the length that
 # sweeps/schedule-synth.yaml measured (configs/synth-small-minkloc3d.yaml). Joint training, the
 # upper bound, learns every environment at once for step 1's 40 epochs (each environment gets as
-# many epochs as the first one does in the protocol). Key rows first: cells run seed by seed, in
-# this order, and a sweep spread over sessions measures the key pairs first. Cells of one seed
-# and loss kind share step 1, so seeds pair; paired differences are to KDF.
+# many epochs as the first one does in the protocol). Rows in the order of the claims they
+# decide, each row's three seeds before the next row (order: row): a sweep spread over sessions
+# has the key claims with their seed spread first. Cells of one seed and loss kind share step 1,
+# so seeds pair; paired differences are to KDF.
 name: table2-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
@@ -16,19 +17,20 @@ overrides: [eval.curve_every=2, eval.curve_environments=current]
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: kdf, label: KDF}
-  - {name: incloud, label: InCloud}
+  - {name: joint, protocol: synth-joint, label: Joint}
   - {name: lwf, label: LwF}
   - {name: ewc, label: EWC}
+  - {name: incloud, label: InCloud}
   - {name: micl, label: MICL-T}
-  - {name: joint, protocol: synth-joint, label: Joint}
   - {name: ccl, label: CCL, group: contrastive}
   - {name: micl, params: {place: contrastive}, label: MICL-C, group: contrastive}
   - {name: kdf-c, label: KDF-C, group: contrastive}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+order: row
 reference: KDF
-tables: [methods, generalization]
+tables: [methods, generalization, cost]
 description: >
   Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
   (40 + 3 x L epochs, L as schedule-synth measured; joint training 40 epochs over every

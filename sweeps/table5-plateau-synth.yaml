@@ -20,8 +20,9 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+order: row  # each row's seeds before the next row
 reference: Base + RKD + DKD + fusion (KDF)
-tables: [methods]
+tables: [methods, cost]
 description: >
   Table V (ablation of KDF's parts) on the plateaued schedule of table2-plateau-synth. Command:
   `clpr sweep sweeps/table5-plateau-synth.yaml --reuse-from runs/sweeps/table2-plateau-synth
