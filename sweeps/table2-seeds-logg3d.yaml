@@ -1,7 +1,9 @@
-# Paper Table II, LoGG3D-Net column on the embedded benchmark: one seed, the
+# LoGG3D-Net through the continual protocol of Table II on the embedded benchmark: one seed, the
 # demo schedule of the MinkLoc3D seeds table (10 + 3 x 3 epochs), bf16 where the CPU has it.
-# Fine-tuning and KDF come first so that the key pair is measured first when the column is spread
-# over sessions (`clpr sweep ... --reuse-from` resumes it; each record carries its cells' seconds).
+# Fine-tuning and KDF: the backbone through the continual protocol with its key pair (a training
+# batch costs several times MinkLoc3D's on a CPU: docs/benchmarks.md#backbones); the other rows of
+# the column are `table2-seeds-synth.yaml`'s, to add here where a GPU makes them affordable.
+# Re-running the sweep resumes it; each record carries its cells' seconds (the cost table).
 # batch.max 64: beside a PointNetVLAD sweep on the 24 GB machine (LoGG3D-Net keeps ~40-55 MB per
 # cloud for its backward pass; the batch stays at 16 while batch-all has >= 30 % non-zero triplets).
 name: table2-seeds-logg3d
@@ -11,15 +13,12 @@ overrides: [precision=auto, batch.max=64]
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: kdf, label: KDF}
-  - {name: incloud, label: InCloud}
-  - {name: lwf, label: LwF}
-  - {name: ewc, label: EWC}
-  - {name: micl, label: MICL-T}
-  - {name: ccl, label: CCL, group: contrastive}
-  - {name: micl, params: {place: contrastive}, label: MICL-C, group: contrastive}
-  - {name: kdf-c, label: KDF-C, group: contrastive}
 backbones:
   - {name: logg3d}
 seeds: [0]
 reference: KDF
 tables: [methods, generalization, cost]  # cost: step-1 recall and minutes per cell
+description: >
+  LoGG3D-Net through the continual protocol (`small`, synth-4step): fine-tuning and KDF, seed 0, the
+  demo schedule (10 + 3 x 3 epochs), with what each cell cost. Command:
+  `clpr sweep sweeps/table2-seeds-logg3d.yaml --background --jobs 2`.
