@@ -76,6 +76,29 @@ def test_row_order_runs_a_rows_seeds_first_and_keeps_each_seeds_step_1(tmp_path,
         load_sweep(_file(tmp_path, tiny_prepared, order="method"))
 
 
+def test_a_cell_folder_of_another_config_than_the_edited_sweep_file_is_refused(
+    tmp_path, tiny_prepared
+):
+    """The sweep file edited between sessions (a schedule, say): a cell folder it left would
+    continue as the old experiment under the new row; refused before anything runs."""
+    from clpr.sweep.cells import refuse_changed_cells
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    cells = build_cells(spec, tmp_path / "out")
+    first = cells[0]
+    protocol = load_protocol(first.protocol).model_dump()
+    RunFolder.create(first.folder, first.config.model_dump(mode="json"), protocol, force=False)
+    refuse_changed_cells(spec, cells)  # the same config: it continues
+    edited = load_sweep(
+        _file(tmp_path, tiny_prepared, overrides=[*SPEC["overrides"], "optim.epochs=3"])
+    )
+    with pytest.raises(ClprError) as exc:
+        refuse_changed_cells(edited, build_cells(edited, tmp_path / "out"))
+    message = str(exc.value)
+    assert "finetune/seed0: trained with another config than sweep 't'" in message
+    assert "(optim.epochs: 1 there, 3 in the sweep file)" in message and "\n" not in message
+
+
 def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
     methods = [
         {"name": "incloud", "label": "eval"},

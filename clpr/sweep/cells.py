@@ -138,6 +138,38 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
 
 
+def refuse_changed_cells(spec: SweepSpec, cells: list[Cell]) -> None:
+    """A cell folder trained with another config than the sweep file now gives that cell (the
+    file edited between sessions, e.g. a schedule) would continue, or be recorded, as the old
+    experiment under the new row: refused in one line naming the folder and the first key."""
+    for cell in cells:
+        run = RunFolder(cell.folder)
+        if cell.reused or not (cell.folder / RunFolder.CONFIG).is_file():
+            continue
+        theirs = json.loads(run_key(_comparable(run.definition()[0])))
+        ours = json.loads(run_key(_comparable(cell.config)))
+        if theirs != ours:
+            key, here, there = _first_difference(theirs, ours)
+            raise ClprError(
+                f"{cell.folder}: trained with another config than sweep '{spec.name}' gives "
+                f"this cell ({key}: {here} there, {there} in the sweep file); move the folder "
+                f"away or restore the sweep file"
+            )
+
+
+def _first_difference(a, b, prefix: str = ""):
+    """(dotted key, a's value, b's value) of the first key where two config dicts differ."""
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        if isinstance(x, dict) and isinstance(y, dict):
+            found = _first_difference(x, y, f"{prefix}{key}.")
+            if found:
+                return found
+        elif x != y:
+            return f"{prefix}{key}", x, y
+    return None
+
+
 def state(cell: Cell) -> str:
     """``done`` (every step of its protocol recorded and checkpointed), ``partial`` or
     ``todo``."""

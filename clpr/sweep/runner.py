@@ -22,7 +22,7 @@ from clpr.report.tables import to_markdown
 from clpr.results.ledger import Ledger
 from clpr.run import RunFolder
 from clpr.sweep import seeds
-from clpr.sweep.cells import Cell, build_cells, is_run_folder, run_cell, state
+from clpr.sweep.cells import Cell, build_cells, is_run_folder, refuse_changed_cells, run_cell, state
 from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
 from clpr.sweep.spec import SweepSpec
 
@@ -222,6 +222,7 @@ def run_sweep(
         raise ClprError(f"--executor: '{executor}' is not local or ray")
     out = Path(out)
     cells = build_cells(spec, out)
+    refuse_changed_cells(spec, cells)
     prepared = _prepared(spec, cells)
     book = None
     if ledger is not None:

@@ -34,6 +34,14 @@ methods:
   - optim.epochs=36
   - optim.milestones=[18]
   protocol: null
+- name: finetune
+  params: {}
+  label: Fine-tuning, 60
+  group: triplet
+  overrides:
+  - optim.epochs=60
+  - optim.milestones=[30]
+  protocol: null
 backbones:
 - name: minkloc3d
   params:
@@ -42,6 +50,7 @@ seeds:
 - 0
 tables:
 - methods
+- cost
 share_initial: true
 reference: KDF, 24
 description: 'The later steps'' length of the plateaued schedule (40 + 3 x L epochs),

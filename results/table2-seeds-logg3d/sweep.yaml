@@ -16,49 +16,6 @@ methods:
   group: triplet
   overrides: []
   protocol: null
-- name: incloud
-  params: {}
-  label: InCloud
-  group: triplet
-  overrides: []
-  protocol: null
-- name: lwf
-  params: {}
-  label: LwF
-  group: triplet
-  overrides: []
-  protocol: null
-- name: ewc
-  params: {}
-  label: EWC
-  group: triplet
-  overrides: []
-  protocol: null
-- name: micl
-  params: {}
-  label: MICL-T
-  group: triplet
-  overrides: []
-  protocol: null
-- name: ccl
-  params: {}
-  label: CCL
-  group: contrastive
-  overrides: []
-  protocol: null
-- name: micl
-  params:
-    place: contrastive
-  label: MICL-C
-  group: contrastive
-  overrides: []
-  protocol: null
-- name: kdf-c
-  params: {}
-  label: KDF-C
-  group: contrastive
-  overrides: []
-  protocol: null
 backbones:
 - name: logg3d
   params: {}
@@ -67,7 +24,12 @@ seeds:
 tables:
 - methods
 - generalization
+- cost
 share_initial: true
 reference: KDF
-description: null
+description: 'LoGG3D-Net through the continual protocol (`small`, synth-4step): fine-tuning
+  and KDF, seed 0, the demo schedule (10 + 3 x 3 epochs), with what each cell cost.
+  Command: `clpr sweep sweeps/table2-seeds-logg3d.yaml --background --jobs 2`.
+
+  '
 claims: []
