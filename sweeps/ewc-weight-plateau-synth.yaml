@@ -5,7 +5,8 @@
 name: ewc-weight-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
-overrides: [eval.curve_every=2, eval.curve_environments=current]
+overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+            "optim.milestones=[30]"]
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: ewc, label: EWC}

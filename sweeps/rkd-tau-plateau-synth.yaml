@@ -5,7 +5,8 @@
 name: rkd-tau-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
-overrides: [eval.curve_every=2, eval.curve_environments=current]
+overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+            "optim.milestones=[30]"]
 methods:
   - {name: finetune, params: {replay: true}, label: Base}
   - {name: kdf, params: {dkd: false, fusion: false}, label: "Base + RKD"}

@@ -1,8 +1,8 @@
 # Paper Table II on the embedded benchmark with seeds, on the plateaued schedule: step 1 of 40
-# epochs (where its recall levels off) and later steps of the length that
-# sweeps/schedule-synth.yaml measured (configs/synth-small-minkloc3d.yaml). Joint training, the
-# upper bound, learns every environment at once for step 1's 40 epochs (each environment gets as
-# many epochs as the first one does in the protocol). Rows in the order of the claims they
+# epochs (where its recall levels off) and later steps of 60 (rate drop at 30), the length that
+# sweeps/schedule-synth.yaml chose (docs/results.md, "Two schedules"). Joint training, the upper
+# bound, learns every environment at once for 60 epochs (drop at 30): each environment gets at
+# least as many epochs as in the continual protocol (40 for the first, 60 for the others). Rows in the order of the claims they
 # decide, each row's three seeds before the next row (order: row): a sweep spread over sessions
 # has the key claims with their seed spread first. Cells of one seed and loss kind share step 1,
 # so seeds pair; paired differences are to KDF.
@@ -11,13 +11,13 @@ protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
 # learning curves of each step's own environment (they do not change training): every cell
 # shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
-overrides: [eval.curve_every=2, eval.curve_environments=current]
-# Not run yet: L (optim.epochs, 12 in the config) is set here from schedule-synth's verdict,
-# where 12 failed (suburb still rising); the 24-epoch cells decide next.
+overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+            "optim.milestones=[30]"]
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: kdf, label: KDF}
-  - {name: joint, protocol: synth-joint, label: Joint}
+  - {name: joint, protocol: synth-joint, label: Joint,
+     overrides: [optim.initial_epochs=60, "optim.initial_milestones=[30]"]}
   - {name: lwf, label: LwF}
   - {name: ewc, label: EWC}
   - {name: incloud, label: InCloud}
@@ -33,7 +33,7 @@ reference: KDF
 tables: [methods, generalization, cost]
 description: >
   Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
-  (40 + 3 x L epochs, L as schedule-synth measured; joint training 40 epochs over every
+  (40 + 3 x 60 epochs, the later steps' length as schedule-synth chose it; joint training 60 epochs over every
   environment). Command:
   `clpr sweep sweeps/table2-plateau-synth.yaml --reuse-from runs/sweeps/schedule-synth
   --background --jobs 2`.

@@ -7,7 +7,8 @@ protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
 # learning curves of each step's own environment (they do not change training): every cell
 # shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
-overrides: [eval.curve_every=2, eval.curve_environments=current]
+overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+            "optim.milestones=[30]"]
 methods:
   - {name: finetune, params: {replay: true}, label: Base}
   - {name: kdf, params: {dkd: false, fusion: false}, label: Base + RKD}
