@@ -349,6 +349,7 @@ def sweep(
         False, help="print one `clpr train` command per cell (for a scheduler) and exit"
     ),
     backbone: Optional[list[str]] = typer.Option(None, help="run only these backbones"),
+    seed: Optional[list[int]] = typer.Option(None, help="run only these seeds (repeatable)"),
     prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: the sweep's]"),
     threads: int = typer.Option(0, min=0, help="torch threads per cell [default: cores / jobs]"),
     background: bool = typer.Option(
@@ -384,21 +385,19 @@ def sweep(
     Beside other work on a small machine use --background: two torch processes with 2 threads
     each on 2 cores were measured to slow a step 80x (OpenMP spin-waiting)."""
     from clpr.sweep.runner import commands, run_sweep, write_cell_configs
-    from clpr.sweep.spec import load_sweep
+    from clpr.sweep.spec import CellSelection, load_sweep
 
     spec = load_sweep(sweep_file)
-    if backbone:
-        unknown = [b for b in backbone if b not in {e.name for e in spec.backbones}]
-        if unknown:
-            raise ClprError(f"--backbone {unknown[0]}: not in the sweep ({spec.name})")
-        spec.backbones = [e for e in spec.backbones if e.name in backbone]
+    only = CellSelection(backbones=backbone or None, seeds=seed or None)
+    only.check(spec)
     if prepared is not None:
         spec.prepared = str(prepared)
     spec.reuse_from = [str(p) for p in reuse_from or []]
     folder = out or Path("runs") / "sweeps" / spec.name
     if print_commands:
-        write_cell_configs(spec, folder)
-        for line in commands(spec, folder, sweep_file):
+        chosen = only.narrowed(spec)
+        write_cell_configs(chosen, folder)
+        for line in commands(chosen, folder, sweep_file):
             print(line)
         return
     if background:
@@ -410,7 +409,7 @@ def sweep(
     rendered = run_sweep(
         spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
         ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report, devices=gpus,
-        executor=executor, ray_address=ray_address,
+        executor=executor, ray_address=ray_address, only=only,
     )  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")

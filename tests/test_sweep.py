@@ -99,6 +99,28 @@ def test_a_cell_folder_of_another_config_than_the_edited_sweep_file_is_refused(
     assert "(optim.epochs: 1 there, 3 in the sweep file)" in message and "\n" not in message
 
 
+def test_a_process_may_run_some_seeds_while_the_ledger_keeps_the_whole_sweep(
+    tmp_path, tiny_prepared
+):
+    """--seed / --backbone split a sweep over machines: only those cells train here, and the
+    ledger's sweep file still names every seed and backbone (the results page keeps them)."""
+    from clpr.sweep.spec import CellSelection
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}], seeds=[0, 1]))
+    only = CellSelection(seeds=[1])
+    run_sweep(spec, tmp_path / "out", echo=lambda m: None, threads=1, report=False,
+              ledger=tmp_path / "results", only=only)  # fmt: skip
+    seed0, seed1 = build_cells(spec, tmp_path / "out")
+    assert state(seed0) == "todo" and state(seed1) == "done"
+    kept = yaml.safe_load((tmp_path / "results" / "t" / "sweep.yaml").read_text())
+    assert kept["seeds"] == [0, 1] and [b["name"] for b in kept["backbones"]] == ["minkloc3d"]
+    assert only.narrowed(spec).seeds == [1]
+    with pytest.raises(ClprError, match="--seed 7: not in the sweep \\(t\\)"):
+        CellSelection(seeds=[7]).check(spec)
+    with pytest.raises(ClprError, match="--backbone logg3d: not in the sweep"):
+        CellSelection(backbones=["logg3d"]).check(spec)
+
+
 def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
     methods = [
         {"name": "incloud", "label": "eval"},

@@ -24,7 +24,7 @@ from clpr.run import RunFolder
 from clpr.sweep import seeds
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, refuse_changed_cells, run_cell, state
 from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
-from clpr.sweep.spec import SweepSpec
+from clpr.sweep.spec import CellSelection, SweepSpec
 
 
 def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:
@@ -211,17 +211,21 @@ def run_sweep(
     devices: list[str] | None = None,
     executor: str = "local",
     ray_address: str | None = None,
+    only: CellSelection | None = None,
 ) -> dict[str, str]:
     """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
     in and recorded cells are skipped from (``rerun``: trained again all the same). ``report``:
     also the HTML report with every finished cell's retrieval maps (seconds per cell).
     ``devices``: the GPUs the workers get, one each (``worker_devices``). ``executor``:
     ``local`` (``jobs`` worker processes here) or ``ray`` (tasks of the Ray cluster at
-    ``ray_address``, or a local one; ``clpr.sweep.ray_executor``)."""
+    ``ray_address``, or a local one; ``clpr.sweep.ray_executor``). ``only``: the backbones
+    and seeds this process runs (the ledger still names the whole sweep)."""
     if executor not in ("local", "ray"):
         raise ClprError(f"--executor: '{executor}' is not local or ray")
     out = Path(out)
     cells = build_cells(spec, out)
+    if only is not None:  # a backbone and seed share no step 1 with another: whole groups go
+        cells = [c for c in cells if only.keeps(c)]
     refuse_changed_cells(spec, cells)
     prepared = _prepared(spec, cells)
     book = None
