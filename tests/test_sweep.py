@@ -398,6 +398,9 @@ def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
     run_sweep(second, tmp_path / "second", echo=messages.append, ledger=tmp_path / "results",
               report=False)  # fmt: skip
     assert "[sweep] minkloc3d/finetune/seed0: reused from " in " ".join(messages)
+    recorded = [m for m in messages if ": recorded -> " in m]
+    # recorded before the sweep's own cells train: a sweep spread over sessions has it at once
+    assert "finetune/seed0" in recorded[0] and "kdf/seed0" in recorded[1]
     reused = Ledger(tmp_path / "results").get("second", "minkloc3d", "finetune", 0)
     assert reused is not None and reused.cell.sweep == "second"  # its table reads it
     trained = Ledger(tmp_path / "results").get("second", "minkloc3d", "KDF", 0)

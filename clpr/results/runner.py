@@ -99,7 +99,8 @@ def _provenance(r: SweepResults) -> str:
     dirty = sum(1 for _, rec in r.records if rec.versions.get("git_dirty"))
     changed = f" ({dirty} from a tree with uncommitted changes)" if dirty else ""
     return (
-        f"{len(r.records)} records in `{ledger}`; measured on {where}; clpr commits "
+        f"{len(r.records)} record{'s' if len(r.records) != 1 else ''} in `{ledger}`; measured "
+        f"on {where}; clpr commits "
         f"{', '.join(commits) or '–'}{changed}; {sum(seconds) / 3600:.1f} h of training in all\n"
     )
 

@@ -291,13 +291,14 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     def progress(running: set[str]) -> None:
         echo(progress_line(cells, running, jobs))
 
+    if book is not None:  # before the long part: a sweep spread over sessions has them now
+        for cell in cells:  # finished here before the ledger knew it, or reused from elsewhere
+            if states[cell.name] == "done" and book.recorded(cell) is None:
+                finished(cell)
     todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
-    for cell in cells:  # finished here before the ledger knew it, or reused from another sweep
-        if states[cell.name] == "done" and book.recorded(cell) is None:
-            finished(cell)
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped}
     again = stale(cells, skipped, recorded)
     for cell in again:
