@@ -36,6 +36,8 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.steps[1]["cpu"] and record.steps[1]["threads"] == 1
     assert record.steps[1]["kernels"] == torch.backends.cpu.get_cpu_capability()
     assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
+    # each step names the code it ran on (a run resumed on newer code is not one commit)
+    assert record.steps[1]["git_commit"] == record.versions["git_commit"]
     assert record.definition["method"]["name"] == "kdf"
     assert "learning_curve" not in record.produced  # no curves asked for
     assert record.produced["batch_sizes"] == {"1": [8, 8], "2": [8, 8]}  # batch.initial=8

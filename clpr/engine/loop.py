@@ -40,6 +40,7 @@ from clpr.models.precision import resolve_precision, set_precision
 from clpr.protocol import Protocol
 from clpr.protocol import Step as ProtocolStep
 from clpr.run import Checkpoint, RunFolder
+from clpr.run.folder import current_versions
 from clpr.run.retrieval import record_from
 from clpr.training.augment import AugmentConfig
 from clpr.training.batches import PairBatchSampler, make_batch
@@ -418,8 +419,10 @@ class ContinualRun:
         }
         self.log.recall(t + 1, row)
         if self.world.main:  # where and how long (a step taken from initial_from: not here)
+            # the code of this step (a run resumed on newer code is not its creation's code)
+            code = {k: v for k, v in current_versions().items() if k.startswith("git_")}
             entry = {"eval_s": self.eval_seconds, **machine.describe(self.device),
-                     "processes": self.world.size}  # fmt: skip
+                     "processes": self.world.size, **code}  # fmt: skip
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]
         self.folder.write_recall(
