@@ -90,13 +90,16 @@ def markdown(results: list[SweepResults], image_dir: str) -> str:
     return "\n".join(parts) + "\n"
 
 
+def _commits(record: ResultRecord) -> list:
+    """The run's creation commit and each step's (a resumed run may have changed code)."""
+    return [record.versions.get("git_commit")] + [
+        s["git_commit"] for s in record.steps if "git_commit" in s
+    ]
+
+
 def _provenance(r: SweepResults) -> str:
     cpus = sorted({s.get("cpu") or "?" for _, rec in r.records for s in rec.steps if s.get("cpu")})
-    commits = sorted(  # the run's creation and each step's code (a resumed run may differ)
-        {(c or "?")[:10] for _, rec in r.records
-         for c in [rec.versions.get("git_commit")] + [s["git_commit"] for s in rec.steps
-                                                       if "git_commit" in s]}
-    )  # fmt: skip
+    commits = sorted({(c or "?")[:10] for _, rec in r.records for c in _commits(rec)})
     seconds = [s["train_s"] for _, rec in r.records for s in rec.steps if s.get("train_s")]
     ledger = Path(r.records[0][0]).parents[2] if r.records else r.folder
     where = ", ".join(cpus) or "unrecorded CPUs"

@@ -143,10 +143,9 @@ def refuse_changed_cells(spec: SweepSpec, cells: list[Cell]) -> None:
     file edited between sessions, e.g. a schedule) would continue, or be recorded, as the old
     experiment under the new row: refused in one line naming the folder and the first key."""
     for cell in cells:
-        run = RunFolder(cell.folder)
         if cell.reused or not (cell.folder / RunFolder.CONFIG).is_file():
             continue
-        theirs = json.loads(run_key(_comparable(run.definition()[0])))
+        theirs = json.loads(run_key(_comparable(RunFolder(cell.folder).definition()[0])))
         ours = json.loads(run_key(_comparable(cell.config)))
         if theirs != ours:
             key, here, there = _first_difference(theirs, ours)

@@ -223,9 +223,7 @@ def run_sweep(
     if executor not in ("local", "ray"):
         raise ClprError(f"--executor: '{executor}' is not local or ray")
     out = Path(out)
-    cells = build_cells(spec, out)
-    if only is not None:  # a backbone and seed share no step 1 with another: whole groups go
-        cells = [c for c in cells if only.keeps(c)]
+    cells = build_cells(spec if only is None else only.narrowed(spec), out)
     refuse_changed_cells(spec, cells)
     prepared = _prepared(spec, cells)
     book = None

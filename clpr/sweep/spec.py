@@ -154,14 +154,10 @@ class CellSelection:
             if unknown:
                 raise ClprError(f"{flag} {unknown[0]}: not in the sweep ({spec.name})")
 
-    def keeps(self, cell) -> bool:
-        return (self.backbones is None or cell.backbone.name in self.backbones) and (
-            self.seeds is None or cell.seed in self.seeds
-        )
-
     def narrowed(self, spec: "SweepSpec") -> "SweepSpec":
-        """A copy of ``spec`` with only the chosen backbones and seeds (no ledger is written
-        from it)."""
+        """A copy of ``spec`` with only the chosen backbones and seeds, whose cells are the
+        chosen ones (a backbone and seed share no step 1 with another); no ledger is written
+        from it."""
         chosen = self.backbones
         backbones = [b for b in spec.backbones if chosen is None or b.name in chosen]
         seeds = [s for s in spec.seeds if self.seeds is None or s in self.seeds]
