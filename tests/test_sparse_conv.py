@@ -53,6 +53,49 @@ def test_submanifold_conv_matches_dense_forward_and_backward(k):
     torch.testing.assert_close(conv.weight.grad, w.grad.permute(2, 3, 4, 1, 0).reshape(k**3, 3, 4))
 
 
+@pytest.mark.parametrize("in_channels, k", [(1, 5), (4, 3)])
+@pytest.mark.parametrize("path", ["columns", "pairs"])
+def test_few_channel_conv_matches_dense_on_either_path(monkeypatch, in_channels, k, path):
+    """The single-channel 5^3 stem and a 4-channel 3^3 conv, as one matmul over gathered
+    columns and as gather-matmul-scatter per offset; coordinates given in shuffled order (the
+    neighbour table then writes each cloud's rows through an index, not a slice)."""
+    from clpr.models.sparse import conv as conv_module
+
+    monkeypatch.setattr(conv_module, "COLUMNS_LIMIT", 128 if path == "columns" else 0)
+    dense, mask, coords, feats = _grid(seed=3, batch=3, channels=in_channels, side=7)
+    order = torch.randperm(len(coords), generator=torch.Generator().manual_seed(0))
+    conv = SparseConv3d(in_channels, 6, k).double()
+    x = feats[order].clone().requires_grad_()
+    out = conv(_sparse(coords[order], x)).feats
+    shape = (k, k, k, in_channels, 6)
+    w = conv.weight.detach().reshape(shape).permute(4, 3, 0, 1, 2).clone().requires_grad_()
+    dense_in = dense.clone().requires_grad_()
+    ref = F.conv3d(dense_in, w, padding=k // 2).permute(0, 2, 3, 4, 1)[mask][order]
+    torch.testing.assert_close(out, ref)
+    g = torch.randn_like(out)
+    (out * g).sum().backward()
+    (ref * g).sum().backward()
+    torch.testing.assert_close(x.grad, dense_in.grad.permute(0, 2, 3, 4, 1)[mask][order])
+    expected = w.grad.permute(2, 3, 4, 1, 0).reshape(k**3, in_channels, 6)
+    torch.testing.assert_close(conv.weight.grad, expected)
+
+
+def test_kernel_maps_without_a_dense_grid_are_the_same(monkeypatch):
+    """A cloud whose bounding box exceeds the grid limit is searched offset by offset: the
+    same maps, cloud by cloud, as the dense grid gives."""
+    from clpr.models.sparse import coords as coords_module
+
+    _, _, coords, _ = _grid(seed=4, batch=3, side=8)
+    dense = CoordinateContext()
+    dense.add_level(1, coords)
+    monkeypatch.setattr(coords_module, "_GRID_LIMIT", 100)  # every 10^3-cell box too big
+    searched = CoordinateContext()
+    searched.add_level(1, coords)
+    assert torch.equal(dense.neighbour_table(1, 3), searched.neighbour_table(1, 3))
+    for (a, b), (c, d) in zip(dense.kernel_map(1, 3).pairs, searched.kernel_map(1, 3).pairs):
+        assert (a is None and c is None) or (torch.equal(a, c) and torch.equal(b, d))
+
+
 def test_strided_and_transposed_conv_match_dense():
     dense, mask, coords, feats = _grid(seed=1)
     x = feats.clone().requires_grad_()
@@ -92,6 +135,15 @@ def test_gradcheck_of_the_custom_backward():
 
     assert torch.autograd.gradcheck(
         f, (feats.clone().requires_grad_(), conv.weight.detach().clone().requires_grad_())
+    )
+
+    def columns(x, w):  # the few-channel path
+        from clpr.models.sparse.conv import columns_conv
+
+        return columns_conv(x, w, x0.ctx.neighbour_table(1, 3))
+
+    assert torch.autograd.gradcheck(
+        columns, (feats.clone().requires_grad_(), conv.weight.detach().clone().requires_grad_())
     )
 
 

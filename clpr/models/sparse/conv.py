@@ -13,6 +13,10 @@ from torch import nn
 
 from clpr.models.sparse.coords import KernelMap, SparseTensor
 
+# a submanifold convolution with at most this many (kernel offset, input channel) columns runs as
+# one matmul over gathered columns (_ColumnsMatmul); wider ones gather and scatter per offset
+COLUMNS_LIMIT = 128
+
 
 class _GatherMatmulScatter(torch.autograd.Function):
     """``compute`` is the matmul dtype (bf16 under autocast); gathers and matmuls run in it, the
@@ -55,6 +59,65 @@ class _GatherMatmulScatter(torch.autograd.Function):
         return grad_feats, grad_weight, None, None
 
 
+class _ColumnsMatmul(torch.autograd.Function):
+    """A submanifold convolution with few input channels as one matmul: each voxel's neighbours'
+    features side by side (``(N, k^3 C_in)``, zeros where absent) times the flattened weight.
+    For MinkLoc3D's and TransLoc3D's single-channel 5^3 stem, 124 gathers, skinny matmuls and
+    scatters per batch become one gather and one matmul (measured in docs/benchmarks.md). The
+    columns are recomputed in backward, not saved."""
+
+    @staticmethod
+    def forward(ctx, feats, weight, table, compute: torch.dtype) -> torch.Tensor:
+        acc = torch.promote_types(feats.dtype, torch.float32)
+        low_weight = weight.to(compute).reshape(-1, weight.shape[2])
+        out = (_columns(feats.to(compute), table) @ low_weight).to(acc)
+        ctx.save_for_backward(feats, weight, table)
+        ctx.compute, ctx.acc = compute, acc
+        return out
+
+    @staticmethod
+    def backward(ctx, grad_out: torch.Tensor):
+        feats, weight, table = ctx.saved_tensors
+        kernel, channels, outputs = weight.shape
+        low_weight = weight.to(ctx.compute).reshape(-1, outputs)
+        grad_out = grad_out.to(ctx.compute).contiguous()
+        columns = _columns(feats.to(ctx.compute), table)
+        grad_weight = (columns.T @ grad_out).reshape(weight.shape).to(weight.dtype)
+        grad_feats = None
+        if ctx.needs_input_grad[0]:
+            n = len(feats)
+            grad_columns = (grad_out @ low_weight.T).reshape(n, kernel, channels)
+            grad_columns = grad_columns.transpose(0, 1).reshape(kernel * n, channels)
+            padded = feats.new_zeros((n + 1, channels), dtype=ctx.acc)  # row n: absent ones
+            _flat(padded).index_add_(0, table.view(-1), _flat(grad_columns.to(ctx.acc)))
+            grad_feats = padded[:n].to(feats.dtype)
+        return grad_feats, grad_weight, None, None
+
+
+def _columns(feats: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
+    """(N, k^3 C) neighbours' features by offset; ``table`` is (k^3, N), N where absent."""
+    n, channels = feats.shape
+    padded = torch.cat([feats, feats.new_zeros(1, channels)])
+    gathered = _flat(padded).index_select(0, table.view(-1)).view(len(table), n, channels)
+    return gathered.transpose(0, 1).reshape(n, -1)  # a view when C = 1
+
+
+def _flat(rows: torch.Tensor) -> torch.Tensor:
+    """A one-channel (N, 1) tensor as (N,): gathers and index_add_ over 1-D tensors were 2x and
+    17x faster than over rows one value wide (measured); wider rows stay rows."""
+    return rows.view(-1) if rows.shape[1] == 1 else rows
+
+
+def columns_conv(feats: torch.Tensor, weight: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
+    """``sparse_conv`` through ``_ColumnsMatmul`` (same autocast rule)."""
+    device_type = feats.device.type
+    compute = feats.dtype
+    if torch.is_autocast_enabled(device_type):
+        compute = torch.get_autocast_dtype(device_type)
+    with torch.autocast(device_type, enabled=False):
+        return _ColumnsMatmul.apply(feats, weight, table, compute)
+
+
 def sparse_conv(feats: torch.Tensor, weight: torch.Tensor, kmap: KernelMap) -> torch.Tensor:
     """Under autocast the gathers and matmuls run in the autocast dtype, as a dense convolution's
     would (the output stays in the features' dtype, see ``_GatherMatmulScatter``)."""
@@ -91,11 +154,16 @@ class SparseConv3d(nn.Module):
         nn.init.uniform_(self.weight, -bound * math.sqrt(3), bound * math.sqrt(3))
 
     def forward(self, x: SparseTensor) -> SparseTensor:
-        if self.stride == 1:
-            kmap, stride = x.ctx.kernel_map(x.stride, self.kernel_size), x.stride
+        kernel, channels = self.weight.shape[:2]
+        if self.stride == 1 and kernel > 1 and kernel * channels <= COLUMNS_LIMIT:
+            table = x.ctx.neighbour_table(x.stride, self.kernel_size)
+            out, stride = columns_conv(x.feats, self.weight, table), x.stride
         else:
-            kmap, stride = x.ctx.strided_map(x.stride), 2 * x.stride
-        out = sparse_conv(x.feats, self.weight, kmap)
+            if self.stride == 1:
+                kmap, stride = x.ctx.kernel_map(x.stride, self.kernel_size), x.stride
+            else:
+                kmap, stride = x.ctx.strided_map(x.stride), 2 * x.stride
+            out = sparse_conv(x.feats, self.weight, kmap)
         if self.bias is not None:
             out = out + self.bias
         return SparseTensor(out, stride, x.ctx)

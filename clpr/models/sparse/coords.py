@@ -81,16 +81,27 @@ class CoordinateContext:
             self.kernel_maps[key] = self._build_kernel_map(stride, kernel_size)
         return self.kernel_maps[key]
 
+    def neighbour_table(self, stride: int, kernel_size: int) -> torch.Tensor:
+        """(k^3, N) int32: the row of the voxel at each kernel offset of each voxel, N (one row
+        past the end) where absent. Built once per batch; kernel maps and the dense path of a
+        few-channel convolution (``conv.py``) read it."""
+        key = ("neighbours", stride, kernel_size)
+        if key not in self.cache:
+            self.cache[key] = _neighbour_table(self.levels[stride], stride, kernel_size)
+        return self.cache[key]
+
     def _build_kernel_map(self, stride: int, k: int) -> KernelMap:
-        level = self.levels[stride]
-        n = len(level.coords)
+        n = len(self.levels[stride].coords)
         if k == 1:
             return KernelMap(((None, None),), n)
-        neighbours = _neighbour_table(level, stride, k)  # (N, k^3), -1 where absent
-        offset, row = torch.nonzero(neighbours.T >= 0, as_tuple=True)  # grouped by offset
-        source = neighbours[row, offset]
-        counts = torch.bincount(offset, minlength=k**3).tolist()
-        sources, rows = source.split(counts), row.split(counts)
+        table = self.neighbour_table(stride, k)
+        # one nonzero over the contiguous offset-major table: its hits come grouped by offset,
+        # rows ascending (a nonzero over the row-major table's transpose was 3x slower)
+        hits = (table < n).view(-1).nonzero().squeeze(1)
+        ends = torch.searchsorted(hits, torch.arange(1, k**3 + 1) * n)
+        counts = torch.diff(ends, prepend=ends.new_zeros(1)).tolist()
+        sources = table.view(-1).index_select(0, hits).long().split(counts)
+        rows = (hits % n).split(counts) if n else hits.split(counts)
         centre = (k**3) // 2
         pairs = tuple((None, None) if o == centre else (sources[o], rows[o]) for o in range(k**3))
         return KernelMap(pairs, n)
@@ -139,39 +150,69 @@ def _offsets(k: int) -> torch.Tensor:
 
 
 def _neighbour_table(level: "_Level", stride: int, k: int) -> torch.Tensor:
-    """Index of the voxel at each kernel offset of each voxel (-1 where absent), (N, k^3).
+    """Index of the voxel at each kernel offset of each voxel (N where absent), (k^3, N) int32
+    (offset-major: the kernel map reads it one offset at a time).
 
     Per cloud, voxels are written into a dense grid over their bounding box and all neighbours
-    are one gather: O(N k^3) work and no search (measured faster than sorted-key searches). A
-    cloud quantised at 0.01 in [-1, 1] spans at most 201^3 cells; a cloud whose box is larger
-    than ``_GRID_LIMIT`` cells falls back to one sorted search per offset.
+    are one gather: O(N k^3) work and no search (measured faster than sorted-key searches). One
+    grid buffer serves every cloud (each cloud's cells are reset after its gather, so the buffer
+    is filled once, not once per cloud). A cloud quantised at 0.01 in [-1, 1] spans at most
+    201^3 cells; a cloud whose box is larger than ``_GRID_LIMIT`` cells falls back to one sorted
+    search per offset.
     """
     offsets = _offsets(k)
-    table = torch.empty((len(level.coords), len(offsets)), dtype=torch.int64)
-    counts = torch.bincount(level.coords[:, 0]).tolist()
+    n = len(level.coords)
+    table = torch.empty((len(offsets), n), dtype=torch.int32)
+    if n == 0:
+        return table
+    batch, cells = level.coords[:, 0], level.coords[:, 1:] // stride
+    boxes = _CloudBoxes(batch, cells, reach=k // 2)
+    # (k^3, clouds): each offset's step in each cloud's grid (int32: boxes <= _GRID_LIMIT cells)
+    shifts = (offsets @ boxes.steps.T).to(torch.int32)
+    fits = boxes.sizes <= _GRID_LIMIT
+    size = int(boxes.sizes[fits].max()) if fits.any() else 0
+    grid = torch.full((size,), n, dtype=torch.int32)
+    # a level made by unique_coords is in key order: each cloud's rows are then one slice
+    in_order = bool(torch.equal(level.order, torch.arange(n)))
     start = 0
-    for count in counts:
+    for cloud, count in enumerate(boxes.counts.tolist()):
         rows = level.order[start : start + count]  # key order groups each cloud's voxels
+        columns = slice(start, start + count) if in_order else rows
         start += count
-        if count:
-            table[rows] = _cloud_neighbours(level, rows, offsets, stride)
+        if not count:
+            continue
+        if not fits[cloud]:
+            found = _searched_neighbours(level.coords[rows], offsets * stride, level)
+            table[:, columns] = torch.where(found < 0, n, found).T.to(torch.int32)
+            continue
+        linear = ((cells[rows] - boxes.low[cloud]) * boxes.steps[cloud]).sum(dim=1)
+        grid.index_copy_(0, linear, rows.to(torch.int32))
+        # a flat int32 index_select: 10x faster than indexing with the 2-D int64 index
+        index = (linear.to(torch.int32)[None, :] + shifts[:, cloud : cloud + 1]).view(-1)
+        table[:, columns] = grid.index_select(0, index).view(len(offsets), count)
+        grid.index_fill_(0, linear, n)
     return table
 
 
-def _cloud_neighbours(
-    level: "_Level", rows: torch.Tensor, offsets: torch.Tensor, stride: int
-) -> torch.Tensor:
-    cells = level.coords[rows, 1:] // stride
-    reach = int(offsets.max())
-    lo = cells.min(dim=0).values - reach
-    dims = cells.max(dim=0).values + reach - lo + 1
-    if int(dims.prod()) > _GRID_LIMIT:
-        return _searched_neighbours(level.coords[rows], offsets * stride, level)
-    steps = torch.stack([dims[1] * dims[2], dims[2], torch.ones_like(dims[2])])
-    linear = ((cells - lo) * steps).sum(dim=1)
-    grid = torch.full((int(dims.prod()),), -1, dtype=torch.int64)
-    grid[linear] = rows
-    return grid[linear[:, None] + (offsets * steps).sum(dim=1)[None, :]]
+class _CloudBoxes:
+    """Each cloud's bounding box of cells, widened by the kernel's reach, as a dense grid:
+    lowest cell, per-axis steps of its linear index (z fastest) and number of cells."""
+
+    def __init__(self, batch: torch.Tensor, cells: torch.Tensor, reach: int) -> None:
+        self.counts = torch.bincount(batch)
+        clouds, index = len(self.counts), batch[:, None].expand(-1, 3)
+        empty = (self.counts == 0)[:, None]  # a cloud id with no voxels: an empty box
+        low = torch.zeros((clouds, 3), dtype=cells.dtype).scatter_reduce(
+            0, index, cells, "amin", include_self=False
+        )
+        high = torch.zeros((clouds, 3), dtype=cells.dtype).scatter_reduce(
+            0, index, cells, "amax", include_self=False
+        )
+        dims = torch.where(empty, 0, high - low + 1 + 2 * reach)
+        self.low = low - reach
+        ones = torch.ones_like(dims[:, 2])
+        self.steps = torch.stack([dims[:, 1] * dims[:, 2], dims[:, 2], ones], dim=1)
+        self.sizes = dims.prod(dim=1)
 
 
 def _searched_neighbours(coords, shifts, level) -> torch.Tensor:
