@@ -48,15 +48,26 @@ def differences(a: Path, b: Path) -> list[str]:
         for part in ("model", "teacher"):
             if x.get(part) is not None and not all(torch.equal(x[part][k], y[part][k])
                                                    for k in x[part]):  # fmt: skip
-                found.append(f"{step} {part}")
+                worst = max(float((x[part][k].double() - y[part][k].double()).abs().max())
+                            for k in x[part] if x[part][k].is_floating_point())  # fmt: skip
+                found.append(f"{step} {part} (max |weight difference| {worst:.2g})")
     for name in ("recall_matrix.json", "metrics.json"):
         if json.loads((a / name).read_text()) != json.loads((b / name).read_text()):
-            found.append(name)
+            found.append(name + _recall_difference(a / name, b / name))
     for record in sorted((a / "retrieval").rglob("*.npz")):
         x, y = np.load(record), np.load(b / record.relative_to(a))
         if not all(np.array_equal(x[k], y[k]) for k in ("query", "match", "truth", "outcome")):
             found.append(str(record.relative_to(a)))
     return found
+
+
+def _recall_difference(a: Path, b: Path) -> str:
+    """`` (max |Recall@1 difference| x)`` of two recall matrices, empty for other files."""
+    x, y = json.loads(a.read_text()), json.loads(b.read_text())
+    if not (isinstance(x, dict) and "recall_at_1" in x):
+        return ""
+    gap = np.nanmax(np.abs(np.array(x["recall_at_1"], float) - np.array(y["recall_at_1"], float)))
+    return f" (max |Recall@1 difference| {gap:.2f})"
 
 
 def main() -> None:
