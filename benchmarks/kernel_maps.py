@@ -2,12 +2,14 @@
 
 Usage: python benchmarks/kernel_maps.py [--threads 1] [--batch 16 64] [--repeats 5]
            [--backbone minkloc3d] [--voxel-size 0.02] [--against OLD_SOURCE_TREE]
+           [--allocator tuned|default|both]
 
 Per batch size: seconds to quantise a batch of real synthetic scans and build every kernel map
 one forward of the backbone asks for (timed apart from the convolutions by recording which maps
 the forward asked for, then building them again on a fresh context), and the seconds of the
 whole forward + backward. ``--against`` runs another clpr source tree (``git worktree add
 /tmp/old REV``) in interleaved subprocesses, and checks that both build the same maps.
+``--allocator``: glibc as the CLI sets it (``clpr/allocator.py``), as it comes, or both.
 """
 
 from __future__ import annotations
@@ -119,26 +121,37 @@ def main() -> None:
     parser.add_argument("--backbone", default="minkloc3d")
     parser.add_argument("--voxel-size", type=float, default=0.02)
     parser.add_argument("--against", default=None, help="another clpr source tree")
+    parser.add_argument("--allocator", choices=["tuned", "default", "both"], default="tuned")
     parser.add_argument("--only", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     if args.only is not None:
+        if args.allocator == "tuned":
+            try:
+                from clpr import allocator
+            except ImportError:  # an older tree: the allocator as it comes
+                pass
+            else:
+                allocator.tune()
         result = run_one(args.backbone, args.voxel_size, args.only, args.repeats)
         print(json.dumps(result))
         return
     here = str(Path(__file__).resolve().parents[1])
-    variants = ([("before", args.against)] if args.against else []) + [("now", here)]
+    trees = ([("before", args.against)] if args.against else []) + [("now", here)]
+    kinds = ["default", "tuned"] if args.allocator == "both" else [args.allocator]
+    variants = [(label, source, kind) for label, source in trees for kind in kinds]
     rows = []
     for batch in args.batch:
-        for label, source in variants:
+        for label, source, kind in variants:
             cmd = [
                 sys.executable, __file__, "--only", str(batch), "--threads", str(args.threads),
                 "--repeats", str(args.repeats), "--backbone", args.backbone,
-                "--voxel-size", str(args.voxel_size),
+                "--voxel-size", str(args.voxel_size), "--allocator", kind,
             ]  # fmt: skip
             env = {**os.environ, "PYTHONPATH": source}
             out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
-            rows.append({**json.loads(out.strip().splitlines()[-1]), "code": label})
+            code = f"{label}, {kind} allocator" if len(kinds) > 1 else label
+            rows.append({**json.loads(out.strip().splitlines()[-1]), "code": code})
     print(
         f"\n{args.backbone}, voxel {args.voxel_size}, {args.threads} thread(s), "
         f"torch {torch.__version__}; maps asked by one forward: {rows[0]['asked']}\n"
@@ -150,9 +163,8 @@ def main() -> None:
             f"| {r['batch']} | {r['code']} | {r['maps_s']:.3f} | {r['step_s']:.3f} | "
             f"{100 * r['maps_s'] / r['step_s']:.0f} % | {r['digest']} |"
         )
-    digests = {(r["batch"], r["code"]): r["digest"] for r in rows}
     if args.against:
-        same = all(digests[(b, "before")] == digests[(b, "now")] for b in args.batch)
+        same = all(len({r["digest"] for r in rows if r["batch"] == b}) == 1 for b in args.batch)
         print(f"\nsame maps before and now: {same}")
 
 

@@ -11,6 +11,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from clpr import allocator
 from clpr.errors import ClprError, print_warnings_as_lines
 
 app = typer.Typer(
@@ -529,6 +530,7 @@ def locate(
 
 
 def main() -> None:
+    allocator.tune()  # before the first large tensor
     print_warnings_as_lines()
     try:
         app()

@@ -43,6 +43,8 @@ def describe(device: str) -> dict:
 
     import torch
 
+    from clpr import allocator
+
     gpu = None
     if str(device).startswith("cuda") and torch.cuda.is_available():
         gpu = torch.cuda.get_device_name(torch.device(device))
@@ -57,4 +59,5 @@ def describe(device: str) -> dict:
         # which GPUs the process was given (a sweep worker's one; None: not restricted)
         "visible_devices": os.environ.get("CUDA_VISIBLE_DEVICES"),
         "torch": torch.__version__,
+        "allocator": allocator.state(),  # changes speed, not numbers (clpr/allocator.py)
     }

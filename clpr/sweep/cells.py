@@ -12,6 +12,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Optional
 
+from clpr import allocator
 from clpr.config import ComponentConfig, RunConfig, load_config, step_one_config
 from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
@@ -193,6 +194,7 @@ def run_cell(
     (one GPU each of those this process sees)."""
     import torch
 
+    allocator.tune()  # a spawned worker did not go through the CLI's main
     if parent is not None:
         exit_with_parent(parent)
     from clpr.engine.train import resume_protocol, run_protocol
