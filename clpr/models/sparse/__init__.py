@@ -2,8 +2,9 @@
 
 Coordinates are ``(N, 4)`` int64 ``[batch, x, y, z]`` in units of the quantisation step; a tensor
 at stride s has coordinates that are multiples of s. Convolutions gather, multiply and scatter per
-kernel offset (custom autograd, so nothing is stored per offset); kernel maps are built once per
-coordinate set and shared by every layer through a ``CoordinateContext``.
+kernel offset (custom autograd, so nothing is stored per offset), or, with few input channels,
+multiply all offsets' gathered features at once; neighbour tables and kernel maps are built once
+per coordinate set and shared by every layer through a ``CoordinateContext``.
 """
 
 from clpr.models.sparse.conv import SparseConv3d, SparseConvTranspose3d  # noqa: F401

@@ -1,4 +1,6 @@
-"""Sparse convolutions: gather -> matmul -> scatter per kernel offset, with a custom backward.
+"""Sparse convolutions: gather -> matmul -> scatter per kernel offset, with a custom backward;
+a submanifold convolution with few input channels (a single-channel stem) as one matmul over its
+voxels' gathered neighbour features instead.
 
 The backward recomputes the gathers instead of saving them, so memory is that of the features,
 not kernel-volume times larger (plain autograd over ``index_select`` would keep every gather).
