@@ -98,7 +98,7 @@ class CoordinateContext:
         # one nonzero over the contiguous offset-major table: its hits come grouped by offset,
         # rows ascending (a nonzero over the row-major table's transpose was 3x slower)
         hits = (table < n).view(-1).nonzero().squeeze(1)
-        ends = torch.searchsorted(hits, torch.arange(1, k**3 + 1) * n)
+        ends = torch.searchsorted(hits, torch.arange(1, k**3 + 1, device=hits.device) * n)
         counts = torch.diff(ends, prepend=ends.new_zeros(1)).tolist()
         sources = table.view(-1).index_select(0, hits).long().split(counts)
         rows = (hits % n).split(counts) if n else hits.split(counts)
@@ -160,20 +160,23 @@ def _neighbour_table(level: "_Level", stride: int, k: int) -> torch.Tensor:
     201^3 cells; a cloud whose box is larger than ``_GRID_LIMIT`` cells falls back to one sorted
     search per offset.
     """
-    offsets = _offsets(k)
+    device = level.coords.device  # every tensor here on the coordinates' device
+    offsets = _offsets(k).to(device)
     n = len(level.coords)
-    table = torch.empty((len(offsets), n), dtype=torch.int32)
+    table = torch.empty((len(offsets), n), dtype=torch.int32, device=device)
     if n == 0:
         return table
     batch, cells = level.coords[:, 0], level.coords[:, 1:] // stride
     boxes = _CloudBoxes(batch, cells, reach=k // 2)
     # (k^3, clouds): each offset's step in each cloud's grid (int32: boxes <= _GRID_LIMIT cells)
-    shifts = (offsets @ boxes.steps.T).to(torch.int32)
+    # (a broadcast product, not a matmul: CUDA has no int64 matmul)
+    shifts = (offsets[:, None, :] * boxes.steps[None, :, :]).sum(dim=2).to(torch.int32)
     fits = boxes.sizes <= _GRID_LIMIT
     size = int(boxes.sizes[fits].max()) if fits.any() else 0
-    grid = torch.full((size,), n, dtype=torch.int32)
+    fits = fits.tolist()
+    grid = torch.full((size,), n, dtype=torch.int32, device=device)
     # a level made by unique_coords is in key order: each cloud's rows are then one slice
-    in_order = bool(torch.equal(level.order, torch.arange(n)))
+    in_order = bool(torch.equal(level.order, torch.arange(n, device=device)))
     start = 0
     for cloud, count in enumerate(boxes.counts.tolist()):
         rows = level.order[start : start + count]  # key order groups each cloud's voxels
@@ -202,10 +205,10 @@ class _CloudBoxes:
         self.counts = torch.bincount(batch)
         clouds, index = len(self.counts), batch[:, None].expand(-1, 3)
         empty = (self.counts == 0)[:, None]  # a cloud id with no voxels: an empty box
-        low = torch.zeros((clouds, 3), dtype=cells.dtype).scatter_reduce(
+        low = cells.new_zeros((clouds, 3)).scatter_reduce(
             0, index, cells, "amin", include_self=False
         )
-        high = torch.zeros((clouds, 3), dtype=cells.dtype).scatter_reduce(
+        high = cells.new_zeros((clouds, 3)).scatter_reduce(
             0, index, cells, "amax", include_self=False
         )
         dims = torch.where(empty, 0, high - low + 1 + 2 * reach)
