@@ -112,23 +112,24 @@ def _flat(rows: torch.Tensor) -> torch.Tensor:
 
 def columns_conv(feats: torch.Tensor, weight: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
     """``sparse_conv`` through ``_ColumnsMatmul`` (same autocast rule)."""
-    device_type = feats.device.type
-    compute = feats.dtype
-    if torch.is_autocast_enabled(device_type):
-        compute = torch.get_autocast_dtype(device_type)
-    with torch.autocast(device_type, enabled=False):
-        return _ColumnsMatmul.apply(feats, weight, table, compute)
+    return _without_autocast(_ColumnsMatmul, feats, weight, table)
 
 
 def sparse_conv(feats: torch.Tensor, weight: torch.Tensor, kmap: KernelMap) -> torch.Tensor:
     """Under autocast the gathers and matmuls run in the autocast dtype, as a dense convolution's
     would (the output stays in the features' dtype, see ``_GatherMatmulScatter``)."""
+    return _without_autocast(_GatherMatmulScatter, feats, weight, kmap)
+
+
+def _without_autocast(function, feats, weight, maps) -> torch.Tensor:
+    """``function`` applied with autocast's dtype passed in and autocast itself off, so nothing
+    is re-cast per offset."""
     device_type = feats.device.type
     compute = feats.dtype
     if torch.is_autocast_enabled(device_type):
         compute = torch.get_autocast_dtype(device_type)
-    with torch.autocast(device_type, enabled=False):  # nothing is re-cast per offset
-        return _GatherMatmulScatter.apply(feats, weight, kmap, compute)
+    with torch.autocast(device_type, enabled=False):
+        return function.apply(feats, weight, maps, compute)
 
 
 class SparseConv3d(nn.Module):
