@@ -158,15 +158,15 @@ class SparseConv3d(nn.Module):
 
     def forward(self, x: SparseTensor) -> SparseTensor:
         kernel, channels = self.weight.shape[:2]
-        if self.stride == 1 and kernel > 1 and kernel * channels <= COLUMNS_LIMIT:
+        if self.stride != 1:
+            kmap = x.ctx.strided_map(x.stride)
+            out, stride = sparse_conv(x.feats, self.weight, kmap), 2 * x.stride
+        elif kernel > 1 and kernel * channels <= COLUMNS_LIMIT:
             table = x.ctx.neighbour_table(x.stride, self.kernel_size)
             out, stride = columns_conv(x.feats, self.weight, table), x.stride
         else:
-            if self.stride == 1:
-                kmap, stride = x.ctx.kernel_map(x.stride, self.kernel_size), x.stride
-            else:
-                kmap, stride = x.ctx.strided_map(x.stride), 2 * x.stride
-            out = sparse_conv(x.feats, self.weight, kmap)
+            kmap = x.ctx.kernel_map(x.stride, self.kernel_size)
+            out, stride = sparse_conv(x.feats, self.weight, kmap), x.stride
         if self.bias is not None:
             out = out + self.bias
         return SparseTensor(out, stride, x.ctx)
