@@ -205,6 +205,23 @@ def resolve_device(name: str):
     return device
 
 
+# Settings that only observe a run: a run with learning curves trains exactly as one without
+# (tests/test_curve.py), so what defines a run (a record's definition, a sweep's reuse of a
+# finished run, a changed sweep file) leaves them out.
+OBSERVING = {"eval": ("curve_every", "curve_environments")}
+
+
+def without_observing(data: dict) -> dict:
+    """A dumped run config with the observing settings at their defaults (reset, not removed:
+    a run without curves keeps the definition it had)."""
+    out = dict(data)
+    for section, keys in OBSERVING.items():
+        if isinstance(out.get(section), dict):
+            fields = RunConfig.model_fields[section].annotation.model_fields
+            out[section] = {**out[section], **{k: fields[k].default for k in keys}}
+    return out
+
+
 def step_one_config(cfg) -> str:
     """What step 1 depends on: the whole resolved config (backbone, seed, schedule, precision,
     a row's overrides ...) but the method and what only a continual step reads."""
@@ -213,7 +230,7 @@ def step_one_config(cfg) -> str:
             "method": True,
             "teacher": True,
             "memory": {"share", "policy", "policy_params"},  # choices made after step 1
-            "eval": {"curve_every", "curve_environments"},  # curves do not change training
+            "eval": set(OBSERVING["eval"]),  # curves do not change training
             "initial_from": True,
             "optim": True,  # only its step-1 part below: later steps' epochs are not step 1's
         }

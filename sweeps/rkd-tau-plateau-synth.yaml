@@ -5,7 +5,7 @@
 name: rkd-tau-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
-overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+overrides: [eval.curve_every=5, eval.curve_environments=current, optim.epochs=60,
             "optim.milestones=[30]"]
 methods:
   - {name: finetune, params: {replay: true}, label: Base}

@@ -9,9 +9,11 @@
 name: table2-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
-# learning curves of each step's own environment (they do not change training): every cell
-# shows whether its steps levelled off, and schedule-synth's cells are this sweep's seed-0 cells
-overrides: [eval.curve_every=2, eval.curve_environments=current, optim.epochs=60,
+# learning curves of each step's own environment every 5 epochs (they do not change training,
+# so they are not part of a cell's definition): every cell shows whether its steps levelled off
+# (5 points in a 60-epoch step's last third); schedule-synth's cells, curved every 2 epochs, are
+# this sweep's seed-0 cells, and a cell begun with curves every 2 epochs continues with them
+overrides: [eval.curve_every=5, eval.curve_environments=current, optim.epochs=60,
             "optim.milestones=[30]"]
 methods:
   - {name: finetune, label: Fine-tuning}

@@ -46,6 +46,14 @@ def test_curves_are_recorded_without_changing_the_training(trained_run, tiny_pre
     assert ends[(1, "urban")] == round(curved[0, names.index("urban")], 4)
     assert ends[(2, "campus")] == round(curved[1, names.index("campus")], 4)
     assert all(0.0 <= r["recall_at_1"] <= 100.0 for r in rows)
+    # so curves are not part of what defines a run: both runs are one experiment to the ledger
+    from clpr.results.collect import definition_of
+
+    def defined(folder):
+        run = RunFolder(folder)
+        return definition_of(run.config_data(), run.protocol_data(), tiny_prepared)
+
+    assert defined(plain)["sha256"] == defined(tmp_path / "curved")["sha256"]
 
 
 def test_seen_and_current_environments_of_a_step():

@@ -97,6 +97,11 @@ def test_a_cell_folder_of_another_config_than_the_edited_sweep_file_is_refused(
     message = str(exc.value)
     assert "finetune/seed0: trained with another config than sweep 't'" in message
     assert "(optim.epochs: 1 there, 3 in the sweep file)" in message and "\n" not in message
+    # learning curves only observe a run: asking for them (or fewer) later is the same cell
+    observed = load_sweep(
+        _file(tmp_path, tiny_prepared, overrides=[*SPEC["overrides"], "eval.curve_every=3"])
+    )
+    refuse_changed_cells(observed, build_cells(observed, tmp_path / "out"))
 
 
 def test_a_process_may_run_some_seeds_while_the_ledger_keeps_the_whole_sweep(

@@ -88,9 +88,12 @@ class ResultRecord:
 def definition(config: dict, protocol: dict, prepared_index: dict, method_params: dict) -> dict:
     """From the resolved run config (a dict), the protocol it ran and the prepared index.
     Machine-dependent paths (``prepared``, ``initial_from``) are replaced by what they stand
-    for: the prepared data's identity, and nothing (a shared step 1 is the same step 1)."""
-    from clpr.config import RunConfig, step_one_config
+    for: the prepared data's identity, and nothing (a shared step 1 is the same step 1). What
+    only observes the run (learning curves) is left at its defaults: a row's seeds may differ
+    in how often they were observed."""
+    from clpr.config import RunConfig, step_one_config, without_observing
 
+    config = without_observing(config)
     cfg = {k: v for k, v in config.items() if k not in ("prepared", "initial_from")}
     cfg["method"] = {"name": config["method"]["name"], "params": method_params}
 

@@ -12,7 +12,7 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from clpr.config import RunConfig
+from clpr.config import RunConfig, without_observing
 from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
 from clpr.methods.base import build_method
@@ -29,8 +29,9 @@ class FinishedRun:
 
 def run_key(cfg: RunConfig) -> str:
     """The whole config with the method's parameters resolved to their values (``{}`` and the
-    defaults spelled out are the same run) and without ``initial_from``."""
-    data = cfg.model_dump(exclude={"initial_from"})
+    defaults spelled out are the same run), without ``initial_from`` and what only observes
+    the run (``clpr.config.OBSERVING``: learning curves)."""
+    data = without_observing(cfg.model_dump(exclude={"initial_from"}))
     method = build_method(cfg.method.name, cfg.method.params)
     data["method"] = {"name": cfg.method.name, "params": asdict(method.params)}
     return json.dumps(data, sort_keys=True, default=str)
