@@ -218,7 +218,8 @@ def without_observing(data: dict) -> dict:
     for section, keys in OBSERVING.items():
         if isinstance(out.get(section), dict):
             fields = RunConfig.model_fields[section].annotation.model_fields
-            out[section] = {**out[section], **{k: fields[k].default for k in keys}}
+            reset = {k: fields[k].default for k in keys if k in out[section]}
+            out[section] = {**out[section], **reset}
     return out
 
 
