@@ -91,7 +91,8 @@ class _ColumnsMatmul(torch.autograd.Function):
             grad_columns = (grad_out @ low_weight.T).reshape(n, kernel, channels)
             grad_columns = grad_columns.transpose(0, 1).reshape(kernel * n, channels)
             padded = feats.new_zeros((n + 1, channels), dtype=ctx.acc)  # row n: absent ones
-            _flat(padded).index_add_(0, table.view(-1), _flat(grad_columns.to(ctx.acc)))
+            index = _scatter_index(table, channels)
+            _flat(padded).index_add_(0, index, _flat(grad_columns.to(ctx.acc)))
             grad_feats = padded[:n].to(feats.dtype)
         return grad_feats, grad_weight, None, None
 
@@ -102,6 +103,14 @@ def _columns(feats: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
     padded = torch.cat([feats, feats.new_zeros(1, channels)])
     gathered = _flat(padded).index_select(0, table.view(-1)).view(len(table), n, channels)
     return gathered.transpose(0, 1).reshape(n, -1)  # a view when C = 1
+
+
+def _scatter_index(table: torch.Tensor, channels: int) -> torch.Tensor:
+    """The table as ``index_add_``'s index: int64 for rows several channels wide (an int32 index
+    there was 8x slower than int64 on CPU, measured with 4-channel rows), int32 as it is for one
+    channel (1-D ``index_add_`` is as fast with either; converting would cost more)."""
+    flat = table.view(-1)
+    return flat if channels == 1 else flat.long()
 
 
 def _flat(rows: torch.Tensor) -> torch.Tensor:
