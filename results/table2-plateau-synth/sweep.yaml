@@ -1,7 +1,7 @@
 name: table2-plateau-synth
 protocol: synth-4step
 overrides:
-- eval.curve_every=2
+- eval.curve_every=5
 - eval.curve_environments=current
 - optim.epochs=60
 - optim.milestones=[30]
