@@ -107,8 +107,8 @@ def _columns(feats: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
 
 def _scatter_index(table: torch.Tensor, channels: int) -> torch.Tensor:
     """The table as ``index_add_``'s index: int64 for rows several channels wide (an int32 index
-    there was 8x slower than int64 on CPU, measured with 4-channel rows), int32 as it is for one
-    channel (1-D ``index_add_`` is as fast with either; converting would cost more)."""
+    there was 5-8x slower on CPU: benchmarks/scatter_index.py), int32 as it is for one channel
+    (1-D ``index_add_`` is as fast with either; converting would cost more)."""
     flat = table.view(-1)
     return flat if channels == 1 else flat.long()
 
