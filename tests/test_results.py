@@ -8,6 +8,7 @@ import json
 import pytest
 import torch
 import yaml
+from pydantic import ValidationError
 
 from clpr.errors import ClprError
 from clpr.results import claims
@@ -138,8 +139,8 @@ def test_claims_hold_fail_or_are_within_noise_seed_by_seed():
         claims.parse_claim("F[KDF] ~ 1")
     with pytest.raises(ClprError, match="'R@5\\[KDF\\]' is not"):
         claims.parse_claim("R@5[KDF] <= F[Fine-tuning]")
-    with pytest.raises(ClprError, match="no row 'Joint'"):
-        render(spec(["mR@1[KDF] <= mR@1[Joint]"]), hand_made())
+    with pytest.raises(ValidationError, match="no row 'Joint'"):  # refused with the sweep file
+        spec(["mR@1[KDF] <= mR@1[Joint]"])
 
 
 def test_records_that_do_not_pair_or_average_are_refused_in_one_line():

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -47,6 +48,28 @@ def test_sweep_file_errors_name_the_key(tmp_path):
         load_sweep(path)
     with pytest.raises(ClprError, match="sweep file not found"):
         load_sweep(tmp_path / "none.yaml")
+
+
+def test_a_claim_or_reference_naming_no_row_fails_when_the_file_is_read(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({**SPEC, "claims": ["mR@1[KDF] >= mR@1[Fine-tuning]"]}))
+    with pytest.raises(ClprError, match=r"claim 'mR@1.*no row 'Fine-tuning'; rows: finetune, KDF"):
+        load_sweep(path)
+    path.write_text(yaml.safe_dump({**SPEC, "reference": "kdf"}))
+    with pytest.raises(ClprError, match=r"^\S+s.yaml: reference: no row 'kdf'"):
+        load_sweep(path)
+    good = {**SPEC, "reference": "KDF", "claims": ["F[KDF] < F[finetune]"]}
+    path.write_text(yaml.safe_dump(good))
+    assert load_sweep(path).reference == "KDF"
+
+
+def test_every_shipped_sweep_file_loads_and_gives_its_cells(tmp_path):
+    shipped = sorted((Path(__file__).resolve().parents[1] / "sweeps").glob("*.yaml"))
+    assert len(shipped) > 20
+    for path in shipped:
+        spec = load_sweep(path)
+        cells = build_cells(spec, tmp_path / spec.name)
+        assert len(cells) == len(spec.methods) * len(spec.seeds) * len(spec.backbones), path
 
 
 def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):

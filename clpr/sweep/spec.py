@@ -27,7 +27,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
@@ -130,6 +137,22 @@ class SweepSpec(_Strict):
             raise ValueError("must not be empty")
         return value
 
+    @model_validator(mode="after")
+    def _rows_named_exist(self) -> "SweepSpec":
+        """A reference or claim naming no row fails when the file is read, not when the tables
+        are rendered after hours of training."""
+        from clpr.results.claims import parse_claim
+
+        rows = [m.title() for m in self.methods]
+        named = [("reference", self.reference)] if self.reference is not None else []
+        for text in self.claims:
+            claim = parse_claim(text)
+            named += [(f"claim '{text}'", side.row) for side in (claim.left, claim.right)]
+        for where, row in named:
+            if row not in rows:
+                raise ValueError(f"{where}: no row '{row}'; rows: {', '.join(rows)}")
+        return self
+
     def config_path(self) -> Optional[Path]:
         """The base config; a relative path is relative to the sweep file."""
         if self.config is None:
@@ -177,5 +200,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(x) for x in err["loc"])
-        raise ClprError(f"{path}: '{where}': {err['msg']}") from None
+        message = err["msg"].removeprefix("Value error, ")
+        where = f" '{where}':" if where else ""
+        raise ClprError(f"{path}:{where} {message}") from None
     return spec

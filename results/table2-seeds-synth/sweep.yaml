@@ -7,47 +7,62 @@ methods:
   label: Fine-tuning
   group: triplet
   overrides: []
+  protocol: null
 - name: lwf
   params: {}
   label: LwF
   group: triplet
   overrides: []
+  protocol: null
 - name: ewc
   params: {}
   label: EWC
   group: triplet
   overrides: []
+  protocol: null
 - name: incloud
   params: {}
   label: InCloud
   group: triplet
   overrides: []
+  protocol: null
 - name: micl
   params: {}
   label: MICL-T
   group: triplet
   overrides: []
+  protocol: null
 - name: kdf
   params: {}
   label: KDF
   group: triplet
   overrides: []
+  protocol: null
+- name: joint
+  params: {}
+  label: Joint
+  group: triplet
+  overrides: []
+  protocol: synth-joint
 - name: ccl
   params: {}
   label: CCL
   group: contrastive
   overrides: []
+  protocol: null
 - name: micl
   params:
     place: contrastive
   label: MICL-C
   group: contrastive
   overrides: []
+  protocol: null
 - name: kdf-c
   params: {}
   label: KDF-C
   group: contrastive
   overrides: []
+  protocol: null
 backbones:
 - name: minkloc3d
   params:
@@ -68,6 +83,7 @@ description: 'Table II on the embedded benchmark (`small`, synth-4step), MinkLoc
   '
 claims:
 - F[KDF] <= 0.17 * F[Fine-tuning]
+- mR@1[KDF] >= mR@1[Joint] - 3
 - mR@1[KDF] >= mR@1[InCloud]
 - mR@1[LwF] >= mR@1[Fine-tuning]
 - mR@1[EWC] >= mR@1[Fine-tuning]
