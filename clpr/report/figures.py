@@ -27,36 +27,41 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def heatmaps_png(runs: list[RunSummary]) -> bytes:
-    """One heat-map per run (rows = steps, columns = environments, values in the cells)."""
+def heatmaps_png(runs: list[RunSummary], columns: int = 5) -> bytes:
+    """One heat-map per run (rows = steps, columns = environments, values in the cells), in the
+    order given, at most ``columns`` to a line so that a ten-row table stays readable."""
     plt = _pyplot()
     width = max(len(r.environments) for r in runs)
+    height = max(len(r.steps) for r in runs)
+    across = min(columns, len(runs))
+    lines = -(-len(runs) // across)
     fig, axes = plt.subplots(
-        1,
-        len(runs),
-        figsize=(1.0 + 1.1 * width * len(runs), 0.9 + 0.6 * max(len(r.steps) for r in runs)),
+        lines,
+        across,
+        figsize=(1.0 + 1.1 * width * across, (1.5 + 0.6 * height) * lines),
         squeeze=False,
     )
-    for ax, run in zip(axes[0], runs):
-        m = np.ma.masked_invalid(run.recall_at_1)
-        ax.imshow(m, vmin=0, vmax=100, cmap="viridis", aspect="auto")
-        for (i, j), v in np.ndenumerate(run.recall_at_1):
-            if np.isfinite(v):
-                ax.text(
-                    j,
-                    i,
-                    f"{v:.1f}",
-                    ha="center",
-                    va="center",
-                    fontsize=8,
-                    color="black" if v > 60 else "white",
-                )
-        ax.set_xticks(range(len(run.environments)), run.environments, rotation=30, ha="right")
-        ax.set_yticks(range(len(run.steps)), run.steps)
-        f = "–" if not np.isfinite(run.forgetting) else f"{run.forgetting:.1f}"
-        ax.set_title(f"{run.label}\nmR@1 {run.mean_recall:.1f}  F {f}", fontsize=9)
-        ax.set_ylabel("after step")
+    for ax in axes.flat[len(runs) :]:
+        ax.set_visible(False)
+    for ax, run in zip(axes.flat, runs):
+        _heatmap(ax, run)
+    fig.tight_layout()
     return _png(fig)
+
+
+def _heatmap(ax, run: RunSummary) -> None:
+    ax.imshow(
+        np.ma.masked_invalid(run.recall_at_1), vmin=0, vmax=100, cmap="viridis", aspect="auto"
+    )
+    for (i, j), v in np.ndenumerate(run.recall_at_1):
+        if np.isfinite(v):
+            color = "black" if v > 60 else "white"
+            ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=8, color=color)
+    ax.set_xticks(range(len(run.environments)), run.environments, rotation=30, ha="right")
+    ax.set_yticks(range(len(run.steps)), run.steps)
+    f = "–" if not np.isfinite(run.forgetting) else f"{run.forgetting:.1f}"
+    ax.set_title(f"{run.label}\nmR@1 {run.mean_recall:.1f}  F {f}", fontsize=9)
+    ax.set_ylabel("after step")
 
 
 def curves_png(runs: list[RunSummary]) -> bytes:

@@ -112,9 +112,13 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     levelled = plateau_table(records)
     if levelled:
         parts.append(levelled)
+    row_at = {m.title(): i for i, m in enumerate(spec.methods)}  # the sweep file's order
+    backbone_at = {b.name: i for i, b in enumerate(spec.backbones)}
     means = [
         seeds.mean_matrix_run(runs, f"{title} — {backbone}, mean of {len(runs)} seeds")
-        for (title, backbone), runs in done.items()
+        for (title, backbone), runs in sorted(
+            done.items(), key=lambda kv: (backbone_at.get(kv[0][1], 0), row_at.get(kv[0][0], 0))
+        )
         if len(runs) > 1
     ]
     return Rendered("\n".join(parts), csv_text, means, verdicts, claims, built)
