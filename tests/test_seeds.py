@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
-from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
 from clpr.sweep import seeds
 from clpr.sweep.spec import SweepSpec
@@ -79,8 +79,8 @@ def test_methods_table_with_seeds_gives_mean_std_and_paired_rows():
     assert "bb mR@1 mean" in header and "bb F std" in header
     md_ref, _ = methods_table(_spec(reference="FT"), _done())
     assert "method − FT" in md_ref
-    with pytest.raises(ClprError, match="reference 'LwF' is none of"):
-        methods_table(_spec(reference="LwF"), _done())
+    with pytest.raises(ValidationError, match="reference: no row 'LwF'"):  # with the file
+        _spec(reference="LwF")
 
 
 def test_one_seed_keeps_the_plain_cells():
