@@ -85,11 +85,8 @@ def _side(part: str, text: str) -> Side:
 
 
 def evaluate(claim: Claim, per_seed: dict[str, dict[int, dict[str, float]]]) -> Verdict:
-    """``per_seed[row][seed] = {"mR@1": ..., "F": ...}``; seeds both rows have."""
-    for side in (claim.left, claim.right):
-        if side.row not in per_seed:
-            raise ClprError(f"claim '{claim.text}': no row '{side.row}'; rows: "
-                            f"{', '.join(per_seed)}")  # fmt: skip
+    """``per_seed[row][seed] = {"mR@1": ..., "F": ...}`` for every row of the sweep (whose file
+    was refused if a claim names no row: ``SweepSpec``); seeds both rows have."""
     seeds = tuple(sorted(set(per_seed[claim.left.row]) & set(per_seed[claim.right.row])))
     held, margins = [], []
     for seed in seeds:

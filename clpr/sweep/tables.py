@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 
-from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.report.summary import RunSummary
 from clpr.sweep.seeds import Spread, paired, spread
@@ -104,11 +103,10 @@ def _overall(by_backbone: list[dict]) -> tuple[Spread, Spread]:
 
 
 def reference_title(spec: SweepSpec) -> str:
-    titles = [m.title() for _, entries in _grouped(spec) for m in entries]
+    """The row paired differences are taken to (a reference naming no row is refused with the
+    sweep file: ``SweepSpec``)."""
     if spec.reference is None:
-        return titles[-1]
-    if spec.reference not in titles:
-        raise ClprError(f"sweep '{spec.name}': reference '{spec.reference}' is none of {titles}")
+        return [m.title() for _, entries in _grouped(spec) for m in entries][-1]
     return spec.reference
 
 
