@@ -23,8 +23,13 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = {
     "name": "executors",
     "protocol": str(ROOT / "tests/protocols/tiny-2step.yaml"),
-    "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64",
-                  "backbone.params.voxel_size=0.03"],  # fmt: skip
+    "overrides": [
+        "optim.epochs=1",
+        "batch.initial=8",
+        "memory.pairs=8",
+        "eval.batch=64",
+        "backbone.params.voxel_size=0.03",
+    ],
     "methods": [{"name": "finetune"}, {"name": "kdf"}],
     "backbones": [{"name": "minkloc3d"}],
     "seeds": [0],

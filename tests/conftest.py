@@ -191,8 +191,12 @@ WARM_RUNS = [
     ("method.name=kdf",),
     ("method.name=ccl",),
     ("optim.initial_epochs=2", "batch.expansion_threshold=0.9", "method.name=kdf"),
-    lambda get: get("optim.initial_epochs=1", "optim.epochs=2", "method.name=ccl",
-                    f"initial_from={get('method.name=ccl')}"),  # fmt: skip
+    lambda get: get(
+        "optim.initial_epochs=1",
+        "optim.epochs=2",
+        "method.name=ccl",
+        f"initial_from={get('method.name=ccl')}",
+    ),
     ("method.name=kdf", "optim.epochs=2", "optim.milestones=[1]"),
 ]
 
@@ -210,6 +214,7 @@ def pytest_runtestloop(session):
     patch = pytest.MonkeyPatch()  # the tests' view of free memory (see _fixed_free_memory)
     patch.setattr("clpr.engine.footprint.available_bytes", lambda device: TEST_FREE_BYTES)
     try:
+
         def get(*overrides):
             return _shared_run(shared, *overrides)
 

@@ -24,8 +24,14 @@ ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'clpr
 SPEC = {
     "name": "r",
     "protocol": TINY_2STEP,
-    "overrides": ["optim.epochs=1", "optim.initial_epochs=2", "batch.initial=8", "memory.pairs=8",
-                  "eval.batch=64", "backbone.params.voxel_size=0.03"],  # fmt: skip
+    "overrides": [
+        "optim.epochs=1",
+        "optim.initial_epochs=2",
+        "batch.initial=8",
+        "memory.pairs=8",
+        "eval.batch=64",
+        "backbone.params.voxel_size=0.03",
+    ],
     "methods": [{"name": "finetune"}, {"name": "kdf", "label": "KDF"}],
     "backbones": [{"name": "minkloc3d"}],
     "seeds": [0],

@@ -124,8 +124,13 @@ def test_tables_give_mean_std_and_paired_differences_of_hand_made_records():
 
 def test_claims_hold_fail_or_are_within_noise_seed_by_seed():
     out = render(
-        spec(["F[KDF] <= 0.15 * F[Fine-tuning]", "mR@1[KDF] >= mR@1[Fine-tuning] + 12",
-              "mR@1[KDF] > 2 * mR@1[Fine-tuning]"]),  # fmt: skip
+        spec(
+            [
+                "F[KDF] <= 0.15 * F[Fine-tuning]",
+                "mR@1[KDF] >= mR@1[Fine-tuning] + 12",
+                "mR@1[KDF] > 2 * mR@1[Fine-tuning]",
+            ]
+        ),
         hand_made(),
     )
     outcomes = [v.text() for _, v in out.verdicts]

@@ -23,8 +23,13 @@ from clpr.sweep.spec import load_sweep
 SPEC = {
     "name": "t",
     "protocol": TINY_2STEP,
-    "overrides": ["optim.epochs=1", "batch.initial=8", "memory.pairs=8", "eval.batch=64",
-                  "backbone.params.voxel_size=0.03"],  # fmt: skip
+    "overrides": [
+        "optim.epochs=1",
+        "batch.initial=8",
+        "memory.pairs=8",
+        "eval.batch=64",
+        "backbone.params.voxel_size=0.03",
+    ],
     "methods": [{"name": "finetune"}, {"name": "kdf", "label": "KDF"}],
     "backbones": [{"name": "minkloc3d"}],
     "seeds": [0],
@@ -252,8 +257,17 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "clpr.cli", "sweep", str(path), "--out", str(out),
-         "--ledger", str(tmp_path / "results")],  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "clpr.cli",
+            "sweep",
+            str(path),
+            "--out",
+            str(out),
+            "--ledger",
+            str(tmp_path / "results"),
+        ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         env=env,
