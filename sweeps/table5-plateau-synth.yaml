@@ -1,7 +1,10 @@
 # Paper Table V on the embedded benchmark with seeds: L_RKD, L_DKD and knowledge
 # fusion added to "Base" (the place loss with the replay memory, paper-notes 9), on the plateaued
 # schedule of sweeps/table2-plateau-synth.yaml. Run with `--reuse-from runs/sweeps/table2-plateau-synth`:
-# the last row is Table II's KDF and every cell starts from Table II's step 1 of its seed.
+# the KDF row is Table II's KDF and every cell starts from Table II's step 1 of its seed. Rows
+# in the order of the claims they decide (L_RKD's two first, the paper's novelty), each row's
+# three seeds before the next row: a sweep spread over sessions has those claims with their
+# seed spread before the other ablation rows.
 name: table5-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
@@ -14,12 +17,12 @@ overrides: [eval.curve_every=5, eval.curve_environments=current, optim.epochs=60
 methods:
   - {name: finetune, params: {replay: true}, label: Base}
   - {name: kdf, params: {dkd: false, fusion: false}, label: Base + RKD}
+  - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
+  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
   - {name: kdf, params: {rkd: false, fusion: false}, label: Base + DKD}
   - {name: kdf, params: {fusion: false}, label: Base + RKD + DKD}
   - {name: kdf, params: {rkd: false, dkd: false}, label: Base + fusion}
   - {name: kdf, params: {dkd: false}, label: Base + RKD + fusion}
-  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
-  - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
