@@ -22,6 +22,19 @@ methods:
   overrides: []
   protocol: null
 - name: kdf
+  params: {}
+  label: Base + RKD + DKD + fusion (KDF)
+  group: triplet
+  overrides: []
+  protocol: null
+- name: kdf
+  params:
+    rkd: false
+  label: Base + DKD + fusion
+  group: triplet
+  overrides: []
+  protocol: null
+- name: kdf
   params:
     rkd: false
     fusion: false
@@ -48,19 +61,6 @@ methods:
   params:
     dkd: false
   label: Base + RKD + fusion
-  group: triplet
-  overrides: []
-  protocol: null
-- name: kdf
-  params:
-    rkd: false
-  label: Base + DKD + fusion
-  group: triplet
-  overrides: []
-  protocol: null
-- name: kdf
-  params: {}
-  label: Base + RKD + DKD + fusion (KDF)
   group: triplet
   overrides: []
   protocol: null
