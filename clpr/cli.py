@@ -393,8 +393,8 @@ def sweep(
     only.check(spec)
     if prepared is not None:
         spec.prepared = str(prepared)
-    spec.reuse_from = [str(p) for p in reuse_from or []]
     folder = out or Path("runs") / "sweeps" / spec.name
+    spec.reuse_from = spec.reused_folders(folder, reuse_from or [])
     if print_commands:
         chosen = only.narrowed(spec)
         write_cell_configs(chosen, folder)

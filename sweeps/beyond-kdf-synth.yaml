@@ -1,5 +1,5 @@
 # Beyond KDF on the embedded benchmark, demo schedule, seeds 0-2, against KDF on the
-# same runs: run with `--reuse-from runs/sweeps/table2-seeds` (KDF is Table II's cells; every cell
+# same runs (`reuse_sweeps`: KDF is Table II's cells; every cell
 # starts from Table II's step 1 of its seed, so seeds pair). Memory policies (loss-aware: KDF+'s
 # sampling; coverage: LifelongPR's selection), KDF+'s rehearsal enhancement, both together (the
 # KDF+ configuration), and fusion at a constant descriptor size (kdf-compact).
@@ -20,5 +20,6 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+reuse_sweeps: [table2-seeds-synth]  # folders beside this one's: shared cells, step 1s
 reference: KDF
 tables: [methods]

@@ -1,6 +1,6 @@
 # Is EWC only as good as fine-tuning because its weight is too small? EWC at λ = 100 (the
 # Table II row), 1000 and 10000 beside fine-tuning, on the plateaued schedule, seeds 0 and 1.
-# Run with `--reuse-from runs/sweeps/table2-plateau-synth`: the λ = 100 and fine-tuning cells are
+# It reuses table2-plateau-synth's runs: the λ = 100 and fine-tuning cells are
 # Table II's, every cell starts from Table II's step 1 of its seed.
 name: ewc-weight-plateau-synth
 protocol: synth-4step
@@ -15,13 +15,13 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+reuse_sweeps: [table2-plateau-synth]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Fine-tuning
 tables: [methods, cost]
 description: >
   EWC's weight λ on the plateaued schedule (the hypothesis for `mR@1[EWC] >= mR@1[Fine-tuning]`).
-  Command: `clpr sweep sweeps/ewc-weight-plateau-synth.yaml --reuse-from
-  runs/sweeps/table2-plateau-synth --background --jobs 2`.
+  Command: `clpr sweep sweeps/ewc-weight-plateau-synth.yaml --background --jobs 2`.
 claims:
   - "mR@1[EWC, λ 1000] >= mR@1[Fine-tuning]"
   - "mR@1[EWC, λ 10000] >= mR@1[Fine-tuning]"

@@ -13,4 +13,5 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+reuse_sweeps: [table2-seeds-synth]  # folders beside this one's: shared cells, step 1s
 tables: [methods]

@@ -3,7 +3,7 @@
 # quarter of a later step's ~510 items on `small`; the paper's 256 pairs beside Oxford's ~21.7 k
 # training scans are about 2 %. Base (Table V's row) beside Base with the memory held to a tenth
 # of each batch's pairs (an epoch is then one pass over the new environment), plateaued schedule,
-# seeds 0 and 1. Run with `--reuse-from runs/sweeps/table5-plateau-synth`: the Base cells are
+# seeds 0 and 1. It reuses table5-plateau-synth's runs: the Base cells are
 # Table V's and every cell starts from Table II's step 1 of its seed (the share is chosen after
 # step 1, so step 1 is shared).
 name: replay-share-plateau-synth
@@ -18,11 +18,11 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+reuse_sweeps: [table5-plateau-synth]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Base
 tables: [methods, cost]
 description: >
   The replay memory's share of a batch on the plateaued schedule (the hypothesis for Base's
   suburb step not levelling off at 60 epochs where fine-tuning's does). Command:
-  `clpr sweep sweeps/replay-share-plateau-synth.yaml --reuse-from
-  runs/sweeps/table5-plateau-synth --background --jobs 2`.
+  `clpr sweep sweeps/replay-share-plateau-synth.yaml --background --jobs 2`.

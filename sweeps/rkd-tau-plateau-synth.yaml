@@ -1,6 +1,6 @@
 # Does L_RKD help once its soft rank is less sharp? Base + RKD (KDF without DKD and fusion) at
 # τ 0.01 (the Table V row), 0.05 and 0.1 beside Base, on the plateaued schedule, seeds 0 and 1.
-# Run with `--reuse-from runs/sweeps/table5-plateau-synth`: Base and the τ 0.01 row are Table V's
+# It reuses table5-plateau-synth's runs: Base and the τ 0.01 row are Table V's
 # cells, and every cell starts from Table II's step 1 of its seed.
 name: rkd-tau-plateau-synth
 protocol: synth-4step
@@ -15,13 +15,14 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
+reuse_sweeps: [table5-plateau-synth]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Base
 tables: [methods, cost]
 description: >
   L_RKD's soft-rank temperature on the plateaued schedule (the hypothesis for
   `mR@1[Base + RKD] >= mR@1[Base]`). Command: `clpr sweep sweeps/rkd-tau-plateau-synth.yaml
-  --reuse-from runs/sweeps/table5-plateau-synth --background --jobs 2`.
+  --background --jobs 2`.
 claims:
   - "mR@1[Base + RKD, τ 0.05] >= mR@1[Base]"
   - "mR@1[Base + RKD, τ 0.1] >= mR@1[Base]"

@@ -30,6 +30,7 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+reuse_sweeps: [schedule-synth, table5-plateau-synth]  # folders beside this one's: shared cells, step 1s
 order: row
 reference: KDF
 tables: [methods, generalization, cost]
@@ -37,8 +38,7 @@ description: >
   Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
   (40 + 3 x 60 epochs, the later steps' length as schedule-synth chose it; joint training 60 epochs over every
   environment). Command:
-  `clpr sweep sweeps/table2-plateau-synth.yaml --reuse-from runs/sweeps/schedule-synth
-  --background --jobs 2`.
+  `clpr sweep sweeps/table2-plateau-synth.yaml --background --jobs 2`.
 claims:
   - "F[KDF] <= 0.17 * F[Fine-tuning]"
   - "mR@1[KDF] >= mR@1[Joint] - 3"

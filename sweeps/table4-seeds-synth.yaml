@@ -1,6 +1,6 @@
 # Paper Table IV on the embedded benchmark with seeds: KDF's distribution distillation
 # with symmetric KL, KL and Jensen-Shannon divergence, on the demo schedule of
-# sweeps/table2-seeds-synth.yaml. Run with `--reuse-from runs/sweeps/table2-seeds`: the SKL row
+# sweeps/table2-seeds-synth.yaml. It reuses that sweep's runs: the SKL row
 # is Table II's KDF (the same runs) and every cell starts from Table II's step 1 of its seed, so
 # the paired differences pair across the tables.
 name: table4-seeds-synth
@@ -13,5 +13,6 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+reuse_sweeps: [table2-seeds-synth]  # folders beside this one's: shared cells, step 1s
 reference: KDF (SKL)
 tables: [methods]

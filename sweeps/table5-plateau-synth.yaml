@@ -1,6 +1,6 @@
 # Paper Table V on the embedded benchmark with seeds: L_RKD, L_DKD and knowledge
 # fusion added to "Base" (the place loss with the replay memory, paper-notes 9), on the plateaued
-# schedule of sweeps/table2-plateau-synth.yaml. Run with `--reuse-from runs/sweeps/table2-plateau-synth`:
+# schedule of sweeps/table2-plateau-synth.yaml, whose runs (and schedule-synth's) it reuses:
 # the KDF row is Table II's KDF and every cell starts from Table II's step 1 of its seed. Rows
 # in the order of the claims they decide (L_RKD's two first, the paper's novelty), each row's
 # three seeds before the next row: a sweep spread over sessions has those claims with their
@@ -26,13 +26,13 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
+reuse_sweeps: [schedule-synth, table2-plateau-synth]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Base + RKD + DKD + fusion (KDF)
 tables: [methods, cost]
 description: >
   Table V (ablation of KDF's parts) on the plateaued schedule of table2-plateau-synth. Command:
-  `clpr sweep sweeps/table5-plateau-synth.yaml --reuse-from runs/sweeps/table2-plateau-synth
-  --background --jobs 2`.
+  `clpr sweep sweeps/table5-plateau-synth.yaml --background --jobs 2`.
 claims:
   - "mR@1[Base + RKD] >= mR@1[Base]"
   - "mR@1[Base + DKD] >= mR@1[Base]"

@@ -43,6 +43,17 @@ def _file(tmp_path, prepared, **extra):
     return path
 
 
+def test_reused_sweeps_are_the_named_folders_beside_this_one_that_exist(tmp_path):
+    spec = load_sweep(_file(tmp_path, tmp_path, reuse_sweeps=["a", "missing", "t"]))
+    (tmp_path / "a").mkdir()
+    (tmp_path / "t").mkdir()  # this sweep's own folder is not a source of reuse
+    given = [tmp_path / "elsewhere"]
+    assert spec.reused_folders(tmp_path / "t", given) == [str(given[0]), str(tmp_path / "a")]
+    assert spec.reused_folders(tmp_path / "t", [tmp_path / "a"]) == [str(tmp_path / "a")]
+    with pytest.raises(ClprError, match="'reuse_sweeps': .*'../a' is not a sweep name"):
+        load_sweep(_file(tmp_path, tmp_path, reuse_sweeps=["../a"]))
+
+
 def test_sweep_file_errors_name_the_key(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump({**SPEC, "tables": ["table9"]}))
@@ -434,8 +445,10 @@ def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
 
     first = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}]))
     run_sweep(first, tmp_path / "first", echo=lambda line: None, report=False)
-    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
-    second.reuse_from = [str(tmp_path / "first")]
+    # the sweep file names the sweep it shares cells with; its folder is found beside this one's
+    second = load_sweep(_file(tmp_path, tiny_prepared, name="second", reuse_sweeps=["first"]))
+    second.reuse_from = second.reused_folders(tmp_path / "second", given=[])  # as `clpr sweep`
+    assert second.reuse_from == [str(tmp_path / "first")]
     messages = []
     run_sweep(second, tmp_path / "second", echo=messages.append, ledger=tmp_path / "results",
               report=False)  # fmt: skip

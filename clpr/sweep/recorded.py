@@ -63,7 +63,8 @@ class SweepLedger:
         return self.ledger.put(record_of_run(cell.folder, self.name_of(cell)))
 
     def write_spec(self) -> None:
-        how_run = {"base_dir", "prepared", "reuse_from", "config", "resources", "order"}
+        how_run = {"base_dir", "prepared", "reuse_from", "reuse_sweeps", "config", "resources",
+                   "order"}  # fmt: skip
         keep = self.spec.model_dump(mode="json", exclude=how_run)  # what it measures
         self.ledger.write_spec(self.spec.name, keep)
 

@@ -15,10 +15,13 @@
     order: row           # each row's seeds before the next row (default seed: by seed)
     tables: [methods, generalization, cost]   # cost: step-1 recall and minutes per cell
     resources: {cpus: 1, gpus: 0, processes: 1}  # per cell (Ray's request; data parallel)
+    reuse_sweeps: [table2-synth]   # sweeps sharing cells with this one (see below)
 
 Cells sharing (backbone, seed, place-recognition loss) share step 1: the first trains it, the
 others start from its checkpoint (``initial_from``), which gives the same result as training it
-again (tests/test_engine.py) in a fraction of the time.
+again (tests/test_engine.py) in a fraction of the time. ``reuse_sweeps`` names other sweeps
+whose folders, beside this sweep's (``runs/sweeps/NAME``), hold cells and step 1s this one
+shares: ``clpr sweep`` reuses their finished runs as ``--reuse-from`` would.
 """
 
 from __future__ import annotations
@@ -108,6 +111,9 @@ class SweepSpec(_Strict):
     resources: CellResources = Field(default_factory=CellResources)
     # Sweep (or run) folders whose finished runs are reused (``clpr sweep --reuse-from``).
     reuse_from: list[str] = Field(default_factory=list)
+    # Sweeps, by name, whose folders beside this one's are reused the same way; one not run yet
+    # (no folder there) has nothing to reuse.
+    reuse_sweeps: list[str] = Field(default_factory=list)
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
 
     @field_validator("tables")
@@ -128,6 +134,14 @@ class SweepSpec(_Strict):
                 parse_claim(text)
             except ClprError as exc:
                 raise ValueError(str(exc)) from None
+        return value
+
+    @field_validator("reuse_sweeps")
+    @classmethod
+    def _sweep_names(cls, value: list[str]) -> list[str]:
+        for name in value:
+            if not name or "/" in name or "\\" in name or name in {".", ".."}:
+                raise ValueError(f"'{name}' is not a sweep name (a folder name, no path)")
         return value
 
     @field_validator("methods", "backbones", "seeds")
@@ -152,6 +166,13 @@ class SweepSpec(_Strict):
             if row not in rows:
                 raise ValueError(f"{where}: no row '{row}'; rows: {', '.join(rows)}")
         return self
+
+    def reused_folders(self, folder: Path, given: list[Path]) -> list[str]:
+        """The folders to reuse runs from when this sweep runs in ``folder``: ``given`` (``clpr
+        sweep --reuse-from``), then the existing folders of ``reuse_sweeps`` beside ``folder``."""
+        beside = [folder.parent / name for name in self.reuse_sweeps]
+        named = [p for p in beside if p.is_dir() and p.resolve() != folder.resolve()]
+        return [str(p) for p in dict.fromkeys([*given, *named])]
 
     def config_path(self) -> Optional[Path]:
         """The base config; a relative path is relative to the sweep file."""

@@ -35,8 +35,8 @@ share_initial: true
 reference: Base
 description: 'The replay memory''s share of a batch on the plateaued schedule (the
   hypothesis for Base''s suburb step not levelling off at 60 epochs where fine-tuning''s
-  does). Command: `clpr sweep sweeps/replay-share-plateau-synth.yaml --reuse-from
-  runs/sweeps/table5-plateau-synth --background --jobs 2`.
+  does). Command: `clpr sweep sweeps/replay-share-plateau-synth.yaml --background
+  --jobs 2`.
 
   '
 claims: []

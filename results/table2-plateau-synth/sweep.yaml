@@ -86,8 +86,7 @@ reference: KDF
 description: 'Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D,
   plateaued schedule (40 + 3 x 60 epochs, the later steps'' length as schedule-synth
   chose it; joint training 60 epochs over every environment). Command: `clpr sweep
-  sweeps/table2-plateau-synth.yaml --reuse-from runs/sweeps/schedule-synth --background
-  --jobs 2`.
+  sweeps/table2-plateau-synth.yaml --background --jobs 2`.
 
   '
 claims:

@@ -78,8 +78,7 @@ tables:
 share_initial: true
 reference: Base + RKD + DKD + fusion (KDF)
 description: 'Table V (ablation of KDF''s parts) on the plateaued schedule of table2-plateau-synth.
-  Command: `clpr sweep sweeps/table5-plateau-synth.yaml --reuse-from runs/sweeps/table2-plateau-synth
-  --background --jobs 2`.
+  Command: `clpr sweep sweeps/table5-plateau-synth.yaml --background --jobs 2`.
 
   '
 claims:

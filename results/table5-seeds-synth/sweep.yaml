@@ -73,8 +73,7 @@ tables:
 share_initial: true
 reference: Base + RKD + DKD + fusion (KDF)
 description: 'Table V (ablation of KDF''s parts) on the demo schedule of table2-seeds-synth.
-  Command: `clpr sweep sweeps/table5-seeds-synth.yaml --reuse-from runs/sweeps/table2-seeds-synth
-  --background --jobs 2`.
+  Command: `clpr sweep sweeps/table5-seeds-synth.yaml --background --jobs 2`.
 
   '
 claims:
