@@ -4,7 +4,10 @@
 # the KDF row is Table II's KDF and every cell starts from Table II's step 1 of its seed. Rows
 # in the order of the claims they decide (L_RKD's two first, the paper's novelty), each row's
 # three seeds before the next row: a sweep spread over sessions has those claims with their
-# seed spread before the other ablation rows.
+# seed spread before the other ablation rows. A row with fusion trains exactly as the row
+# without it (fusion only changes the retrieval descriptor: the demo Table V's four such pairs
+# ended step 4 with bit-identical weights on every seed, benchmarks/fusion_twins.py), so each
+# row without fusion comes before its fused twin.
 name: table5-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
@@ -18,8 +21,8 @@ methods:
   - {name: finetune, params: {replay: true}, label: Base}
   - {name: kdf, params: {dkd: false, fusion: false}, label: Base + RKD}
   - {name: kdf, label: Base + RKD + DKD + fusion (KDF)}
-  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
   - {name: kdf, params: {rkd: false, fusion: false}, label: Base + DKD}
+  - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
   - {name: kdf, params: {fusion: false}, label: Base + RKD + DKD}
   - {name: kdf, params: {rkd: false, dkd: false}, label: Base + fusion}
   - {name: kdf, params: {dkd: false}, label: Base + RKD + fusion}
