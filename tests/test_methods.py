@@ -350,3 +350,26 @@ def test_memory_terms_fire_on_at_least_95_percent_of_step_2_batches(name, params
         for term in MEMORY_TERMS[name]:
             assert fired.get(term, 0.0) >= 0.95, (term, fired)
             assert json.loads(row["terms"])[term] > 0
+
+
+def test_fusion_changes_the_retrieval_descriptor_not_training(trained_run):
+    """A Table V row with fusion trains as its twin without it, and KDF without its two losses
+    as replaying fine-tuning (Base): the same weights after every step, so the fused rows'
+    training repeats their twins' (benchmarks/fusion_twins.py measures it on the demo Table V)."""
+    from clpr.run import RunFolder
+
+    fused = trained_run("method.name=kdf")
+    first = f"initial_from={fused}"
+    twins = [
+        (fused, trained_run("method.name=kdf", "method.params={fusion: false}", first)),
+        (
+            trained_run("method.name=finetune", "method.params={replay: true}", first),
+            trained_run("method.name=kdf", "method.params={rkd: false, dkd: false}", first),
+        ),
+    ]
+    for a, b in twins:
+        after = [RunFolder(run).load_step(2).model for run in (a, b)]
+        assert after[0].keys() == after[1].keys()
+        assert all(torch.equal(after[0][k], after[1][k]) for k in after[0]), (a, b)
+        before = RunFolder(a).load_step(1).model
+        assert any(not torch.equal(before[k], after[0][k]) for k in before)  # step 2 trained
