@@ -123,6 +123,10 @@ class RunConfig(_Section):
     # Start from the step-1 checkpoint of another run of the same protocol, backbone and seed
     # instead of training step 1 again (methods share their initial model, as in the paper).
     initial_from: Optional[str] = None
+    # Take every step from another finished run that trained what this one would (it differs
+    # only in the method's evaluation-only parameters, e.g. KDF's fusion) and evaluate each
+    # with this run's method instead of training again (clpr.engine.twin).
+    steps_from: Optional[str] = None
 
 
 def _set_dotted(data: dict, dotted: str, value: Any) -> None:
@@ -233,6 +237,7 @@ def step_one_config(cfg) -> str:
             "memory": {"share", "policy", "policy_params"},  # choices made after step 1
             "eval": set(OBSERVING["eval"]),  # curves do not change training
             "initial_from": True,
+            "steps_from": True,
             "optim": True,  # only its step-1 part below: later steps' epochs are not step 1's
         }
     )

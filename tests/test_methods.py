@@ -373,3 +373,35 @@ def test_fusion_changes_the_retrieval_descriptor_not_training(trained_run):
         assert all(torch.equal(after[0][k], after[1][k]) for k in after[0]), (a, b)
         before = RunFolder(a).load_step(1).model
         assert any(not torch.equal(before[k], after[0][k]) for k in before)  # step 2 trained
+
+
+def test_a_fused_run_on_its_twins_steps_equals_one_trained(trained_run, tiny_prepared, tmp_path):
+    """``steps_from``: KDF with fusion evaluated on the steps of KDF without it gives the recall
+    of KDF with fusion trained in full, and a run that would train otherwise is refused."""
+    from conftest import TINY_2STEP, tiny_config
+
+    from clpr.engine.train import run_protocol
+    from clpr.protocol import load_protocol
+    from clpr.run import RunFolder
+
+    fused = trained_run("method.name=kdf")
+    plain = trained_run("method.name=kdf", "method.params={fusion: false}", f"initial_from={fused}")
+    protocol = load_protocol(TINY_2STEP)
+    cfg = tiny_config("method.name=kdf", f"steps_from={plain}")
+    twin = run_protocol(cfg, protocol, tiny_prepared, tmp_path / "twin", progress=False)
+    trained = np.array(RunFolder(fused).load_step(2).recall, dtype=float)
+    np.testing.assert_array_equal(twin, trained)
+    assert not np.array_equal(twin, np.array(RunFolder(plain).load_step(2).recall, dtype=float))
+    # its record is the trained run's: the same definition, the same step 1, not trained here
+    from clpr.results.collect import record_of_run
+    from clpr.results.record import Cell
+
+    cell = Cell("s", "minkloc3d", "KDF", "triplet", 0)
+    ours, theirs = record_of_run(tmp_path / "twin", cell), record_of_run(fused, cell)
+    assert ours.definition == theirs.definition
+    assert ours.step_one["sha256"] == theirs.step_one["sha256"]
+    assert not ours.step_one["trained_here"]
+    other = tiny_config("method.name=kdf", "method.params={tau: 0.05}", f"steps_from={plain}")
+    with pytest.raises(ClprError, match="steps_from: .* different 'method'"):
+        run_protocol(other, protocol, tiny_prepared, tmp_path / "refused", progress=False)
+    assert not (tmp_path / "refused").exists()

@@ -32,6 +32,7 @@ from clpr.engine.guards import check_terms, check_weights
 from clpr.engine.initial import load_initial
 from clpr.engine.memory_update import MemoryUpdater
 from clpr.engine.state import logged_rows, rng_state, set_rng_state
+from clpr.engine.twin import twin_source
 from clpr.errors import ClprError
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
@@ -127,6 +128,8 @@ class ContinualRun:
         self.teacher = None
         self.descriptors = DescriptorCache()
         self.global_epoch = 0
+        # steps_from: every step taken from a run that trained what this one would
+        self.twin = twin_source(cfg, len(protocol.steps)) if cfg.steps_from else None
         self.initial = self._initial()
         self.log = self.curve = None
 
@@ -171,7 +174,9 @@ class ContinualRun:
         try:
             for t in range(first_step, len(self.protocol.steps)):
                 self.eval_seconds = None
-                if t == 0 and self.initial is not None:
+                if self.twin is not None:
+                    self._take_step(t, self.twin.load_step(t + 1))
+                elif t == 0 and self.initial is not None:
                     self._take_initial(self.initial)
                 else:
                     self._train_step(t, mid_step if t == first_step else None)
@@ -187,8 +192,13 @@ class ContinualRun:
         self.memory_updater.after_step(
             self.memory, step.spec.train, self.envs, self.model, self.device, t, rng=self.rng
         )
+        self._evaluate_step(t, step.epochs)
+
+    def _evaluate_step(self, t: int, epochs: int) -> None:
+        """Recall of the step's model on the environments the step evaluates (its curve's last
+        point at ``epochs``); this step's model is then the next step's teacher."""
         start = time.perf_counter()
-        for name in step.spec.evaluate:
+        for name in self.protocol.steps[t].evaluate:
             k = self.names.index(name)
             self.recall[t, k], self.recall_pct[t, k] = self.evaluation.environment(
                 self.model, self.teacher, self.envs[name], self.descriptors,
@@ -198,8 +208,23 @@ class ContinualRun:
         if self.cfg.eval.curve_every:  # the step's end is its curve's last point
             chosen = curve.curve_environments(self.protocol, t, self.cfg.eval.curve_environments)
             row = {e: self.recall[t, self.names.index(e)] for e in chosen}
-            self._write_curve(t, step.epochs, row)
+            self._write_curve(t, epochs, row)
         self.descriptors.advance()  # this step's model is the next step's teacher
+
+    def _take_step(self, t: int, state: Checkpoint) -> None:
+        """Step ``t`` from ``steps_from``'s checkpoint of it (the model and teacher it ended
+        with, its memory, method state and random state), evaluated with this run's method."""
+        if t > 0:
+            self.teacher = copy.deepcopy(self.model)
+            self.teacher.load_state_dict(state.teacher)
+            freeze_as_teacher(self.teacher, self.cfg.teacher.mode)
+        self.model.load_state_dict(state.model)
+        self.memory.load_state_dict(state.memory)
+        self.method.load_state_dict(state.method)
+        set_rng_state(state.rng, self.rng, self.generator)
+        self.global_epoch = state.global_epoch
+        epochs = self.cfg.optim.schedule(t)[0]
+        self._evaluate_step(t, epochs + (self.method.consolidation_epochs(t) if t > 0 else 0))
 
     def _curve_point(self, step: Step, epoch: int) -> None:
         """Recall@1 within the step (``eval.curve_every``). The descriptor cache records only

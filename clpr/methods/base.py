@@ -70,6 +70,9 @@ class Method:
     # current-past terms) set it and refuse to run without a memory.
     memory_share: Optional[float] = None
     place_loss: Optional[Callable] = None  # or a method (batch, out, ctx) -> (loss, stats)
+    # Parameters that change only the retrieval descriptor, not training (KDF's fusion): a run
+    # differing from another only in them can take its steps (``steps_from``).
+    evaluation_only: frozenset = frozenset()
 
     @dataclass
     class Params:

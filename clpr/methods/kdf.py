@@ -41,6 +41,8 @@ from clpr.registry import register
 
 @register("methods", "kdf")
 class KDF(Method):
+    evaluation_only = frozenset({"fusion"})  # old (+) new at retrieval only: ``describe``
+
     @dataclass
     class Params:
         weight: float = 1.0  # lambda0 of the decaying distillation weight

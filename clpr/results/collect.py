@@ -20,8 +20,10 @@ def definition_of(config: dict, protocol: dict, prepared: Path) -> dict:
 
 
 def step_one_of(folder: Path, config: dict) -> dict:
-    """The step-1 weights a run continued from: its own step 1, or ``initial_from``'s."""
-    source = RunFolder(config["initial_from"] if config.get("initial_from") else folder)
+    """The step-1 weights a run continued from: its own step 1, or ``initial_from``'s (or
+    ``steps_from``'s, whose steps it took)."""
+    origin = config.get("initial_from") or config.get("steps_from")
+    source = RunFolder(origin if origin else folder)
     if not source.has_step(1):
         raise ClprError(
             f"{source.step_path(1)}: not found; the record needs the step 1 this run continued from"

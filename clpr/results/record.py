@@ -85,16 +85,20 @@ class ResultRecord:
 
 
 # -- the definition ------------------------------------------------------------------------------
+PATHS = ("prepared", "initial_from", "steps_from")  # where a run's inputs were on its machine
+
+
 def definition(config: dict, protocol: dict, prepared_index: dict, method_params: dict) -> dict:
     """From the resolved run config (a dict), the protocol it ran and the prepared index.
-    Machine-dependent paths (``prepared``, ``initial_from``) are replaced by what they stand
-    for: the prepared data's identity, and nothing (a shared step 1 is the same step 1). What
+    Machine-dependent paths (``prepared``, ``initial_from``, ``steps_from``) are replaced by
+    what they stand for: the prepared data's identity, and nothing (a shared step 1 is the same
+    step 1, a twin's steps are the steps this run would train). What
     only observes the run (learning curves) is left at its defaults: a row's seeds may differ
     in how often they were observed."""
     from clpr.config import RunConfig, step_one_config, without_observing
 
     config = without_observing(config)
-    cfg = {k: v for k, v in config.items() if k not in ("prepared", "initial_from")}
+    cfg = {k: v for k, v in config.items() if k not in PATHS}
     cfg["method"] = {"name": config["method"]["name"], "params": method_params}
 
     data = {
@@ -103,7 +107,7 @@ def definition(config: dict, protocol: dict, prepared_index: dict, method_params
         "config_sha256": canonical_sha256(cfg),
     }
     defaults = RunConfig().model_dump()
-    defaults = {k: v for k, v in defaults.items() if k not in ("prepared", "initial_from")}
+    defaults = {k: v for k, v in defaults.items() if k not in PATHS}
     optim = RunConfig.model_validate(config).optim
     summary = {
         "backbone": config["backbone"],

@@ -29,9 +29,9 @@ class FinishedRun:
 
 def run_key(cfg: RunConfig) -> str:
     """The whole config with the method's parameters resolved to their values (``{}`` and the
-    defaults spelled out are the same run), without ``initial_from`` and what only observes
-    the run (``clpr.config.OBSERVING``: learning curves)."""
-    data = without_observing(cfg.model_dump(exclude={"initial_from"}))
+    defaults spelled out are the same run), without ``initial_from``, ``steps_from`` and what
+    only observes the run (``clpr.config.OBSERVING``: learning curves)."""
+    data = without_observing(cfg.model_dump(exclude={"initial_from", "steps_from"}))
     method = build_method(cfg.method.name, cfg.method.params)
     data["method"] = {"name": cfg.method.name, "params": asdict(method.params)}
     return json.dumps(data, sort_keys=True, default=str)
