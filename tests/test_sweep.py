@@ -526,3 +526,33 @@ def test_a_worker_stops_when_its_sweep_process_is_killed(tmp_path):
     else:
         os.kill(child, signal.SIGKILL)
         raise AssertionError("the worker outlived its sweep process")
+
+
+def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_prepared):
+    """Table V's rows with and without fusion train the same model: the second row's cell
+    evaluates the first's steps (``steps_from``) instead of training, and is recorded."""
+    from clpr.results.ledger import Ledger
+
+    rows = [
+        {"name": "kdf", "params": {"fusion": False}, "label": "RKD + DKD"},
+        {"name": "kdf", "label": "KDF"},
+        {"name": "kdf", "params": {"tau": 0.05}, "label": "KDF tau"},  # trains: another L_RKD
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
+    plain, fused, other = build_cells(spec, tmp_path / "out")
+    assert fused.twin is plain and fused.config.steps_from == str(plain.folder)
+    assert fused.leader is None and fused.config.initial_from is None
+    assert other.twin is None and other.leader is plain
+    assert commands(spec, tmp_path / "out", tmp_path / "s.yaml")[1].endswith(
+        f"# after {plain.folder} has finished"
+    )
+    run_sweep(spec, tmp_path / "out", echo=lambda line: None, ledger=tmp_path / "results",
+              report=False)  # fmt: skip
+    assert not RunFolder(fused.folder).train_seconds_per_step()  # no epoch trained
+    assert RunFolder(plain.folder).train_seconds_per_step()
+    assert RunFolder(fused.folder).config_data()["steps_from"] == str(plain.folder)
+    records = Ledger(tmp_path / "results")
+    twin, trained = (records.get("t", "minkloc3d", row, 0) for row in ("KDF", "RKD + DKD"))
+    assert twin.step_one["sha256"] == trained.step_one["sha256"]
+    assert twin.definition["method"]["params"]["fusion"]
+    assert not trained.definition["method"]["params"]["fusion"]

@@ -5,6 +5,7 @@ evaluation-only parameters (``Method.evaluation_only``: KDF's fusion) train the 
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict
 
 from clpr.config import RunConfig, without_observing
@@ -34,6 +35,11 @@ def twin_source(cfg: RunConfig, total_steps: int) -> RunFolder:
                 f"it did not train what this run would"
             )
     return source
+
+
+def training_key(cfg: RunConfig) -> str:
+    """Equal for two configs exactly when one run can take the other's steps."""
+    return json.dumps(_training(cfg), sort_keys=True, default=str)
 
 
 def _training(cfg: RunConfig) -> dict:

@@ -14,6 +14,7 @@ from typing import Optional
 
 from clpr import allocator
 from clpr.config import ComponentConfig, RunConfig, load_config, step_one_config
+from clpr.engine.twin import training_key
 from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
@@ -31,6 +32,9 @@ class Cell:
     config: RunConfig
     leader: Optional["Cell"] = None  # the cell whose step 1 this one starts from
     reused: bool = False  # a finished run of another folder (``--reuse-from``), not trained here
+    # the cell (or a finished run elsewhere) that trains what this one would and whose steps
+    # it takes, evaluating them with its own method (``steps_from``: a row with KDF's fusion)
+    twin: Optional["Cell"] = None
 
     @property
     def name(self) -> str:
@@ -53,17 +57,20 @@ def _comparable(cfg: RunConfig) -> RunConfig:
 
 
 def _reusable(spec: SweepSpec):
-    """(finished runs by whole config, runs by step-1 config and loss kind) of ``reuse_from``."""
-    whole, first = {}, {}
+    """(finished runs by whole config, by what they trained, and by step-1 config and loss
+    kind) of ``reuse_from``."""
+    whole, trained, first = {}, {}, {}
     runs = finished_runs([Path(r) for r in spec.reuse_from])
     # a run that trained its step 1 itself first: its step_1.pt holds its own method's state
     for run in sorted(runs, key=lambda r: r.config.initial_from is not None):
         cfg = _comparable(run.config)
         if run.complete:
             whole.setdefault(run_key(cfg), run)
+            if run.config.steps_from is None:  # a run that trained its later steps itself
+                trained.setdefault(training_key(cfg), run)
         if cfg.memory.policy == "random":  # a random draw every policy can redo
             first.setdefault((step_one_config(cfg), run.place_kind), run)
-    return whole, first
+    return whole, trained, first
 
 
 def _row_configs(spec: SweepSpec) -> dict[int, RunConfig]:
@@ -98,10 +105,11 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     leader (the cell that trains a step 1) is the first cell of its step 1, so it comes before
     the cells that share it. With
     ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
-    there is not trained again."""
+    there is not trained again. A cell that trains what an earlier cell (or a finished run
+    there) trains, differing only in evaluation-only parameters, takes that twin's steps."""
     bases = _row_configs(spec)
-    whole, first = _reusable(spec) if spec.reuse_from else ({}, {})
-    cells, leaders = [], {}
+    whole, trained, first = _reusable(spec) if spec.reuse_from else ({}, {}, {})
+    cells, leaders, trainers = [], {}, {}
     for backbone in spec.backbones:
         for seed, method in _seed_and_row(spec):
             cfg = bases[id(method)].model_copy(deep=True)
@@ -125,16 +133,23 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
                     cell.folder, cell.reused = found.folder, True
                     cells.append(cell)
                     leaders.setdefault(key, cell)
+                    if found.config.steps_from is None:
+                        trainers.setdefault(training_key(cfg), cell)
                     continue
                 source = first.get((step_one_config(same), kind))
                 if spec.share_initial and key not in leaders and source is not None:
                     # a step 1 trained by another sweep
                     leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
-            if spec.share_initial and key in leaders:
+            twin = _twin(cell, trainers, trained)
+            if twin is not None:  # evaluates the twin's steps: trains no step 1 of its own
+                cell.twin, cell.config.steps_from = twin, str(twin.folder)
+            elif spec.share_initial and key in leaders:
                 cell.leader = leaders[key]
                 cell.config.initial_from = str(cell.leader.folder)
             else:
                 leaders[key] = cell
+            if twin is None:
+                trainers.setdefault(training_key(cfg), cell)
             cells.append(cell)
     return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
 
@@ -168,6 +183,18 @@ def _first_difference(a, b, prefix: str = ""):
         elif x != y:
             return f"{prefix}{key}", x, y
     return None
+
+
+def _twin(cell: Cell, trainers: dict, trained: dict) -> Optional[Cell]:
+    """The earlier cell of this sweep, else the finished run of ``reuse_from``, that trains
+    what ``cell`` would."""
+    key = training_key(cell.config)
+    if key in trainers:
+        return trainers[key]
+    run = trained.get(key)
+    if run is None:
+        return None
+    return Cell(cell.method, cell.backbone, cell.seed, run.folder, run.config, reused=True)
 
 
 def state(cell: Cell) -> str:

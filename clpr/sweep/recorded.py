@@ -80,6 +80,17 @@ def needs_step_one(cell, skipped: set[str]) -> bool:
     )
 
 
+def needs_twin(cell, skipped: set[str]) -> bool:
+    """A cell to run whose twin is skipped as recorded but did not finish on this machine."""
+    twin = cell.twin
+    return (
+        cell.name not in skipped
+        and twin is not None
+        and twin.name in skipped
+        and not RunFolder(twin.folder).is_complete(twin.total_steps)
+    )
+
+
 def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
     """Recorded cells that continued from other step-1 weights than their leader's step 1 on
     this machine now (the leader ran again on another CPU)."""

@@ -23,7 +23,8 @@ from clpr.results.ledger import Ledger
 from clpr.run import RunFolder
 from clpr.sweep import seeds
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, refuse_changed_cells, run_cell, state
-from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, stale
+from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, needs_twin, stale
+from clpr.sweep.reuse import is_complete
 from clpr.sweep.spec import CellSelection, SweepSpec
 
 
@@ -153,9 +154,11 @@ def _run_all(
                 echo(f"[sweep] {cell.name}: running in a worker")
                 progress({c.name for c in running.values()})
             if not running:
+                waits = pending[0].twin or pending[0].leader
+                what = "twin" if pending[0].twin is not None else "step 1"
                 raise ClprError(
-                    f"[sweep] {pending[0].name}: its step 1 ({pending[0].leader.folder}) "
-                    f"was not trained; run the sweep again"
+                    f"[sweep] {pending[0].name}: its {what} ({waits.folder}) was not trained; "
+                    f"run the sweep again"
                 )
             ended, _ = wait(list(running), timeout=STEP_ONE_POLL_S, return_when=FIRST_COMPLETED)
             for future in ended:
@@ -170,8 +173,16 @@ STEP_ONE_POLL_S = 15.0
 
 
 def _can_start(cell: Cell) -> bool:
-    """A leader, or a cell whose leader has checkpointed step 1."""
+    """A leader, or a cell whose leader has checkpointed step 1; a twin's once it finished."""
+    if cell.twin is not None:
+        return is_complete(cell.twin.folder, cell.twin.total_steps)
     return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
+
+
+def _after(cell: Cell) -> str:
+    if cell.twin is not None:
+        return f"   # after {cell.twin.folder} has finished"
+    return "" if cell.leader is None else f"   # after {cell.leader.folder}"
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
@@ -182,10 +193,7 @@ def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
         if cell.reused:
             continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
-        lines.append(
-            f"clpr train --config {cfg} --out {cell.folder}"
-            + ("" if cell.leader is None else f"   # after {cell.leader.folder}")
-        )
+        lines.append(f"clpr train --config {cfg} --out {cell.folder}" + _after(cell))
     return lines
 
 
@@ -281,6 +289,10 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
             skipped.discard(cell.leader.name)
             echo(f"[sweep] {cell.leader.name}: runs again: {cell.name} needs its step 1, "
                  f"which is not on this machine")  # fmt: skip
+        if needs_twin(cell, skipped):
+            skipped.discard(cell.twin.name)
+            echo(f"[sweep] {cell.twin.name}: runs again: {cell.name} takes its steps, "
+                 f"which are not on this machine")  # fmt: skip
 
     def finished(cell: Cell) -> None:
         if book is not None:
