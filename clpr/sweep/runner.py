@@ -39,20 +39,26 @@ def _training_seconds(folder: Path) -> float | None:
     return sum(per_step.values()) if per_step else None
 
 
-def progress_line(cells: list[Cell], running: set[str], jobs: int = 1) -> str:
+def progress_line(
+    cells: list[Cell], running: set[str], jobs: int = 1, recorded: frozenset[str] = frozenset()
+) -> str:
     """``done / running / left`` and the time left, estimated from finished cells' training
-    times (cells that train their own step 1 and cells that share one apart)."""
-    states = {c.name: state(c) for c in cells}
+    times (cells that train their own step 1 and cells that share one apart; cells that take
+    a twin's steps train nothing). ``recorded``: cells skipped as recorded in the ledger,
+    done though their folders are not on this machine."""
+    states = {c.name: "done" if c.name in recorded else state(c) for c in cells}
     finished: dict[bool, list[float]] = {True: [], False: []}
     left, unfinished, spent = [], [], []
     for c in cells:
         if states[c.name] == "done":
-            seconds = _training_seconds(c.folder)
-            if seconds is not None:
+            seconds = None if c.name in recorded else _training_seconds(c.folder)
+            if seconds is not None and c.twin is None:
                 finished[c.leader is None].append(seconds)
             continue
         if c.name not in running:
             left.append(c.leader is None)
+        if c.twin is not None:  # evaluations only: not training time
+            continue
         # a running or interrupted cell: what it trained already is off its estimate
         unfinished.append(c.leader is None)
         partial = states[c.name] == "partial"
@@ -299,7 +305,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
             echo(f"[sweep] {cell.name}: recorded -> {book.put(cell)}")
 
     def progress(running: set[str]) -> None:
-        echo(progress_line(cells, running, jobs))
+        echo(progress_line(cells, running, jobs, frozenset(skipped)))
 
     if book is not None:  # before the long part: a sweep spread over sessions has them now
         for cell in cells:  # finished here before the ledger knew it, or reused from elsewhere
