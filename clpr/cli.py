@@ -205,6 +205,9 @@ def train(
         None, help="a finished run to extend with one more step training --env (into --out)"
     ),
     env: Optional[str] = typer.Option(None, help="with --extend: the new environment"),
+    until_step: Optional[int] = typer.Option(
+        None, min=1, help="stop after this step (1-based); --resume continues with the next"
+    ),
 ) -> None:
     """Train a continual protocol and record the recall matrix.
 
@@ -217,7 +220,7 @@ def train(
     if extend is not None:
         from clpr.engine.train import extend_protocol
 
-        if overrides or config or protocol or resume:
+        if overrides or config or protocol or resume or until_step:
             raise ClprError("--extend continues a run with its own config: give the run, "
                             "--env, --out and optionally --prepared")  # fmt: skip
         if env is None or out is None:
@@ -231,7 +234,7 @@ def train(
 
         if overrides or config or protocol or out or force:
             raise ClprError("--resume continues a run with its own config: give only the folder")
-        matrix = resume_protocol(resume, prepared)
+        matrix = resume_protocol(resume, prepared, until_step=until_step)
         cfg, proto = RunFolder(resume).definition()
         out = resume
     else:
@@ -246,7 +249,11 @@ def train(
         )
         proto = load_protocol(cfg.protocol)
         folder = prepared_folder(proto, prepared, cfg.prepared)
-        matrix = run_protocol(cfg, proto, folder, out, force=force)
+        matrix = run_protocol(cfg, proto, folder, out, force=force, until_step=until_step)
+    if until_step is not None and until_step < len(proto.steps):
+        console.print(f"stopped after step {until_step} of {len(proto.steps)}: "
+                      f"clpr train --resume {out} continues")  # fmt: skip
+        return
     _print_matrix(matrix, cfg, proto, out, summary_metrics)
 
 

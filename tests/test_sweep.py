@@ -1,6 +1,7 @@
 """clpr sweep end to end on the tiny benchmark: cells, shared step 1, tables, and continuing
 after the process was killed."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -556,3 +557,38 @@ def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_
     assert twin.step_one["sha256"] == trained.step_one["sha256"]
     assert twin.definition["method"]["params"]["fusion"]
     assert not trained.definition["method"]["params"]["fusion"]
+
+
+def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+    from clpr.run import RunFolder
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    ledger = Ledger(tmp_path / "results")
+    run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, report=False)
+    leader = ledger.get("t", "minkloc3d", "finetune", 0)
+    # another machine: no run folders, the follower not recorded yet
+    ledger.path("t", "minkloc3d", "KDF", 0).unlink()
+    messages = []
+    out = tmp_path / "second"
+    run_sweep(spec, out, echo=messages.append, ledger=ledger.root, report=False)
+    cells = {c.name: c for c in build_cells(spec, out)}
+    folder = RunFolder(cells["minkloc3d/finetune/seed0"].folder)
+    assert "[sweep] minkloc3d/finetune/seed0: trains its step 1 again: minkloc3d/kdf/seed0 " \
+           "needs it, and it is not on this machine" in messages  # fmt: skip
+    assert folder.has_step(1) and not folder.has_step(2)  # step 1 only, its record stands
+    assert state(cells["minkloc3d/finetune/seed0"]) == "partial"
+    assert ledger.get("t", "minkloc3d", "finetune", 0) == leader
+    assert not any("runs again" in m for m in messages)  # the same step-1 weights
+    follower = ledger.get("t", "minkloc3d", "KDF", 0)
+    assert follower.step_one["sha256"] == leader.step_one["sha256"]
+    # a leader whose record continued from other step-1 weights trains its later steps too
+    ledger.put(dataclasses.replace(leader, step_one={**leader.step_one, "sha256": "other"}))
+    ledger.path("t", "minkloc3d", "KDF", 0).unlink()
+    messages.clear()
+    run_sweep(spec, tmp_path / "third", echo=messages.append, ledger=ledger.root, report=False)
+    assert "[sweep] minkloc3d/finetune/seed0: runs again: its record continued from other " \
+           "step-1 weights than minkloc3d/finetune/seed0 trained here" in messages  # fmt: skip
+    assert ledger.get("t", "minkloc3d", "finetune", 0).step_one == leader.step_one

@@ -162,7 +162,9 @@ class ContinualRun:
         return None
 
     # -- the protocol ------------------------------------------------------------------------
-    def run(self) -> np.ndarray:
+    def run(self, until_step: int | None = None) -> np.ndarray:
+        """Train (or take) the protocol's steps; ``until_step``: stop after that step (1-based),
+        its checkpoints written as for an interruption, so that the run resumes with the next."""
         resume = self.resume
         first_step, mid_step = self._restore(resume) if resume is not None else (0, None)
         resumed_at = None if resume is None else (self.global_epoch, first_step)
@@ -172,7 +174,8 @@ class ContinualRun:
         if resume is None:  # so that a run killed in its first epoch can be resumed too
             self.folder.save_last(self._checkpoint(0))
         try:
-            for t in range(first_step, len(self.protocol.steps)):
+            last = len(self.protocol.steps) if until_step is None else until_step
+            for t in range(first_step, min(last, len(self.protocol.steps))):
                 self.eval_seconds = None
                 if self.twin is not None:
                     self._take_step(t, self.twin.load_step(t + 1))

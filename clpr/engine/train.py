@@ -32,7 +32,9 @@ def run_protocol(
     run_dir: Path,
     force: bool = False,
     progress: bool = True,
+    until_step: int | None = None,
 ) -> np.ndarray:
+    """``until_step``: stop after that step (1-based); the folder resumes with the next."""
     prepared, folder = Path(prepared), RunFolder(run_dir)
     check_prepared(protocol, prepared)
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
@@ -46,13 +48,19 @@ def run_protocol(
         RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(),
                          force or not world.main)  # fmt: skip
         with target.lock() if world.main else contextlib.nullcontext():
-            recall = run.run()
-            target.remove_last()  # finished
+            recall = run.run(until_step)
+            _finished(target, protocol, until_step)
             return recall
 
 
-def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool = True):
-    """Continue an interrupted run from its last checkpoint, with its own config and protocol."""
+def resume_protocol(
+    run_dir: Path,
+    prepared: Path | None = None,
+    progress: bool = True,
+    until_step: int | None = None,
+):
+    """Continue an interrupted run from its last checkpoint, with its own config and protocol
+    (``until_step``: as for ``run_protocol``)."""
     folder = RunFolder(run_dir)
     cfg, protocol = folder.definition()
     world = ddp.world_from_env()
@@ -70,8 +78,8 @@ def resume_protocol(run_dir: Path, prepared: Path | None = None, progress: bool 
                 RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), True)
             run = ContinualRun(cfg, protocol, source, target, progress=progress and world.main,
                                resume=state)  # fmt: skip
-            recall = run.run()
-            target.remove_last()
+            recall = run.run(until_step)
+            _finished(target, protocol, until_step)
             return recall
 
 
@@ -107,6 +115,13 @@ def extend_protocol(
             recall = run.run()
             target.remove_last()
             return recall
+
+
+def _finished(folder: RunFolder, protocol: Protocol, until_step: int | None) -> None:
+    """A run that trained its last step no longer needs the checkpoint to continue from (its
+    step checkpoints are the record); one stopped earlier keeps it."""
+    if until_step is None or until_step >= len(protocol.steps):
+        folder.remove_last()
 
 
 @contextlib.contextmanager

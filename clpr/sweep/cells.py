@@ -35,6 +35,13 @@ class Cell:
     # the cell (or a finished run elsewhere) that trains what this one would and whose steps
     # it takes, evaluating them with its own method (``steps_from``: a row with KDF's fusion)
     twin: Optional["Cell"] = None
+    # a recorded leader whose folder is not on this machine: it trains its step 1 again, for
+    # the cells that start from it, and nothing more (its record stands)
+    only_step_one: bool = False
+
+    @property
+    def until_step(self) -> int | None:
+        return 1 if self.only_step_one else None
 
     @property
     def name(self) -> str:
@@ -212,13 +219,13 @@ def is_run_folder(folder: Path) -> bool:
 
 def run_cell(
     config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool,
-    *, parent: int | None = None, processes: int = 1,
+    *, parent: int | None = None, processes: int = 1, until_step: int | None = None,
 ):  # fmt: skip
     """One cell, from plain data (picklable for a worker process). An interrupted cell continues
     from its last checkpoint (same result as uninterrupted); one killed before its first
     checkpoint starts again. ``parent``: the sweep process of a worker, which stops when that
     process is gone. ``processes`` > 1: data parallel, ``torchrun`` with that many processes
-    (one GPU each of those this process sees)."""
+    (one GPU each of those this process sees). ``until_step``: stop after that step."""
     import torch
 
     allocator.tune()  # a spawned worker did not go through the CLI's main
@@ -232,14 +239,13 @@ def run_cell(
     print_warnings_as_lines()  # a worker process did not go through the CLI's main
     run = RunFolder(folder)
     if processes > 1:
-        return run_data_parallel(config, protocol, prepared, run, threads, processes)
+        return run_data_parallel(config, protocol, prepared, run, threads, processes, until_step)
     if run.is_run() and run.last_path.is_file():
-        resume_protocol(run.path, Path(prepared), progress=progress)
+        resume_protocol(run.path, Path(prepared), progress=progress, until_step=until_step)
         return str(run.path)
     cfg = RunConfig.model_validate(config)
-    run_protocol(
-        cfg, load_protocol(protocol), Path(prepared), run.path, force=True, progress=progress
-    )
+    run_protocol(cfg, load_protocol(protocol), Path(prepared), run.path, force=True,
+                 progress=progress, until_step=until_step)  # fmt: skip
     return str(run.path)
 
 
@@ -256,7 +262,10 @@ def exit_with_parent(parent: int, poll_s: float = 2.0) -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
-def run_data_parallel(config, protocol, prepared, run: RunFolder, threads: int, processes: int):
+def run_data_parallel(
+    config, protocol, prepared, run: RunFolder, threads: int, processes: int,
+    until_step: int | None = None,
+):  # fmt: skip
     """One cell trained by ``processes`` data-parallel processes (``torchrun``, as
     docs/scale-out.md starts them by hand), resumed when its folder has a checkpoint."""
     import subprocess
@@ -276,6 +285,8 @@ def run_data_parallel(config, protocol, prepared, run: RunFolder, threads: int, 
             path.write_text(yaml.safe_dump(config, sort_keys=False))
             cmd = [*launcher, "--config", str(path), "--protocol", protocol, "--prepared",
                    str(prepared), "--out", str(run.path), "--force"]  # fmt: skip
+        if until_step is not None:
+            cmd += ["--until-step", str(until_step)]
         done = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]

@@ -44,14 +44,15 @@ def log_path(out: Path, cell: Cell) -> Path:
     return Path(out) / "logs" / f"{cell.name.replace('/', '__')}.log"
 
 
-def _cell_task(config, protocol, prepared, folder, threads, log, *ready, processes=1):
+def _cell_task(config, protocol, prepared, folder, threads, log, *ready, processes=1,
+               until_step=None):  # fmt: skip
     """One cell in a Ray worker, its output in its log (``ready``: the leader's step 1, waited
     for by Ray before this starts)."""
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as handle, contextlib.redirect_stdout(handle):
         with contextlib.redirect_stderr(handle):
             return run_cell(config, protocol, prepared, folder, threads, False,
-                            processes=processes)  # fmt: skip
+                            processes=processes, until_step=until_step)  # fmt: skip
 
 
 def _wait_for_step_one(leader_folder: str, leader: list) -> str:
@@ -110,7 +111,8 @@ def _submit(ray, batch, spec, prepared, out, echo) -> dict:
             ready = [waits[cell.leader.name]]
         args = (cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
                 str(log_path(out, cell)))  # fmt: skip
-        submitted[task.remote(*args, *ready, processes=res.processes)] = cell
+        submitted[task.remote(*args, *ready, processes=res.processes,
+                              until_step=cell.until_step)] = cell  # fmt: skip
         echo(f"[sweep] {cell.name}: submitted to Ray"
              + (f" (after {cell.leader.name}'s step 1)" if ready else ""))  # fmt: skip
     return submitted

@@ -93,16 +93,24 @@ def needs_twin(cell, skipped: set[str]) -> bool:
 
 def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
     """Recorded cells that continued from other step-1 weights than their leader's step 1 on
-    this machine now (the leader ran again on another CPU)."""
+    this machine now (the leader ran again, or trained only its step 1 again, on another CPU);
+    a recorded leader whose own record has other step-1 weights is one of them."""
     out, hashes = [], {}
     for cell in cells:
-        leader = cell.leader
-        if cell.name not in skipped or leader is None or leader.name in skipped:
+        if cell.name not in skipped:
             continue
-        if not RunFolder(leader.folder).has_step(1):
+        if cell.leader is not None:
+            source = cell.leader
+            if source.name in skipped and not source.only_step_one:
+                continue  # that step 1 was not trained here now
+        elif cell.only_step_one:
+            source = cell
+        else:
             continue
-        if leader.name not in hashes:  # one checkpoint read per leader
-            hashes[leader.name] = step_one_of(leader.folder, {"initial_from": None})["sha256"]
-        if hashes[leader.name] != records[cell.name].step_one["sha256"]:
+        if not RunFolder(source.folder).has_step(1):
+            continue
+        if source.name not in hashes:  # one checkpoint read per leader
+            hashes[source.name] = step_one_of(source.folder, {"initial_from": None})["sha256"]
+        if hashes[source.name] != records[cell.name].step_one["sha256"]:
             out.append(cell)
     return out

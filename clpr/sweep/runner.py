@@ -132,7 +132,7 @@ def _run_all(
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
             run_cell(cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
-                     True, processes=processes)  # fmt: skip
+                     True, processes=processes, until_step=cell.until_step)  # fmt: skip
             echo(f"[sweep] {cell.name}: done")
             finished(cell)
         return
@@ -154,7 +154,8 @@ def _run_all(
             for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
                 config = cell.config.model_dump()
                 args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
-                own = {"parent": os.getpid(), "processes": processes}
+                own = {"parent": os.getpid(), "processes": processes,
+                       "until_step": cell.until_step}  # fmt: skip
                 running[pool.submit(run_cell, *args, **own)] = cell
                 pending.remove(cell)
                 echo(f"[sweep] {cell.name}: running in a worker")
@@ -291,16 +292,19 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
             skipped.add(cell.name)
             echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
     for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
-        if needs_step_one(cell, skipped):
-            skipped.discard(cell.leader.name)
-            echo(f"[sweep] {cell.leader.name}: runs again: {cell.name} needs its step 1, "
-                 f"which is not on this machine")  # fmt: skip
+        if needs_step_one(cell, skipped) and not cell.leader.only_step_one:
+            cell.leader.only_step_one = True  # its record stands: step 1 only
+            echo(f"[sweep] {cell.leader.name}: trains its step 1 again: {cell.name} needs it, "
+                 f"and it is not on this machine")  # fmt: skip
         if needs_twin(cell, skipped):
             skipped.discard(cell.twin.name)
+            cell.twin.only_step_one = False
             echo(f"[sweep] {cell.twin.name}: runs again: {cell.name} takes its steps, "
                  f"which are not on this machine")  # fmt: skip
 
     def finished(cell: Cell) -> None:
+        if cell.only_step_one:  # recorded already; its step 1 is compared below (stale)
+            return
         if book is not None:
             echo(f"[sweep] {cell.name}: recorded -> {book.put(cell)}")
 
@@ -311,15 +315,17 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         for cell in cells:  # finished here before the ledger knew it, or reused from elsewhere
             if states[cell.name] == "done" and book.recorded(cell) is None:
                 finished(cell)
-    todo = [c for c in cells if states[c.name] != "done" and c.name not in skipped]
+    todo = [c for c in cells if c.only_step_one or
+            (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped}
     again = stale(cells, skipped, recorded)
     for cell in again:
+        cell.only_step_one = False  # a leader whose record continued from other weights
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
-             f"than {cell.leader.name} trained here")  # fmt: skip
+             f"than {(cell.leader or cell).name} trained here")  # fmt: skip
     run(again, spec, prepared, echo, progress, finished)
 
 
