@@ -32,6 +32,11 @@ def _console() -> Console:
 console = _console()
 
 
+def echo_plain(message: str) -> None:
+    """A progress line printed as it is: ``[sweep]`` is its prefix, not Rich markup."""
+    console.print(message, markup=False, highlight=False)
+
+
 @app.command("list")
 def list_components(
     kind: Optional[str] = typer.Argument(None, help="backbones, methods, datasets or protocols"),
@@ -415,7 +420,7 @@ def sweep(
 
     gpus = [d for d in devices.split(",") if d.strip()] if devices else visible_gpus()
     rendered = run_sweep(
-        spec, folder, jobs, echo=console.print, render_only=render_only, threads=threads,
+        spec, folder, jobs, echo=echo_plain, render_only=render_only, threads=threads,
         ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report, devices=gpus,
         executor=executor, ray_address=ray_address, only=only,
     )  # fmt: skip

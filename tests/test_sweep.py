@@ -592,3 +592,10 @@ def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
     assert "[sweep] minkloc3d/finetune/seed0: runs again: its record continued from other " \
            "step-1 weights than minkloc3d/finetune/seed0 trained here" in messages  # fmt: skip
     assert ledger.get("t", "minkloc3d", "finetune", 0).step_one == leader.step_one
+
+
+def test_sweep_progress_lines_keep_their_prefix(capsys):
+    from clpr.cli import echo_plain
+
+    echo_plain("[sweep] minkloc3d/kdf/seed0: running")
+    assert "[sweep] minkloc3d/kdf/seed0: running" in capsys.readouterr().out

@@ -30,15 +30,15 @@ methods:
 - name: kdf
   params:
     rkd: false
-  label: Base + DKD + fusion
+    fusion: false
+  label: Base + DKD
   group: triplet
   overrides: []
   protocol: null
 - name: kdf
   params:
     rkd: false
-    fusion: false
-  label: Base + DKD
+  label: Base + DKD + fusion
   group: triplet
   overrides: []
   protocol: null
