@@ -341,3 +341,28 @@ def test_every_write_helper_turns_os_errors_into_one_line(tmp_path, monkeypatch)
             raise OSError(errno.EROFS, "Permission denied")
     assert not (tmp_path / "folder").exists()
     assert [p for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_run_stopped_after_step_1_resumes_to_the_full_runs_matrix(
+    trained_run, tiny_prepared, tmp_path
+):
+    from typer.testing import CliRunner
+
+    from clpr.cli import app
+
+    run = tmp_path / "run"
+    args = ["train", "--protocol", TINY_2STEP, "--prepared", str(tiny_prepared), "--out",
+            str(run), "--until-step", "1", *TINY_ARGS, "method.name=finetune"]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "stopped after step 1 of 2" in result.output
+    folder = RunFolder(run)
+    assert folder.has_step(1) and not folder.has_step(2) and folder.last_path.is_file()
+    result = CliRunner().invoke(app, ["train", "--resume", str(run)])
+    assert result.exit_code == 0, result.output
+    full = RunFolder(trained_run("method.name=finetune"))
+    np.testing.assert_array_equal(
+        np.array(folder.recall()["recall_at_1"], dtype=float),
+        np.array(full.recall()["recall_at_1"], dtype=float),
+    )
+    assert not folder.last_path.is_file()  # finished
