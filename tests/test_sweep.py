@@ -599,3 +599,24 @@ def test_sweep_progress_lines_keep_their_prefix(capsys):
 
     echo_plain("[sweep] minkloc3d/kdf/seed0: running")
     assert "[sweep] minkloc3d/kdf/seed0: running" in capsys.readouterr().out
+
+
+def test_a_twin_run_again_only_for_its_steps_runs_just_before_the_cell_that_takes_them():
+    from types import SimpleNamespace
+
+    from clpr.sweep.runner import when_needed
+
+    def cell(name, twin=None, leader=None):
+        return SimpleNamespace(name=name, twin=twin, leader=leader)
+
+    base = cell("base")
+    kdf = cell("kdf", leader=base)  # recorded: runs again for kdf-no-fusion's sake
+    rkd = cell("rkd", leader=base)
+    dkd = cell("dkd", leader=base)
+    no_fusion = cell("kdf-no-fusion", twin=kdf, leader=base)
+    follower = cell("after-kdf", leader=kdf)
+    order = when_needed([base, kdf, rkd, dkd, no_fusion], {"kdf"})
+    assert [c.name for c in order] == ["base", "rkd", "dkd", "kdf", "kdf-no-fusion"]
+    order = when_needed([kdf, rkd, follower, no_fusion], {"kdf"})  # its step 1 is needed first
+    assert [c.name for c in order] == ["rkd", "kdf", "after-kdf", "kdf-no-fusion"]
+    assert when_needed([base, kdf], {"kdf"}) == [base, kdf]

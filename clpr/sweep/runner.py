@@ -256,6 +256,21 @@ def run_sweep(
         return render(spec, cells, out, book, report)
 
 
+def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
+    """``todo`` with each of the ``forced`` cells (recorded twins that run again only so that
+    another cell can take their steps) moved to just before the first cell that needs it, its
+    steps or its step 1: a sweep ordered by rows keeps the rows its claims need first."""
+
+    def takes_from(cell: Cell) -> set[str]:
+        return {other.name for other in (cell.twin, cell.leader) if other is not None}
+
+    out = [c for c in todo if c.name not in forced]
+    for twin in (c for c in todo if c.name in forced):
+        needs = [i for i, c in enumerate(out) if twin.name in takes_from(c)]
+        out.insert(min(needs, default=len(out)), twin)
+    return out
+
+
 def _pool(jobs: int, threads: int, devices):
     """Cells run by this process's worker pool (``jobs`` workers)."""
 
@@ -291,6 +306,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         elif book is not None and not rerun and book.recorded(cell) is not None:
             skipped.add(cell.name)
             echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
+    forced_twins: set[str] = set()
     for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
         if needs_step_one(cell, skipped) and not cell.leader.only_step_one:
             cell.leader.only_step_one = True  # its record stands: step 1 only
@@ -298,6 +314,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
                  f"and it is not on this machine")  # fmt: skip
         if needs_twin(cell, skipped):
             skipped.discard(cell.twin.name)
+            forced_twins.add(cell.twin.name)
             cell.twin.only_step_one = False
             echo(f"[sweep] {cell.twin.name}: runs again: {cell.name} takes its steps, "
                  f"which are not on this machine")  # fmt: skip
@@ -317,6 +334,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
                 finished(cell)
     todo = [c for c in cells if c.only_step_one or
             (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
+    todo = when_needed(todo, forced_twins)
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
