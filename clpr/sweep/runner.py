@@ -257,9 +257,10 @@ def run_sweep(
 
 
 def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
-    """``todo`` with each of the ``forced`` cells (recorded twins that run again only so that
-    another cell can take their steps) moved to just before the first cell that needs it, its
-    steps or its step 1: a sweep ordered by rows keeps the rows its claims need first."""
+    """``todo`` with each of the ``forced`` cells (recorded cells that run again only for
+    others: twins whose steps another cell takes, leaders training their step 1 again) moved to
+    just before the first cell that needs it: a sweep ordered by rows keeps its first rows
+    first."""
 
     def takes_from(cell: Cell) -> set[str]:
         return {other.name for other in (cell.twin, cell.leader) if other is not None}
@@ -334,7 +335,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
                 finished(cell)
     todo = [c for c in cells if c.only_step_one or
             (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
-    todo = when_needed(todo, forced_twins)
+    todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
