@@ -32,6 +32,7 @@ def run_protocol(
     run_dir: Path,
     force: bool = False,
     progress: bool = True,
+    *,
     until_step: int | None = None,
 ) -> np.ndarray:
     """``until_step``: stop after that step (1-based); the folder resumes with the next."""
@@ -57,6 +58,7 @@ def resume_protocol(
     run_dir: Path,
     prepared: Path | None = None,
     progress: bool = True,
+    *,
     until_step: int | None = None,
 ):
     """Continue an interrupted run from its last checkpoint, with its own config and protocol

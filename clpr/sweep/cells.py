@@ -239,7 +239,8 @@ def run_cell(
     print_warnings_as_lines()  # a worker process did not go through the CLI's main
     run = RunFolder(folder)
     if processes > 1:
-        return run_data_parallel(config, protocol, prepared, run, threads, processes, until_step)
+        return run_data_parallel(config, protocol, prepared, run, threads, processes,
+                                 until_step=until_step)  # fmt: skip
     if run.is_run() and run.last_path.is_file():
         resume_protocol(run.path, Path(prepared), progress=progress, until_step=until_step)
         return str(run.path)
@@ -263,7 +264,7 @@ def exit_with_parent(parent: int, poll_s: float = 2.0) -> None:
 
 
 def run_data_parallel(
-    config, protocol, prepared, run: RunFolder, threads: int, processes: int,
+    config, protocol, prepared, run: RunFolder, threads: int, processes: int, *,
     until_step: int | None = None,
 ):  # fmt: skip
     """One cell trained by ``processes`` data-parallel processes (``torchrun``, as
