@@ -620,3 +620,36 @@ def test_a_twin_run_again_only_for_its_steps_runs_just_before_the_cell_that_take
     order = when_needed([kdf, rkd, follower, no_fusion], {"kdf"})  # its step 1 is needed first
     assert [c.name for c in order] == ["rkd", "kdf", "after-kdf", "kdf-no-fusion"]
     assert when_needed([base, kdf], {"kdf"}) == [base, kdf]
+
+
+def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_other_results(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+
+    rows = [
+        {"name": "kdf", "params": {"fusion": False}, "label": "RKD + DKD"},
+        {"name": "kdf", "label": "KDF"},
+        {"name": "kdf", "params": {"fusion": True}, "label": "KDF again"},  # a second evaluation
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
+    cells = build_cells(spec, tmp_path / "first")
+    assert cells[1].twin is cells[0] and cells[2].twin is cells[0]
+    ledger = Ledger(tmp_path / "results")
+    run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, report=False)
+    # another machine: no folders; one evaluation not recorded, the twin's record from other bits
+    ledger.path("t", "minkloc3d", "KDF again", 0).unlink()
+    twin = ledger.get("t", "minkloc3d", "RKD + DKD", 0)
+    other = {**twin.produced, "mean_recall_at_1": twin.produced["mean_recall_at_1"] + 1.0}
+    ledger.put(dataclasses.replace(twin, produced=other))
+    messages = []
+    run_sweep(spec, tmp_path / "second", echo=messages.append, ledger=ledger.root, report=False)
+    assert "[sweep] minkloc3d/rkd---dkd/seed0: runs again: minkloc3d/kdf-again/seed0 takes " \
+           "its steps, which are not on this machine" in messages  # fmt: skip
+    assert any(m.startswith("[sweep] minkloc3d/kdf/seed0: runs again: its twin") for m in messages)
+    assert ledger.get("t", "minkloc3d", "RKD + DKD", 0).produced == twin.produced
+    # the same bits again: nothing recorded needs its evaluation redone
+    ledger.path("t", "minkloc3d", "KDF again", 0).unlink()
+    messages.clear()
+    run_sweep(spec, tmp_path / "third", echo=messages.append, ledger=ledger.root, report=False)
+    assert not any("runs again: its twin" in m for m in messages)

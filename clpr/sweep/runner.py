@@ -336,6 +336,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     todo = [c for c in cells if c.only_step_one or
             (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
     todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
+    replaced = {c.name: book.recorded(c) for c in cells if c.name in forced_twins}
     run(todo, spec, prepared, echo, progress, finished)
     if book is None:
         return
@@ -345,7 +346,27 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         cell.only_step_one = False  # a leader whose record continued from other weights
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
              f"than {(cell.leader or cell).name} trained here")  # fmt: skip
+    for cell in retrained_twins(cells, skipped, replaced, book):
+        if cell not in again:
+            again.append(cell)
+            echo(f"[sweep] {cell.name}: runs again: its twin {cell.twin.name} trained here "
+                 f"to other results than the record it took its steps from")  # fmt: skip
     run(again, spec, prepared, echo, progress, finished)
+
+
+def retrained_twins(cells, skipped: set[str], replaced: dict, book) -> list[Cell]:
+    """Recorded cells that took the steps of a twin which ran again here (``replaced``: the
+    twin's record before) and now has another record: their evaluations were of weights
+    that are gone (another CPU gives other bits)."""
+    out = []
+    for cell in cells:
+        twin = cell.twin
+        if cell.name not in skipped or twin is None or twin.name not in replaced:
+            continue
+        before, now = replaced[twin.name], book.recorded(twin)
+        if before is None or now is None or before.produced != now.produced:
+            out.append(cell)
+    return out
 
 
 def render(
