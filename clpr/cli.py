@@ -255,7 +255,9 @@ def train(
         proto = load_protocol(cfg.protocol)
         folder = prepared_folder(proto, prepared, cfg.prepared)
         matrix = run_protocol(cfg, proto, folder, out, force=force, until_step=until_step)
-    if until_step is not None and until_step < len(proto.steps):
+    from clpr.engine.train import stops_early
+
+    if stops_early(proto, until_step):
         console.print(f"stopped after step {until_step} of {len(proto.steps)}: "
                       f"clpr train --resume {out} continues")  # fmt: skip
         return

@@ -174,8 +174,8 @@ class ContinualRun:
         if resume is None:  # so that a run killed in its first epoch can be resumed too
             self.folder.save_last(self._checkpoint(0))
         try:
-            last = len(self.protocol.steps) if until_step is None else until_step
-            for t in range(first_step, min(last, len(self.protocol.steps))):
+            last = len(self.protocol.steps)
+            for t in range(first_step, last if until_step is None else min(until_step, last)):
                 self.eval_seconds = None
                 if self.twin is not None:
                     self._take_step(t, self.twin.load_step(t + 1))

@@ -119,10 +119,15 @@ def extend_protocol(
             return recall
 
 
+def stops_early(protocol: Protocol, until_step: int | None) -> bool:
+    """Whether ``until_step`` stops a run before the protocol's last step."""
+    return until_step is not None and until_step < len(protocol.steps)
+
+
 def _finished(folder: RunFolder, protocol: Protocol, until_step: int | None) -> None:
     """A run that trained its last step no longer needs the checkpoint to continue from (its
     step checkpoints are the record); one stopped earlier keeps it."""
-    if until_step is None or until_step >= len(protocol.steps):
+    if not stops_early(protocol, until_step):
         folder.remove_last()
 
 

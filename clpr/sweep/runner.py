@@ -347,7 +347,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
              f"than {(cell.leader or cell).name} trained here")  # fmt: skip
     for cell in retrained_twins(cells, skipped, replaced, book):
-        if cell not in again:
+        if cell.name not in {c.name for c in again}:
             again.append(cell)
             echo(f"[sweep] {cell.name}: runs again: its twin {cell.twin.name} trained here "
                  f"to other results than the record it took its steps from")  # fmt: skip
