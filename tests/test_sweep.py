@@ -653,3 +653,17 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
     messages.clear()
     run_sweep(spec, tmp_path / "third", echo=messages.append, ledger=ledger.root, report=False)
     assert not any("runs again: its twin" in m for m in messages)
+
+
+def test_a_recorded_leader_training_its_step_1_again_counts_as_running_not_done(tmp_path):
+    from types import SimpleNamespace
+
+    from clpr.sweep.runner import progress_line
+
+    def cell(name):
+        return SimpleNamespace(name=name, twin=None, leader=None, folder=tmp_path / name,
+                               total_steps=4)  # fmt: skip
+
+    cells = [cell("base"), cell("kdf"), cell("lwf")]
+    line = progress_line(cells, running={"base"}, recorded=frozenset({"base", "kdf"}))
+    assert line.startswith("[sweep] 1 done, 1 running or queued, 1 left")

@@ -46,7 +46,9 @@ def progress_line(
     times (cells that train their own step 1 and cells that share one apart; cells that take
     a twin's steps train nothing). ``recorded``: cells skipped as recorded in the ledger,
     done though their folders are not on this machine."""
-    states = {c.name: "done" if c.name in recorded else state(c) for c in cells}
+    # a recorded leader training its step 1 again for others is running, not done
+    states = {c.name: "done" if c.name in recorded and c.name not in running else state(c)
+              for c in cells}  # fmt: skip
     finished: dict[bool, list[float]] = {True: [], False: []}
     left, unfinished, spent = [], [], []
     for c in cells:
