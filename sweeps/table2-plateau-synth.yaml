@@ -30,7 +30,9 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1, 2]
-reuse_sweeps: [schedule-synth, table5-plateau-synth]  # folders beside this one's: shared cells, step 1s
+# plateau-step-ones: seed 0's step 1 as its records continued from it (trained
+# by code before ebbc8cd, which rounds otherwise; sweeps/plateau-step-ones.sh makes it)
+reuse_sweeps: [schedule-synth, table5-plateau-synth, plateau-step-ones]  # folders beside this one's: shared cells, step 1s
 order: row
 reference: KDF
 tables: [methods, generalization, cost]

@@ -584,14 +584,16 @@ def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
     assert not any("runs again" in m for m in messages)  # the same step-1 weights
     follower = ledger.get("t", "minkloc3d", "KDF", 0)
     assert follower.step_one["sha256"] == leader.step_one["sha256"]
-    # a leader whose record continued from other step-1 weights trains its later steps too
+    # a step 1 trained again to other weights (other code, another CPU) than the records of
+    # it continued from: no cell starts from it, it would pair with none of them
     ledger.put(dataclasses.replace(leader, step_one={**leader.step_one, "sha256": "other"}))
     ledger.path("t", "minkloc3d", "KDF", 0).unlink()
-    messages.clear()
-    run_sweep(spec, tmp_path / "third", echo=messages.append, ledger=ledger.root, report=False)
-    assert "[sweep] minkloc3d/finetune/seed0: runs again: its record continued from other " \
-           "step-1 weights than minkloc3d/finetune/seed0 trained here" in messages  # fmt: skip
-    assert ledger.get("t", "minkloc3d", "finetune", 0).step_one == leader.step_one
+    with pytest.raises(ClprError, match=r"minkloc3d/finetune/seed0: its step 1 trained here "
+                       r"\(\w{12}\) is not the one 1 recorded cells continued from \(other: "
+                       r"minkloc3d/finetune/seed0\), so minkloc3d/kdf/seed0 would not pair"):
+        run_sweep(spec, tmp_path / "third", echo=lambda m: None, ledger=ledger.root, report=False)
+    assert not ledger.path("t", "minkloc3d", "KDF", 0).exists()
+    assert not (tmp_path / "third" / "minkloc3d" / "kdf").exists()  # not started
 
 
 def test_sweep_progress_lines_keep_their_prefix(capsys):

@@ -4,16 +4,19 @@
   again, on this machine or another.
 * Pairing stays honest when a machine change loses a seed's step-1 checkpoint halfway: a cell
   that still has to run needs its leader's step 1 on this machine; when the leader is recorded
-  but its folder is gone, the leader runs again. Its new step 1 is compared with the weights the
-  recorded cells of that step 1 continued from (``step_one.sha256``); the cells that do not
-  match (another CPU gives other bits) run again too, so that every record of a seed and step 1
-  continued from the same weights. ``clpr results`` refuses records that do not.
+  but its folder is gone, the leader trains its step 1 again. A cell starts from it only if it
+  has the weights the recorded cells of that step 1 continued from (``step_one.sha256``):
+  otherwise (other code, another CPU) the new cell would pair with none of them and each of them
+  would train again after it, so the sweep stops, naming both hashes and the ways on
+  (``other_step_one``). Recorded cells left on other step-1 weights than their leader's here
+  run again at the end (``stale``). ``clpr results`` refuses records that do not pair.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.results.collect import definition_of, record_of_run, step_one_of
 from clpr.results.ledger import Ledger
@@ -114,3 +117,28 @@ def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
         if hashes[source.name] != records[cell.name].step_one["sha256"]:
             out.append(cell)
     return out
+
+
+def other_step_one(cell, cells, skipped: set[str], records: dict[str, ResultRecord]) -> None:
+    """Before ``cell`` starts from its leader's step 1, trained here: refuse when recorded cells
+    of that step 1 (the leader's own record included) continued from other weights."""
+    leader = cell.leader
+    if leader is None or (leader.name in skipped and not leader.only_step_one):
+        return  # a leader itself, or a step 1 this sweep did not train now
+    if not RunFolder(leader.folder).has_step(1):
+        return
+    shared = [c for c in cells if c.name in skipped and c.name in records
+              and (c is leader or c.leader is leader)]  # fmt: skip
+    if not shared:
+        return
+    here = step_one_of(leader.folder, {"initial_from": None})["sha256"]
+    other = [c for c in shared if records[c.name].step_one["sha256"] != here]
+    if other:
+        theirs = records[other[0].name].step_one["sha256"]
+        raise ClprError(
+            f"{leader.name}: its step 1 trained here ({here[:12]}) is not the one "
+            f"{len(other)} recorded cells continued from ({theirs[:12]}: "
+            f"{', '.join(c.name for c in other)}), so {cell.name} would not pair with them; "
+            f"restore those weights (a run folder holding them, --reuse-from) or train those "
+            f"cells again (--rerun --seed {cell.seed})"
+        )

@@ -23,7 +23,14 @@ from clpr.results.ledger import Ledger
 from clpr.run import RunFolder
 from clpr.sweep import seeds
 from clpr.sweep.cells import Cell, build_cells, is_run_folder, refuse_changed_cells, run_cell, state
-from clpr.sweep.recorded import SweepLedger, ledger_cell, needs_step_one, needs_twin, stale
+from clpr.sweep.recorded import (
+    SweepLedger,
+    ledger_cell,
+    needs_step_one,
+    needs_twin,
+    other_step_one,
+    stale,
+)
 from clpr.sweep.reuse import is_complete
 from clpr.sweep.spec import CellSelection, SweepSpec
 
@@ -116,14 +123,16 @@ def _own_device(queue) -> None:
 
 def _run_all(
     batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, *, threads: int = 0,
-    finished=None, devices: list[str] | None = None,
+    finished=None, devices: list[str] | None = None, starting=None,
 ) -> None:  # fmt: skip
     """``finished(cell)``: called as each cell ends (its record goes to the ledger at once).
-    ``devices``: one GPU per worker (``worker_devices``)."""
+    ``devices``: one GPU per worker (``worker_devices``). ``starting(cell)``: called before a
+    cell starts (it may refuse)."""
     if not batch:
         return
     progress = progress or (lambda running: None)
     finished = finished or (lambda cell: None)
+    starting = starting or (lambda cell: None)
     refuse_foreign_folders(batch)
     processes = spec.resources.processes
     plan = worker_devices(jobs, devices, processes)
@@ -131,6 +140,7 @@ def _run_all(
         if plan:  # this process: no CUDA has started in the sweep's own process
             os.environ["CUDA_VISIBLE_DEVICES"] = plan[0]
         for cell in batch:
+            starting(cell)
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
             run_cell(cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
@@ -154,6 +164,7 @@ def _run_all(
             # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
             # when its leader's whole cell is done: the workers stay busy
             for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
+                starting(cell)
                 config = cell.config.model_dump()
                 args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
                 own = {"parent": os.getpid(), "processes": processes,
@@ -277,9 +288,9 @@ def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
 def _pool(jobs: int, threads: int, devices):
     """Cells run by this process's worker pool (``jobs`` workers)."""
 
-    def run(batch, spec, prepared, echo, progress, finished) -> None:
+    def run(batch, spec, prepared, echo, progress, finished, starting=None) -> None:
         _run_all(batch, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
-                 devices=devices)  # fmt: skip
+                 devices=devices, starting=starting)  # fmt: skip
 
     return run
 
@@ -287,7 +298,7 @@ def _pool(jobs: int, threads: int, devices):
 def _ray(out: Path, address: str | None):
     """Cells run as tasks of a Ray cluster."""
 
-    def run(batch, spec, prepared, echo, progress, finished) -> None:
+    def run(batch, spec, prepared, echo, progress, finished, starting=None) -> None:
         from clpr.sweep.ray_executor import run_on_ray
 
         refuse_foreign_folders(batch)
@@ -339,10 +350,14 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
             (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
     todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
     replaced = {c.name: book.recorded(c) for c in cells if c.name in forced_twins}
-    run(todo, spec, prepared, echo, progress, finished)
+    recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped} if book else {}
+
+    def starting(cell: Cell) -> None:
+        other_step_one(cell, cells, skipped, recorded)
+
+    run(todo, spec, prepared, echo, progress, finished, starting)
     if book is None:
         return
-    recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped}
     again = stale(cells, skipped, recorded)
     for cell in again:
         cell.only_step_one = False  # a leader whose record continued from other weights

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Seed 0's MinkLoc3D step 1 of the plateaued sweeps, as its records continued from it
+# (ce372ae2b026). It was trained before commit ebbc8cd (the 5^3 single-channel stem convolution
+# as one matmul over gathered columns), which rounds otherwise: today's code trains other
+# weights from the same seed (91dba2c56888), with which no recorded seed-0 cell pairs. Commit
+# 142e777 (ebbc8cd's parent) trains it again bit for bit; the plateaued sweeps take it from
+# runs/sweeps/plateau-step-ones (`reuse_sweeps`). Run from the repository root on a machine whose
+# runs/ came back without it (one torch thread, ~10 min):
+#   sweeps/plateau-step-ones.sh
+set -euo pipefail
+OLD=142e777
+OUT=${OUT:-runs/sweeps/plateau-step-ones/minkloc3d/fine-tuning}
+PYTHON=${PYTHON:-.venv/bin/python}
+declare -A WANT=([0]=ce372ae2b026)
+tree=$(mktemp -d /tmp/clpr-$OLD-XXXX)
+git worktree add -q --detach "$tree" "$OLD"
+trap 'git worktree remove --force "$tree"' EXIT
+for seed in "${!WANT[@]}"; do
+  folder=$OUT/seed$seed
+  if [ -f "$folder/checkpoints/step_1.pt" ]; then echo "$folder: there already"; continue; fi
+  [ -e "$folder" ] && { echo "$folder: exists without a step 1; move it away first" >&2; exit 1; }
+  config=$(mktemp /tmp/clpr-step-one-XXXX.yaml)
+  # the plateaued fine-tuning cell's config as that commit reads it (no `steps_from` then)
+  PYTHONPATH=. "$PYTHON" - "$seed" > "$config" <<'PY'
+import sys, yaml
+from clpr.config import load_config
+cfg = load_config("configs/synth-small-minkloc3d.yaml", [
+    "protocol=synth-4step", "eval.curve_every=5", "eval.curve_environments=current",
+    "optim.epochs=60", "optim.milestones=[30]", f"seed={sys.argv[1]}",
+    "prepared=data/synth-small-prepared"])
+data = cfg.model_dump(mode="json")
+data.pop("steps_from", None)
+print(yaml.safe_dump(data, sort_keys=False))
+PY
+  mkdir -p "$(dirname "$folder")"
+  # that commit has no --until-step: stopped once step 1's checkpoint is written
+  OMP_NUM_THREADS=1 PYTHONPATH="$tree" nice "$PYTHON" -m clpr.cli train --config "$config" \
+    --protocol synth-4step --prepared data/synth-small-prepared --out "$folder" &
+  pid=$!
+  until [ -f "$folder/checkpoints/step_1.pt" ]; do
+    kill -0 $pid 2>/dev/null || { echo "seed $seed: training stopped before step 1" >&2; exit 1; }
+    sleep 5
+  done
+  sleep 5; kill $pid; wait $pid 2>/dev/null || true
+  got=$(PYTHONPATH=. "$PYTHON" -c "
+import sys; from pathlib import Path
+from clpr.run.checkpoint import read_step, weights_sha256
+print(weights_sha256(read_step(Path(sys.argv[1])).model)[:12])" "$folder/checkpoints/step_1.pt")
+  if [ "$got" != "${WANT[$seed]}" ]; then
+    echo "seed $seed: step 1 $got, not the recorded ${WANT[$seed]}" >&2; exit 1
+  fi
+  echo "seed $seed: step 1 $got, as recorded"
+done
