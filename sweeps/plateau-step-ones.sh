@@ -10,7 +10,10 @@
 set -euo pipefail
 OLD=142e777
 OUT=${OUT:-runs/sweeps/plateau-step-ones/minkloc3d/fine-tuning}
-PYTHON=${PYTHON:-.venv/bin/python}
+root=$(pwd)
+abs() { case $1 in /*) echo "$1" ;; *) echo "$root/$1" ;; esac; }
+OUT=$(abs "$OUT")
+PYTHON=$(abs "${PYTHON:-.venv/bin/python}")
 declare -A WANT=([0]=ce372ae2b026)
 tree=$(mktemp -d /tmp/clpr-$OLD-XXXX)
 git worktree add -q --detach "$tree" "$OLD"
@@ -21,21 +24,23 @@ for seed in "${!WANT[@]}"; do
   [ -e "$folder" ] && { echo "$folder: exists without a step 1; move it away first" >&2; exit 1; }
   config=$(mktemp /tmp/clpr-step-one-XXXX.yaml)
   # the plateaued fine-tuning cell's config as that commit reads it (no `steps_from` then)
-  PYTHONPATH=. "$PYTHON" - "$seed" > "$config" <<'PY'
+  PYTHONPATH=. "$PYTHON" - "$seed" "$root" > "$config" <<'PY'
 import sys, yaml
 from clpr.config import load_config
 cfg = load_config("configs/synth-small-minkloc3d.yaml", [
     "protocol=synth-4step", "eval.curve_every=5", "eval.curve_environments=current",
     "optim.epochs=60", "optim.milestones=[30]", f"seed={sys.argv[1]}",
-    "prepared=data/synth-small-prepared"])
+    f"prepared={sys.argv[2]}/data/synth-small-prepared"])
 data = cfg.model_dump(mode="json")
 data.pop("steps_from", None)
 print(yaml.safe_dump(data, sort_keys=False))
 PY
   mkdir -p "$(dirname "$folder")"
   # that commit has no --until-step: stopped once step 1's checkpoint is written
-  OMP_NUM_THREADS=1 PYTHONPATH="$tree" nice "$PYTHON" -m clpr.cli train --config "$config" \
-    --protocol synth-4step --prepared data/synth-small-prepared --out "$folder" &
+  # run inside the old tree: `python -m` puts the working folder before PYTHONPATH
+  (cd "$tree" && OMP_NUM_THREADS=1 PYTHONPATH="$tree" exec nice "$PYTHON" -m clpr.cli \
+    train --config "$config" --protocol synth-4step --prepared "$root/data/synth-small-prepared" \
+    --out "$folder") &
   pid=$!
   until [ -f "$folder/checkpoints/step_1.pt" ]; do
     kill -0 $pid 2>/dev/null || { echo "seed $seed: training stopped before step 1" >&2; exit 1; }
