@@ -94,11 +94,20 @@ def needs_twin(cell, skipped: set[str]) -> bool:
     )
 
 
-def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
+def step_one_hash(folder: Path, hashes: dict[str, str]) -> str:
+    """The hash of the step-1 weights in ``folder``, read once per folder (``hashes``: the
+    sweep run's, which trains each step 1 at most once)."""
+    key = str(folder)
+    if key not in hashes:
+        hashes[key] = step_one_of(folder, {"initial_from": None})["sha256"]
+    return hashes[key]
+
+
+def stale(cells, skipped: set[str], records: dict[str, ResultRecord], hashes: dict) -> list:
     """Recorded cells that continued from other step-1 weights than their leader's step 1 on
     this machine now (the leader ran again, or trained only its step 1 again, on another CPU);
     a recorded leader whose own record has other step-1 weights is one of them."""
-    out, hashes = [], {}
+    out = []
     for cell in cells:
         if cell.name not in skipped:
             continue
@@ -112,14 +121,14 @@ def stale(cells, skipped: set[str], records: dict[str, ResultRecord]) -> list:
             continue
         if not RunFolder(source.folder).has_step(1):
             continue
-        if source.name not in hashes:  # one checkpoint read per leader
-            hashes[source.name] = step_one_of(source.folder, {"initial_from": None})["sha256"]
-        if hashes[source.name] != records[cell.name].step_one["sha256"]:
+        if step_one_hash(source.folder, hashes) != records[cell.name].step_one["sha256"]:
             out.append(cell)
     return out
 
 
-def other_step_one(cell, cells, skipped: set[str], records: dict[str, ResultRecord]) -> None:
+def other_step_one(
+    cell, cells, skipped: set[str], records: dict[str, ResultRecord], hashes: dict
+) -> None:
     """Before ``cell`` starts from its leader's step 1, trained here: refuse when recorded cells
     of that step 1 (the leader's own record included) continued from other weights."""
     leader = cell.leader
@@ -131,7 +140,7 @@ def other_step_one(cell, cells, skipped: set[str], records: dict[str, ResultReco
               and (c is leader or c.leader is leader)]  # fmt: skip
     if not shared:
         return
-    here = step_one_of(leader.folder, {"initial_from": None})["sha256"]
+    here = step_one_hash(leader.folder, hashes)
     other = [c for c in shared if records[c.name].step_one["sha256"] != here]
     if other:
         theirs = records[other[0].name].step_one["sha256"]

@@ -351,14 +351,15 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
     replaced = {c.name: book.recorded(c) for c in cells if c.name in forced_twins}
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped} if book else {}
+    hashes: dict[str, str] = {}  # step-1 weights by folder: each checkpoint read once
 
     def starting(cell: Cell) -> None:
-        other_step_one(cell, cells, skipped, recorded)
+        other_step_one(cell, cells, skipped, recorded, hashes)
 
     run(todo, spec, prepared, echo, progress, finished, starting)
     if book is None:
         return
-    again = stale(cells, skipped, recorded)
+    again = stale(cells, skipped, recorded, hashes)
     for cell in again:
         cell.only_step_one = False  # a leader whose record continued from other weights
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
