@@ -23,15 +23,18 @@ for seed in "${!WANT[@]}"; do
   if [ -f "$folder/checkpoints/step_1.pt" ]; then echo "$folder: there already"; continue; fi
   [ -e "$folder" ] && { echo "$folder: exists without a step 1; move it away first" >&2; exit 1; }
   config=$(mktemp /tmp/clpr-step-one-XXXX.yaml)
-  # the plateaued fine-tuning cell's config as that commit reads it (no `steps_from` then)
+  # the plateaued fine-tuning cell's config, from its sweep file, as that commit reads it (no
+  # `steps_from` then)
   PYTHONPATH=. "$PYTHON" - "$seed" "$root" > "$config" <<'PY'
 import sys, yaml
-from clpr.config import load_config
-cfg = load_config("configs/synth-small-minkloc3d.yaml", [
-    "protocol=synth-4step", "eval.curve_every=5", "eval.curve_environments=current",
-    "optim.epochs=60", "optim.milestones=[30]", f"seed={sys.argv[1]}",
-    f"prepared={sys.argv[2]}/data/synth-small-prepared"])
-data = cfg.model_dump(mode="json")
+from pathlib import Path
+from clpr.sweep.cells import build_cells
+from clpr.sweep.spec import load_sweep
+spec = load_sweep("sweeps/table2-plateau-synth.yaml")
+spec.prepared = f"{sys.argv[2]}/data/synth-small-prepared"
+cell = next(c for c in build_cells(spec, Path("runs/sweeps") / spec.name)
+            if c.method.name == "finetune" and c.seed == int(sys.argv[1]))
+data = cell.config.model_dump(mode="json")
 data.pop("steps_from", None)
 print(yaml.safe_dump(data, sort_keys=False))
 PY
