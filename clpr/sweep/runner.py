@@ -288,7 +288,7 @@ def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
 def _pool(jobs: int, threads: int, devices):
     """Cells run by this process's worker pool (``jobs`` workers)."""
 
-    def run(batch, spec, prepared, echo, progress, finished, starting=None) -> None:
+    def run(batch, spec, prepared, echo, progress, finished, *, starting=None) -> None:
         _run_all(batch, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
                  devices=devices, starting=starting)  # fmt: skip
 
@@ -298,7 +298,7 @@ def _pool(jobs: int, threads: int, devices):
 def _ray(out: Path, address: str | None):
     """Cells run as tasks of a Ray cluster."""
 
-    def run(batch, spec, prepared, echo, progress, finished, starting=None) -> None:
+    def run(batch, spec, prepared, echo, progress, finished, *, starting=None) -> None:
         from clpr.sweep.ray_executor import run_on_ray
 
         refuse_foreign_folders(batch)
@@ -356,7 +356,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     def starting(cell: Cell) -> None:
         other_step_one(cell, cells, skipped, recorded, hashes)
 
-    run(todo, spec, prepared, echo, progress, finished, starting)
+    run(todo, spec, prepared, echo, progress, finished, starting=starting)
     if book is None:
         return
     again = stale(cells, skipped, recorded, hashes)
