@@ -97,9 +97,13 @@ def _cell(trend: StepTrend | None) -> str:
 
 
 def _verdict(later: list[StepTrend]) -> str:
-    if not later:
+    """'–' where no later step has two curve points in its last third (a fused twin, which
+    only evaluates its twin's trained steps, has one point per step): no verdict, not 'no'."""
+    measured = [t for t in later if math.isfinite(t.gain)]
+    if not measured:
         return "–"
-    rising = [t for t in later if not t.levelled()]
-    if not rising:
-        return "yes"
-    return "no: " + ", ".join(f"step {t.step} {t.gain:+.1f}" for t in rising)
+    rising = [t for t in measured if not t.levelled()]
+    if rising:
+        return "no: " + ", ".join(f"step {t.step} {t.gain:+.1f}" for t in rising)
+    unmeasured = [str(t.step) for t in later if not math.isfinite(t.gain)]
+    return f"yes; step {', '.join(unmeasured)} unmeasured" if unmeasured else "yes"
