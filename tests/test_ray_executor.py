@@ -128,3 +128,30 @@ def test_a_cell_that_fails_on_ray_is_named_with_its_log(ray_cluster, tmp_path, t
     with pytest.raises(ClprError, match=r"finetune/seed0: .*no-such-policy.*\(log: .*\.log\)"):
         run_sweep(spec, tmp_path / "out", echo=lambda m: None, report=False, executor="ray",
                   ray_address=ray_cluster)  # fmt: skip
+
+
+def test_ray_refuses_a_step_1_trained_again_to_other_weights_than_its_records(
+    ray_cluster, tmp_path, tiny_prepared
+):
+    """The local pool's step-1 guard on Ray: the follower is never submitted."""
+    import dataclasses
+
+    from clpr.results.ledger import Ledger
+
+    spec = _spec(tmp_path, tiny_prepared)
+    ledger = Ledger(tmp_path / "results")
+    run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, threads=1,
+              report=False)  # fmt: skip
+    leader = ledger.get("r", "minkloc3d", "finetune", 0)
+    ledger.put(dataclasses.replace(leader, step_one={**leader.step_one, "sha256": "other"}))
+    ledger.path("r", "minkloc3d", "KDF", 0).unlink()  # another machine: the follower to run
+    out = tmp_path / "second"
+    messages = []
+    with pytest.raises(ClprError, match=r"minkloc3d/finetune/seed0: its step 1 trained here "
+                       r"\(\w{12}\) is not the one 1 recorded cells continued from \(other"):
+        run_sweep(spec, out, echo=messages.append, ledger=ledger.root, report=False,
+                  executor="ray", ray_address=ray_cluster)  # fmt: skip
+    leader_cell, follower = build_cells(spec, out)
+    assert RunFolder(leader_cell.folder).has_step(1)  # its step 1 trained again here
+    assert not follower.folder.exists()  # never submitted
+    assert not any(m.startswith("[sweep] minkloc3d/kdf/seed0: submitted") for m in messages)

@@ -4,10 +4,12 @@ The same cells, resume rule and tables as the local worker pool; Ray schedules t
 the cluster holds (``ray start --head`` on one machine, ``ray start --address …`` on more, or
 a cluster's address with ``--ray-address``). What it keeps from the local pool:
 
-* leaders first: a cell that shares a step 1 depends on a small task (no CPU of its own) that
-  waits until its leader's step-1 checkpoint is on disk, so the cell starts as soon as step 1
-  exists, not when its leader's whole cell is done, and fails at once if the leader failed
-  before step 1;
+* leaders first: a cell that shares a step 1 is submitted once its leader's step-1 checkpoint
+  is on disk, so it starts as soon as step 1 exists, not when its leader's whole cell is done,
+  and the sweep fails at once if the leader ended before step 1;
+* the ledger's step-1 guard: ``starting(cell)`` runs in this process before each cell is
+  submitted, as before each cell of the local pool (it refuses a step 1 whose weights are not
+  the ones the recorded cells of it continued from);
 * a cell stopped (by the scheduler, a crash, a kill) continues from its last epoch when the sweep
   is submitted again (``run_cell`` resumes a folder with a checkpoint);
 * each cell asks for the sweep file's ``resources`` (CPUs: also its torch threads, GPUs, memory)
@@ -20,7 +22,6 @@ file system every node sees (the sweep folder, the prepared data).
 from __future__ import annotations
 
 import contextlib
-import time
 from pathlib import Path
 
 from clpr.errors import ClprError
@@ -44,10 +45,8 @@ def log_path(out: Path, cell: Cell) -> Path:
     return Path(out) / "logs" / f"{cell.name.replace('/', '__')}.log"
 
 
-def _cell_task(config, protocol, prepared, folder, threads, log, *ready, processes=1,
-               until_step=None):  # fmt: skip
-    """One cell in a Ray worker, its output in its log (``ready``: the leader's step 1, waited
-    for by Ray before this starts)."""
+def _cell_task(config, protocol, prepared, folder, threads, log, *, processes=1, until_step=None):
+    """One cell in a Ray worker, its output in its log."""
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as handle, contextlib.redirect_stdout(handle):
         with contextlib.redirect_stderr(handle):
@@ -55,27 +54,10 @@ def _cell_task(config, protocol, prepared, folder, threads, log, *ready, process
                             processes=processes, until_step=until_step)  # fmt: skip
 
 
-def _wait_for_step_one(leader_folder: str, leader: list) -> str:
-    """Returns once the leader's step-1 checkpoint exists; ``leader``: [the leader's task], whose
-    failure (or end without a step 1) ends the wait with an error."""
-    import ray
-
-    folder = RunFolder(leader_folder)
-    while not folder.has_step(1):
-        if leader:
-            done, _ = ray.wait(leader, timeout=POLL_S)
-            if done and not folder.has_step(1):
-                ray.get(done[0])  # raises the leader's error
-                raise ClprError(f"{leader_folder}: the leader ended without a step 1")
-        else:
-            time.sleep(POLL_S)
-    return leader_folder
-
-
 def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finished,
-               address: str | None = None) -> None:  # fmt: skip
-    """Submit every cell of ``batch`` (leaders before the cells that share their step 1) and
-    record each as it finishes (``finished(cell)``)."""
+               starting=None, address: str | None = None) -> None:  # fmt: skip
+    """Submit every cell of ``batch`` (a follower once its leader's step 1 is on disk, after
+    ``starting(cell)``) and record each as it finishes (``finished(cell)``)."""
     if not batch:
         return
     ray = _ray()
@@ -83,50 +65,72 @@ def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finis
     if started:
         ray.init(address=address, log_to_driver=False, include_dashboard=False)
     try:
-        cells = _submit(ray, batch, spec, prepared, out, echo)
-        _collect(ray, cells, out, echo, finished)
+        _Submitter(ray, spec, prepared, out, echo, starting).run(batch, finished)
     finally:
         if started:
             ray.shutdown()
 
 
-def _submit(ray, batch, spec, prepared, out, echo) -> dict:
-    """{task: cell} of every cell submitted, followers depending on their leader's step 1."""
-    res = spec.resources
-    options = {"num_cpus": res.cpus, "num_gpus": res.gpus, "max_retries": 0}
-    if res.gpus and res.processes > res.gpus:  # data parallel on GPUs: one GPU per process
-        options["num_gpus"] = res.processes
-    if res.memory_gb:
-        options["memory"] = int(res.memory_gb * 2**30)
-    task = ray.remote(_cell_task).options(**options)
-    wait_task = ray.remote(_wait_for_step_one).options(num_cpus=0, max_retries=0)
-    threads = max(1, int(res.cpus))
-    submitted, waits = {}, {}
-    for cell in batch:  # the file's order: a leader comes before the cells of its step 1
-        ready = []
-        if cell.leader is not None and not RunFolder(cell.leader.folder).has_step(1):
-            if cell.leader.name not in waits:
-                leader = [r for r, c in submitted.items() if c.name == cell.leader.name]
-                waits[cell.leader.name] = wait_task.remote(str(cell.leader.folder), leader)
-            ready = [waits[cell.leader.name]]
-        args = (cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
-                str(log_path(out, cell)))  # fmt: skip
-        submitted[task.remote(*args, *ready, processes=res.processes,
-                              until_step=cell.until_step)] = cell  # fmt: skip
-        echo(f"[sweep] {cell.name}: submitted to Ray"
-             + (f" (after {cell.leader.name}'s step 1)" if ready else ""))  # fmt: skip
-    return submitted
+class _Submitter:
+    """Submits cells as they become ready and collects them as they end."""
 
+    def __init__(self, ray, spec, prepared, out, echo, starting) -> None:
+        self.ray, self.spec, self.prepared, self.out, self.echo = ray, spec, prepared, out, echo
+        self.starting = starting or (lambda cell: None)
+        res = spec.resources
+        options = {"num_cpus": res.cpus, "num_gpus": res.gpus, "max_retries": 0}
+        if res.gpus and res.processes > res.gpus:  # data parallel on GPUs: one GPU per process
+            options["num_gpus"] = res.processes
+        if res.memory_gb:
+            options["memory"] = int(res.memory_gb * 2**30)
+        self.task = ray.remote(_cell_task).options(**options)
+        self.threads = max(1, int(res.cpus))
+        self.running: dict = {}  # task -> cell
+        self.ended: set[str] = set()
 
-def _collect(ray, submitted: dict, out, echo, finished) -> None:
-    pending = list(submitted)
-    while pending:
-        done, pending = ray.wait(pending, num_returns=1)
-        cell = submitted[done[0]]
+    def run(self, batch: list[Cell], finished) -> None:
+        waiting = list(batch)  # the file's order: a leader comes before the cells of its step 1
+        waited = {c.name for c in batch if not self._ready(c)}
+        while waiting or self.running:
+            for cell in [c for c in waiting if self._ready(c)]:
+                self._submit(cell, after_leader=cell.name in waited)
+                waiting.remove(cell)
+            self._refuse_orphans(waiting)
+            timeout = POLL_S if waiting else None
+            done, _ = self.ray.wait(list(self.running), num_returns=1, timeout=timeout)
+            for ref in done:
+                cell = self.running.pop(ref)
+                self._result(ref, cell)
+                self.ended.add(cell.name)
+                self.echo(f"[sweep] {cell.name}: done")
+                finished(cell)
+
+    def _ready(self, cell: Cell) -> bool:
+        return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
+
+    def _submit(self, cell: Cell, after_leader: bool) -> None:
+        self.starting(cell)
+        args = (cell.config.model_dump(), cell.protocol, self.prepared, str(cell.folder),
+                self.threads, str(log_path(self.out, cell)))  # fmt: skip
+        ref = self.task.remote(*args, processes=self.spec.resources.processes,
+                               until_step=cell.until_step)  # fmt: skip
+        self.running[ref] = cell
+        self.echo(f"[sweep] {cell.name}: submitted to Ray"
+                  + (f" (after {cell.leader.name}'s step 1)" if after_leader else ""))  # fmt: skip
+
+    def _refuse_orphans(self, waiting: list[Cell]) -> None:
+        """A waiting cell whose leader is not running will never be ready (every ready cell is
+        submitted before this)."""
+        running = {c.name for c in self.running.values()}
+        for cell in waiting:
+            if cell.leader.name not in running:
+                raise ClprError(f"{cell.leader.folder}: the leader ended without a step 1, "
+                                f"which {cell.name} starts from")  # fmt: skip
+
+    def _result(self, ref, cell: Cell) -> None:
         try:
-            ray.get(done[0])
+            self.ray.get(ref)
         except Exception as exc:  # a cell's ClprError arrives wrapped by Ray
             cause = getattr(exc, "cause", None) or exc
-            raise ClprError(f"[sweep] {cell.name}: {cause} (log: {log_path(out, cell)})") from None
-        echo(f"[sweep] {cell.name}: done")
-        finished(cell)
+            log = log_path(self.out, cell)
+            raise ClprError(f"[sweep] {cell.name}: {cause} (log: {log})") from None

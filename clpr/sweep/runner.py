@@ -302,7 +302,8 @@ def _ray(out: Path, address: str | None):
         from clpr.sweep.ray_executor import run_on_ray
 
         refuse_foreign_folders(batch)
-        run_on_ray(batch, spec, prepared, out, echo=echo, finished=finished, address=address)
+        run_on_ray(batch, spec, prepared, out, echo=echo, finished=finished, starting=starting,
+                   address=address)  # fmt: skip
 
     return run
 
