@@ -155,3 +155,23 @@ def test_ray_refuses_a_step_1_trained_again_to_other_weights_than_its_records(
     assert RunFolder(leader_cell.folder).has_step(1)  # its step 1 trained again here
     assert not follower.folder.exists()  # never submitted
     assert not any(m.startswith("[sweep] minkloc3d/kdf/seed0: submitted") for m in messages)
+
+
+def test_a_row_that_takes_its_twins_steps_is_submitted_once_the_twin_has_finished(
+    ray_cluster, tmp_path, tiny_prepared
+):
+    spec = _spec(tmp_path, tiny_prepared)
+    spec.methods = spec.methods[:1] + [
+        type(spec.methods[1])(name="kdf", params={"fusion": False}, label="RKD + DKD"),
+        spec.methods[1],  # KDF: RKD + DKD's steps, evaluated with fusion
+    ]
+    out = tmp_path / "ray"
+    messages = []
+    run_sweep(spec, out, echo=messages.append, report=False, executor="ray",
+              ray_address=ray_cluster)  # fmt: skip
+    _, trained, fused = build_cells(spec, out)
+    assert fused.twin is trained
+    assert f"[sweep] {fused.name}: submitted to Ray (after {trained.name} finished)" in messages
+    assert state(fused) == "done"
+    last = RunFolder(trained.folder).step_path(2).stat().st_mtime
+    assert (fused.folder / RunFolder.CONFIG).stat().st_mtime >= last

@@ -212,6 +212,18 @@ def state(cell: Cell) -> str:
     return "done" if is_complete(cell.folder, cell.total_steps) else "partial"
 
 
+def can_start(cell: Cell) -> bool:
+    """A leader, or a cell whose leader has checkpointed step 1; a twin's once it finished."""
+    if cell.twin is not None:
+        return is_complete(cell.twin.folder, cell.twin.total_steps)
+    return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
+
+
+def waits_for(cell: Cell) -> Optional[Cell]:
+    """The cell whose output ``cell`` starts from: its twin (every step) or its leader (step 1)."""
+    return cell.twin or cell.leader
+
+
 def is_run_folder(folder: Path) -> bool:
     """Everything in it is what a run writes (a run killed while being created included)."""
     return RunFolder(folder).holds_only_run_entries()

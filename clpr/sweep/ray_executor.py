@@ -25,8 +25,7 @@ import contextlib
 from pathlib import Path
 
 from clpr.errors import ClprError
-from clpr.run import RunFolder
-from clpr.sweep.cells import Cell, run_cell
+from clpr.sweep.cells import Cell, can_start, run_cell, waits_for
 
 POLL_S = 2.0
 
@@ -90,7 +89,7 @@ class _Submitter:
 
     def run(self, batch: list[Cell], finished) -> None:
         waiting = list(batch)  # the file's order: a leader comes before the cells of its step 1
-        waited = {c.name for c in batch if not self._ready(c)}
+        waited = {c.name for c in batch if not self._ready(c)}  # named when submitted
         while waiting or self.running:
             for cell in [c for c in waiting if self._ready(c)]:
                 self._submit(cell, after_leader=cell.name in waited)
@@ -106,7 +105,7 @@ class _Submitter:
                 finished(cell)
 
     def _ready(self, cell: Cell) -> bool:
-        return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
+        return can_start(cell)
 
     def _submit(self, cell: Cell, after_leader: bool) -> None:
         self.starting(cell)
@@ -115,17 +114,24 @@ class _Submitter:
         ref = self.task.remote(*args, processes=self.spec.resources.processes,
                                until_step=cell.until_step)  # fmt: skip
         self.running[ref] = cell
-        self.echo(f"[sweep] {cell.name}: submitted to Ray"
-                  + (f" (after {cell.leader.name}'s step 1)" if after_leader else ""))  # fmt: skip
+        after = ""
+        if after_leader:
+            done = " finished" if cell.twin is not None else "'s step 1"
+            after = f" (after {waits_for(cell).name}{done})"
+        self.echo(f"[sweep] {cell.name}: submitted to Ray{after}")
 
     def _refuse_orphans(self, waiting: list[Cell]) -> None:
-        """A waiting cell whose leader is not running will never be ready (every ready cell is
-        submitted before this)."""
-        running = {c.name for c in self.running.values()}
+        """A waiting cell whose source (twin or leader) is neither running nor waiting, or any
+        when nothing runs, will never be ready (every ready cell is submitted before this)."""
+        alive = {c.name for c in self.running.values()}
+        if alive:
+            alive |= {c.name for c in waiting}
         for cell in waiting:
-            if cell.leader.name not in running:
-                raise ClprError(f"{cell.leader.folder}: the leader ended without a step 1, "
-                                f"which {cell.name} starts from")  # fmt: skip
+            source = waits_for(cell)
+            if source.name not in alive:
+                what = "all its steps" if cell.twin is not None else "a step 1"
+                raise ClprError(f"{source.folder}: ended without {what}, which {cell.name} "
+                                f"starts from; run the sweep again")  # fmt: skip
 
     def _result(self, ref, cell: Cell) -> None:
         try:

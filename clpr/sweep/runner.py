@@ -22,7 +22,15 @@ from clpr.report.tables import to_markdown
 from clpr.results.ledger import Ledger
 from clpr.run import RunFolder
 from clpr.sweep import seeds
-from clpr.sweep.cells import Cell, build_cells, is_run_folder, refuse_changed_cells, run_cell, state
+from clpr.sweep.cells import (
+    Cell,
+    build_cells,
+    can_start,
+    is_run_folder,
+    refuse_changed_cells,
+    run_cell,
+    state,
+)
 from clpr.sweep.recorded import (
     SweepLedger,
     ledger_cell,
@@ -31,7 +39,6 @@ from clpr.sweep.recorded import (
     other_step_one,
     stale,
 )
-from clpr.sweep.reuse import is_complete
 from clpr.sweep.spec import CellSelection, SweepSpec
 
 
@@ -163,7 +170,7 @@ def _run_all(
         while pending or running:
             # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
             # when its leader's whole cell is done: the workers stay busy
-            for cell in [c for c in pending if _can_start(c)][: jobs - len(running)]:
+            for cell in [c for c in pending if can_start(c)][: jobs - len(running)]:
                 starting(cell)
                 config = cell.config.model_dump()
                 args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
@@ -190,13 +197,6 @@ def _run_all(
 
 
 STEP_ONE_POLL_S = 15.0
-
-
-def _can_start(cell: Cell) -> bool:
-    """A leader, or a cell whose leader has checkpointed step 1; a twin's once it finished."""
-    if cell.twin is not None:
-        return is_complete(cell.twin.folder, cell.twin.total_steps)
-    return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
 
 
 def _after(cell: Cell) -> str:
