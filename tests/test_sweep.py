@@ -596,6 +596,36 @@ def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
     assert not (tmp_path / "third" / "minkloc3d" / "kdf").exists()  # not started
 
 
+def test_a_pool_refusing_a_cell_says_so_at_once_and_records_the_running_cells_first(
+    tmp_path, tiny_prepared, monkeypatch
+):
+    from clpr.sweep import runner
+
+    monkeypatch.setattr(runner, "STEP_ONE_POLL_S", 0.5)
+    spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1], order="row"))
+    cells = build_cells(spec, tmp_path / "out")
+    leaders = [c for c in cells if c.leader is None]
+    refused = next(c for c in cells if c.leader is leaders[0])
+    events = []
+
+    def starting(cell):
+        if cell is refused:
+            events.append(("refused", {c.name for c in leaders if state(c) != "done"}))
+            raise ClprError(f"{cell.name}: refused")
+
+    with pytest.raises(ClprError, match=r"kdf/seed0: refused"):
+        runner._run_all([*leaders, refused], spec, str(tiny_prepared), 3, events.append,
+                        threads=1, starting=starting,
+                        finished=lambda c: events.append(("recorded", c.name)))  # fmt: skip
+    said, still_running = next(e for e in events if isinstance(e, tuple) and e[0] == "refused")
+    assert still_running  # refused while a leader was still training
+    at = events.index((said, still_running))
+    assert any(isinstance(m, str) and m.startswith("[sweep] stopping: ") for m in events[at:])
+    recorded = [e for e in events[at:] if isinstance(e, tuple) and e[0] == "recorded"]
+    assert still_running <= {e[1] for e in recorded}  # they finished, then were recorded
+    assert not refused.folder.exists()
+
+
 def test_sweep_progress_lines_keep_their_prefix(capsys):
     from clpr.cli import echo_plain
 

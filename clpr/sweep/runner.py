@@ -166,12 +166,16 @@ def _run_all(
             queue.put(device)
         owned = {"initializer": _own_device, "initargs": (queue,)}
         echo(f"[sweep] workers' GPUs: {', '.join(plan)}")
+    refused = None  # a cell starting refused: no cell starts after it, the running ones end
     with ProcessPoolExecutor(jobs, mp_context=context, **owned) as pool:
         while pending or running:
             # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
             # when its leader's whole cell is done: the workers stay busy
             for cell in [c for c in pending if can_start(c)][: jobs - len(running)]:
-                starting(cell)
+                refused = _refused(starting, cell, running, echo)
+                if refused is not None:
+                    pending = []
+                    break
                 config = cell.config.model_dump()
                 args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
                 own = {"parent": os.getpid(), "processes": processes,
@@ -181,6 +185,8 @@ def _run_all(
                 echo(f"[sweep] {cell.name}: running in a worker")
                 progress({c.name for c in running.values()})
             if not running:
+                if refused is not None:
+                    raise refused
                 waits = pending[0].twin or pending[0].leader
                 what = "twin" if pending[0].twin is not None else "step 1"
                 raise ClprError(
@@ -194,9 +200,23 @@ def _run_all(
                 echo(f"[sweep] {cell.name}: done")
                 finished(cell)
                 progress({c.name for c in running.values()})
+    if refused is not None:
+        raise refused
 
 
 STEP_ONE_POLL_S = 15.0
+
+
+def _refused(starting, cell: Cell, running: dict, echo) -> ClprError | None:
+    """``starting(cell)``'s refusal, said at once: the cells running end and are recorded
+    before the sweep stops with it (hours, maybe, where the pool's exit would wait unsaid)."""
+    try:
+        starting(cell)
+    except ClprError as exc:
+        if running:
+            echo(f"[sweep] stopping: {exc}; the {len(running)} running cell(s) finish first")
+        return exc
+    return None
 
 
 def _after(cell: Cell) -> str:
