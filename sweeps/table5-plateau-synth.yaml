@@ -44,3 +44,5 @@ claims:
   - "mR@1[Base + DKD] >= mR@1[Base]"
   - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base + DKD + fusion]"
   - "mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base]"
+  # the test of "fusion absorbs L_RKD's gain" (docs/results.md): L_RKD beside L_DKD, unfused
+  - "mR@1[Base + RKD + DKD] >= mR@1[Base + DKD]"

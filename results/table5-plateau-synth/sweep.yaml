@@ -86,3 +86,4 @@ claims:
 - mR@1[Base + DKD] >= mR@1[Base]
 - mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base + DKD + fusion]
 - mR@1[Base + RKD + DKD + fusion (KDF)] >= mR@1[Base]
+- mR@1[Base + RKD + DKD] >= mR@1[Base + DKD]
