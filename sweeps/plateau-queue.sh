@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# The plateaued evidence of docs/results.md as two background queues of sweeps, one torch thread
+# each (`--background`: nice 19), for a 2-core machine beside other work. Resumable: run it again
+# in a new session and each sweep continues where it stopped, skipping the cells the ledger
+# (results/) records; a sweep that fails stops its queue (its log says why). Each queue runs from
+# its own worktree of HEAD, so editing this checkout while they run (for hours) changes nothing
+# under them. Records land in results/ as cells finish; commit them with
+# `clpr results results --docs docs/results.md`.
+#   sweeps/plateau-queue.sh            start both queues (logs: runs/queues/<queue>.log)
+#   sweeps/plateau-queue.sh --status   each queue's sweep and last lines
+set -euo pipefail
+QUEUES=${QUEUES:-runs/queues}
+PREPARED=${PREPARED:-data/synth-small-prepared}
+CLPR=${CLPR:-.venv/bin/clpr}
+# seeds 0 and 2 first: their step 1s are the recorded ones; seed 1's cells train again on
+# today's step 1 (docs/results.md, "The plateaued sweeps' step 1s")
+QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table2-plateau-synth --seed 1"
+         "ewc-weight-plateau-synth")
+QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1"
+         "table2-seeds-transloc3d")
+
+alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
+
+if [ "${1:-}" = "--status" ]; then
+  for q in A B; do
+    state=stopped; alive $q && state="running (pid $(cat "$QUEUES/$q.pid"))"
+    echo "queue $q: $state"
+    [ -f "$QUEUES/$q.log" ] && grep -E "^\[queue\]|: running$" "$QUEUES/$q.log" | tail -n 2
+  done
+  exit 0
+fi
+
+[ -x "$CLPR" ] || { echo "$CLPR: not installed; run make install" >&2; exit 1; }
+if [ ! -d "$PREPARED" ]; then  # the embedded benchmark, as make demo makes it
+  "$CLPR" synth --preset small --out data/synth-small
+  "$CLPR" prepare synth data/synth-small --out "$PREPARED" --reuse
+fi
+sweeps/plateau-step-ones.sh  # seed 0's recorded step 1 ("there already" when it is)
+mkdir -p "$QUEUES"
+
+run_queue() {  # name, sweeps...
+  local name=$1 tree=$QUEUES/tree-$1; shift
+  for sweep in "$@"; do
+    echo "[queue] $name: clpr sweep $sweep ($(date -u +%FT%TZ))"
+    # shellcheck disable=SC2086  # the sweep's name and its seed options
+    PYTHONPATH=$tree nice "$CLPR" sweep "$tree/sweeps/${sweep%% *}.yaml" ${sweep#"${sweep%% *}"} \
+      --background --jobs 1 --prepared "$PREPARED" \
+      || { echo "[queue] $name: stopped, $sweep failed"; return 1; }
+  done
+  echo "[queue] $name: every sweep done"
+}
+
+for q in A B; do
+  if alive $q; then echo "queue $q: running already (pid $(cat "$QUEUES/$q.pid"))"; continue; fi
+  tree=$QUEUES/tree-$q
+  git worktree remove --force "$tree" 2>/dev/null || true
+  git worktree prune
+  git worktree add -q --detach "$tree" HEAD
+  if [ $q = A ]; then sweeps=("${QUEUE_A[@]}"); else sweeps=("${QUEUE_B[@]}"); fi
+  export CLPR PREPARED QUEUES
+  nohup bash -c "$(declare -f run_queue); run_queue $q $(printf '%q ' "${sweeps[@]}")" \
+    >> "$QUEUES/$q.log" 2>&1 &
+  echo $! > "$QUEUES/$q.pid"
+  echo "queue $q: started (pid $!, log $QUEUES/$q.log): ${sweeps[*]}"
+done
