@@ -16,8 +16,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # today's step 1 (docs/results.md, "The plateaued sweeps' step 1s")
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table2-plateau-synth --seed 1"
          "ewc-weight-plateau-synth")
-QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1"
-         "table2-seeds-transloc3d")
+QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
+         "table5-plateau-synth --seed 1" "table2-seeds-transloc3d")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 
