@@ -25,7 +25,12 @@ if [ "${1:-}" = "--status" ]; then
   for q in A B; do
     state=stopped; alive $q && state="running (pid $(cat "$QUEUES/$q.pid"))"
     echo "queue $q: $state"
-    [ -f "$QUEUES/$q.log" ] && grep -E "^\[queue\]|: running$" "$QUEUES/$q.log" | tail -n 2
+    [ -f "$QUEUES/$q.log" ] || continue
+    sweep=$(grep -E "^\[queue\] $q: clpr sweep " "$QUEUES/$q.log" | tail -n 1 | awk '{print $5}')
+    cell=$(grep -E ": running$" "$QUEUES/$q.log" | tail -n 1 | sed 's/^\[sweep\] //; s/: running$//')
+    echo "  sweep $sweep, cell $cell"
+    scalars=runs/sweeps/$sweep/$cell/scalars.csv
+    [ -f "$scalars" ] && echo "  at step, epoch $(tail -n 1 "$scalars" | cut -d, -f1,2)"
   done
   exit 0
 fi
