@@ -251,6 +251,8 @@ def test_learning_curves_say_which_steps_levelled_off():
         "| yes |")  # fmt: skip
     curve["2"] = [[e, "b", 40.0 + e] for e in range(2, 13, 2)]
     assert "| no: step 2 +4.0 |" in plateau_table([("KDF/0", r)])
+    curve["2"] = [[e, "b", 40.0 + (0.26 * e if e >= 8 else 0.0)] for e in range(2, 13, 2)]  # +1.04
+    assert "| no: step 2 +1.04 |" in plateau_table([("KDF/0", r)])  # not "+1.0"
     curve["2"] = [[12, "b", 40.0]]  # one point per step (a fused twin's): no verdict
     assert plateau_table([("KDF/0", r)]).splitlines()[2].endswith("@12 | – |")
     curve["3"] = [[e, "c", 60.0] for e in range(2, 13, 2)]

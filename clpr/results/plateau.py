@@ -92,8 +92,15 @@ def plateau_table(records: list) -> str:
 def _cell(trend: StepTrend | None) -> str:
     if trend is None:
         return "–"
-    gain = "–" if not math.isfinite(trend.gain) else f"{trend.gain:+.1f}"
+    gain = "–" if not math.isfinite(trend.gain) else _gain_text(trend.gain)
     return f"{trend.final:.1f} ({gain}) @{trend.epochs}"
+
+
+def _gain_text(gain: float) -> str:
+    """One decimal, two where one would round onto the threshold's other side (+1.04 is not
+    levelled off, and '+1.0' would read as if it were)."""
+    short = f"{gain:+.1f}"
+    return short if (float(short) <= LEVEL_POINTS) == (gain <= LEVEL_POINTS) else f"{gain:+.2f}"
 
 
 def _verdict(later: list[StepTrend]) -> str:
@@ -104,6 +111,6 @@ def _verdict(later: list[StepTrend]) -> str:
         return "–"
     rising = [t for t in measured if not t.levelled()]
     if rising:
-        return "no: " + ", ".join(f"step {t.step} {t.gain:+.1f}" for t in rising)
+        return "no: " + ", ".join(f"step {t.step} {_gain_text(t.gain)}" for t in rising)
     unmeasured = [str(t.step) for t in later if not math.isfinite(t.gain)]
     return f"yes; step {', '.join(unmeasured)} unmeasured" if unmeasured else "yes"

@@ -69,7 +69,8 @@ def methods_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]
             stats = [x for mr_f in cells[m.title()] for s in mr_f for x in (s.mean, s.std)]
             rows.append([m.title(), group] + stats)
     seeds_note = "mean over seeds" if len(spec.seeds) < 2 else "mean ± std over seeds"
-    note = f"\ncells: mR@1 / F (%), {seeds_note} {spec.seeds}; best mean in bold\n"
+    note = (f"\ncells: mR@1 / F (%), {seeds_note} (each row over those of {spec.seeds} it has; "
+            f"one seed: no ±); best mean in bold\n")  # fmt: skip
     text = "\n".join(md) + "\n" + note
     if len(spec.seeds) > 1:
         text += "\n" + _paired_table(spec, backbones, per_seed)
