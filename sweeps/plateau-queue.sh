@@ -13,9 +13,9 @@ QUEUES=${QUEUES:-runs/queues}
 PREPARED=${PREPARED:-data/synth-small-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 # seeds 0 and 2 first: their step 1s are the recorded ones; seed 1's cells train again on
-# today's step 1 (docs/results.md, "The plateaued sweeps' step 1s")
-QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table2-plateau-synth --seed 1"
-         "ewc-weight-plateau-synth")
+# today's step 1 (docs/results.md, "The plateaued sweeps' step 1s"); EWC's λ test
+# (ewc-weight-plateau-synth) runs only if seed 1 makes EWC's claim fail
+QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table2-plateau-synth --seed 1")
 QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
          "table5-plateau-synth --seed 1" "table2-seeds-transloc3d")
 
