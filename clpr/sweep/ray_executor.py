@@ -26,6 +26,7 @@ from pathlib import Path
 
 from clpr.errors import ClprError
 from clpr.sweep.cells import Cell, can_start, run_cell, waits_for
+from clpr.sweep.recorded import refused_start
 
 POLL_S = 2.0
 
@@ -85,13 +86,17 @@ class _Submitter:
         self.task = ray.remote(_cell_task).options(**options)
         self.threads = max(1, int(res.cpus))
         self.running: dict = {}  # task -> cell
-        self.ended: set[str] = set()
 
     def run(self, batch: list[Cell], finished) -> None:
         waiting = list(batch)  # the file's order: a leader comes before the cells of its step 1
         waited = {c.name for c in batch if not self._ready(c)}  # named when submitted
+        refused = None
         while waiting or self.running:
             for cell in [c for c in waiting if self._ready(c)]:
+                refused = refused_start(self.starting, cell, len(self.running), self.echo)
+                if refused is not None:
+                    waiting = []
+                    break
                 self._submit(cell, after_leader=cell.name in waited)
                 waiting.remove(cell)
             self._refuse_orphans(waiting)
@@ -100,15 +105,15 @@ class _Submitter:
             for ref in done:
                 cell = self.running.pop(ref)
                 self._result(ref, cell)
-                self.ended.add(cell.name)
                 self.echo(f"[sweep] {cell.name}: done")
                 finished(cell)
+        if refused is not None:
+            raise refused
 
     def _ready(self, cell: Cell) -> bool:
         return can_start(cell)
 
     def _submit(self, cell: Cell, after_leader: bool) -> None:
-        self.starting(cell)
         args = (cell.config.model_dump(), cell.protocol, self.prepared, str(cell.folder),
                 self.threads, str(log_path(self.out, cell)))  # fmt: skip
         ref = self.task.remote(*args, processes=self.spec.resources.processes,

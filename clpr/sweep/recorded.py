@@ -151,3 +151,15 @@ def other_step_one(
             f"restore those weights (a run folder holding them, --reuse-from) or train those "
             f"cells again (--rerun --seed {cell.seed})"
         )
+
+
+def refused_start(starting, cell, running: int, echo) -> ClprError | None:
+    """``starting(cell)``'s refusal, said at once: an executor starts no cell after it, lets its
+    ``running`` cells end and be recorded (hours, maybe), then raises it."""
+    try:
+        starting(cell)
+    except ClprError as exc:
+        if running:
+            echo(f"[sweep] stopping: {exc}; the {running} running cell(s) finish first")
+        return exc
+    return None

@@ -37,6 +37,7 @@ from clpr.sweep.recorded import (
     needs_step_one,
     needs_twin,
     other_step_one,
+    refused_start,
     stale,
 )
 from clpr.sweep.spec import CellSelection, SweepSpec
@@ -172,7 +173,7 @@ def _run_all(
             # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
             # when its leader's whole cell is done: the workers stay busy
             for cell in [c for c in pending if can_start(c)][: jobs - len(running)]:
-                refused = _refused(starting, cell, running, echo)
+                refused = refused_start(starting, cell, len(running), echo)
                 if refused is not None:
                     pending = []
                     break
@@ -205,18 +206,6 @@ def _run_all(
 
 
 STEP_ONE_POLL_S = 15.0
-
-
-def _refused(starting, cell: Cell, running: dict, echo) -> ClprError | None:
-    """``starting(cell)``'s refusal, said at once: the cells running end and are recorded
-    before the sweep stops with it (hours, maybe, where the pool's exit would wait unsaid)."""
-    try:
-        starting(cell)
-    except ClprError as exc:
-        if running:
-            echo(f"[sweep] stopping: {exc}; the {len(running)} running cell(s) finish first")
-        return exc
-    return None
 
 
 def _after(cell: Cell) -> str:
