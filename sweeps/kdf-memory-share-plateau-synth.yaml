@@ -25,7 +25,7 @@ seeds: [0, 1]
 reuse_sweeps: [table2-plateau-synth, table5-plateau-synth, plateau-step-ones]  # step 1s
 order: row  # each row's seeds before the next row
 reference: "KDF, share 0.1"
-tables: [methods, cost]
+tables: [methods, cost, environments]
 description: >
   KDF's L_RKD beside L_DKD and fusion with the replay memory held to a tenth of each batch's
   pairs, so that the suburb step levels off (the hypothesis for the failing

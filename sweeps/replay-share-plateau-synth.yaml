@@ -23,7 +23,7 @@ seeds: [0, 1]
 reuse_sweeps: [table5-plateau-synth, plateau-step-ones]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Base
-tables: [methods, cost]
+tables: [methods, cost, environments]
 description: >
   The replay memory's share of a batch on the plateaued schedule (the hypothesis for Base's
   suburb step not levelling off at 60 epochs where fine-tuning's does). Command:

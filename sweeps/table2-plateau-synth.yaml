@@ -35,7 +35,7 @@ seeds: [0, 1, 2]
 reuse_sweeps: [schedule-synth, table5-plateau-synth, plateau-step-ones]  # folders beside this one's: shared cells, step 1s
 order: row
 reference: KDF
-tables: [methods, generalization, cost]
+tables: [methods, generalization, cost, environments]
 description: >
   Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D, plateaued schedule
   (40 + 3 x 60 epochs, the later steps' length as schedule-synth chose it; joint training 60 epochs over every

@@ -35,7 +35,7 @@ seeds: [0, 1, 2]
 reuse_sweeps: [schedule-synth, table2-plateau-synth, plateau-step-ones]  # folders beside this one's: shared cells, step 1s
 order: row  # each row's seeds before the next row
 reference: Base + RKD + DKD + fusion (KDF)
-tables: [methods, cost]
+tables: [methods, cost, environments]
 description: >
   Table V (ablation of KDF's parts) on the plateaued schedule of table2-plateau-synth. Command:
   `clpr sweep sweeps/table5-plateau-synth.yaml --background --jobs 2`.

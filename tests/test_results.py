@@ -299,3 +299,19 @@ def test_a_claim_stated_by_two_sweeps_shows_both_verdicts_side_by_side():
     assert f"| `{text}` | minkloc3d | {both} |" in table
     assert "F[KDF] <= F[Fine-tuning]" not in table  # stated by one sweep only
     assert claims_across_sweeps([("demo", demo.verdicts)]) == ""
+
+
+def test_the_environments_table_gives_each_seeds_final_recall_per_environment():
+    from clpr.results.environments import environment_table
+
+    kdf, base = record("KDF", 1, 70.0, 5.0), record("Base", 0, 60.0, 9.0)
+    kdf.produced.update(environments=["a", "b", "kitti"], trained=["a", "b"],
+                        recall_at_1=[[80.0, None, 50.0], [75.0, 64.96, 41.04]])  # fmt: skip
+    kdf.produced["recall_at_1"][-1][1] = float("nan")  # a NaN cell reads as missing, not 'nan'
+    md, table = environment_table([("k", kdf), ("b", base)])
+    lines = md.splitlines()
+    assert lines[0] == "| row / seed | a | b | kitti (unseen) |"
+    assert lines[2].startswith("| Base / 0 | ") and lines[2].endswith(" | – |")  # no kitti
+    assert lines[3] == "| KDF / 1 | 75.0 | – | 41.0 |"  # the last step's row, not the first
+    assert table.splitlines()[0] == "row,seed,a,b,kitti"
+    assert environment_table([]) == ("", "")

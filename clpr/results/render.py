@@ -17,6 +17,7 @@ from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
 from clpr.results.claims import Verdict, evaluate, parse_claim
 from clpr.results.cost import cost_table
+from clpr.results.environments import environment_table
 from clpr.results.plateau import plateau_table
 from clpr.results.record import ResultRecord
 from clpr.sweep import seeds, tables
@@ -109,6 +110,9 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:
         parts.append(claims)
+    if "environments" in spec.tables:
+        built["environments"] = environment_table(records)
+        parts.append(built["environments"][0])
     levelled = plateau_table(records)
     if levelled:
         parts.append(levelled)

@@ -31,6 +31,7 @@ seeds:
 tables:
 - methods
 - cost
+- environments
 share_initial: true
 reference: Base
 description: 'The replay memory''s share of a batch on the plateaued schedule (the

@@ -81,6 +81,7 @@ tables:
 - methods
 - generalization
 - cost
+- environments
 share_initial: true
 reference: KDF
 description: 'Table II on the embedded benchmark (`small`, synth-4step), MinkLoc3D,

@@ -75,6 +75,7 @@ seeds:
 tables:
 - methods
 - cost
+- environments
 share_initial: true
 reference: Base + RKD + DKD + fusion (KDF)
 description: 'Table V (ablation of KDF''s parts) on the plateaued schedule of table2-plateau-synth.
