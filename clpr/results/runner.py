@@ -105,8 +105,9 @@ def _provenance(r: SweepResults) -> str:
     where = ", ".join(cpus) or "unrecorded CPUs"
     dirty = sum(1 for _, rec in r.records if rec.versions.get("git_dirty"))
     changed = f" ({dirty} from a tree with uncommitted changes)" if dirty else ""
+    cells = len(r.spec.methods) * len(r.spec.backbones) * len(r.spec.seeds)  # the whole sweep
     return (
-        f"{len(r.records)} record{'s' if len(r.records) != 1 else ''} in `{ledger}`; measured "
+        f"{len(r.records)} of its {cells} cells recorded in `{ledger}`; measured "
         f"on {where}; clpr commits "
         f"{', '.join(commits) or '–'}{changed}; {sum(seconds) / 3600:.1f} h of training in all\n"
     )
