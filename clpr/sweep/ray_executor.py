@@ -89,10 +89,10 @@ class _Submitter:
 
     def run(self, batch: list[Cell], finished) -> None:
         waiting = list(batch)  # the file's order: a leader comes before the cells of its step 1
-        waited = {c.name for c in batch if not self._ready(c)}  # named when submitted
+        waited = {c.name for c in batch if not can_start(c)}  # named when submitted
         refused = None
         while waiting or self.running:
-            for cell in [c for c in waiting if self._ready(c)]:
+            for cell in [c for c in waiting if can_start(c)]:
                 refused = refused_start(self.starting, cell, len(self.running), self.echo)
                 if refused is not None:
                     waiting = []
@@ -109,9 +109,6 @@ class _Submitter:
                 finished(cell)
         if refused is not None:
             raise refused
-
-    def _ready(self, cell: Cell) -> bool:
-        return can_start(cell)
 
     def _submit(self, cell: Cell, after_leader: bool) -> None:
         args = (cell.config.model_dump(), cell.protocol, self.prepared, str(cell.folder),
