@@ -401,6 +401,13 @@ def test_a_fused_run_on_its_twins_steps_equals_one_trained(trained_run, tiny_pre
     assert ours.definition == theirs.definition
     assert ours.step_one["sha256"] == theirs.step_one["sha256"]
     assert not ours.step_one["trained_here"]
+    # KDF without its losses on Base's steps (Table V's Base + fusion): as if trained itself
+    start, no_losses = f"initial_from={fused}", "method.params={rkd: false, dkd: false}"
+    base = trained_run("method.name=finetune", "method.params={replay: true}", start)
+    cfg = tiny_config("method.name=kdf", no_losses, f"steps_from={base}")
+    on_base = run_protocol(cfg, protocol, tiny_prepared, tmp_path / "on-base", progress=False)
+    alone = RunFolder(trained_run("method.name=kdf", no_losses, start)).load_step(2).recall
+    np.testing.assert_array_equal(on_base, np.array(alone, dtype=float))
     other = tiny_config("method.name=kdf", "method.params={tau: 0.05}", f"steps_from={plain}")
     with pytest.raises(ClprError, match="steps_from: .* different 'method'"):
         run_protocol(other, protocol, tiny_prepared, tmp_path / "refused", progress=False)

@@ -633,6 +633,21 @@ def test_sweep_progress_lines_keep_their_prefix(capsys):
     assert "[sweep] minkloc3d/kdf/seed0: running" in capsys.readouterr().out
 
 
+def test_kdf_without_its_losses_takes_the_steps_of_base(tmp_path, tiny_prepared):
+    """KDF without L_RKD and L_DKD trains as Base (replaying fine-tuning): Table V's Base +
+    fusion row evaluates Base's steps instead of training them again."""
+    rows = [
+        {"name": "finetune", "params": {"replay": True}, "label": "Base"},
+        {"name": "kdf", "params": {"dkd": False}, "label": "Base + RKD + fusion"},
+        {"name": "kdf", "params": {"rkd": False, "dkd": False}, "label": "Base + fusion"},
+        {"name": "finetune", "label": "Fine-tuning"},  # no replay: trains otherwise
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
+    base, rkd, fused, plain = build_cells(spec, tmp_path / "out")
+    assert fused.twin is base and fused.config.steps_from == str(base.folder)
+    assert rkd.twin is None and plain.twin is None and plain.leader is base
+
+
 def test_a_twin_run_again_only_for_its_steps_runs_just_before_the_cell_that_takes_them():
     from types import SimpleNamespace
 

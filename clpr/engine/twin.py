@@ -1,6 +1,7 @@
 """``steps_from``: a run that takes every step from another finished run whose training is its
 own, and evaluates each with its own method. Runs that differ only in a method's
-evaluation-only parameters (``Method.evaluation_only``: KDF's fusion) train the same model
+evaluation-only parameters (``Method.evaluation_only``: KDF's fusion), or whose method trains
+as the other's (``Method.trains_as``: KDF without its losses as Base), train the same model
 (tests/test_methods.py), so the second need not train again."""
 
 from __future__ import annotations
@@ -47,6 +48,11 @@ def _training(cfg: RunConfig) -> dict:
     the evaluation-only ones left out."""
     data = without_observing(cfg.model_dump(exclude=_HOW_RUN))
     method = build_method(cfg.method.name, cfg.method.params)
+    other = method.trains_as()
+    if other is not None:  # e.g. KDF without its losses trains as Base
+        method, name = build_method(*other), other[0]
+    else:
+        name = cfg.method.name
     params = {k: v for k, v in asdict(method.params).items() if k not in method.evaluation_only}
-    data["method"] = {"name": cfg.method.name, "params": params}
+    data["method"] = {"name": name, "params": params}
     return data

@@ -84,6 +84,11 @@ class Method:
     def uses_memory(self) -> bool:
         return True
 
+    def trains_as(self) -> Optional[tuple[str, dict]]:
+        """Another method (name, parameters) that trains exactly what this one does, so a run
+        of it can take that method's steps (``steps_from``); None: only itself."""
+        return None
+
     def check_protocol(self, steps: int) -> None:
         """Refuse (ClprError) a protocol this method cannot run, before anything is written."""
         return None

@@ -73,6 +73,13 @@ class KDF(Method):
                 )
         super().__init__(params)
 
+    def trains_as(self) -> Optional[tuple[str, dict]]:
+        # without L_RKD and L_DKD only the place loss on new data + memory is left: Base
+        # (tests/test_methods.py: the same weights after every step)
+        if not (self.params.rkd or self.params.dkd):
+            return "finetune", {"replay": True}
+        return None
+
     def loss_terms(self, batch, out, ctx: StepContext) -> dict[str, torch.Tensor]:
         if ctx.teacher is None:
             return {}
