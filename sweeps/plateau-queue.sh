@@ -40,7 +40,7 @@ if [ ! -d "$PREPARED" ]; then  # the embedded benchmark, as make demo makes it
   "$CLPR" synth --preset small --out data/synth-small
   "$CLPR" prepare synth data/synth-small --out "$PREPARED" --reuse
 fi
-sweeps/plateau-step-ones.sh  # seed 0's recorded step 1 ("there already" when it is)
+sweeps/plateau-step-ones.sh  # seeds 0 and 2's recorded step 1s ("there already" when they are)
 mkdir -p "$QUEUES"
 
 run_queue() {  # name, sweeps...
