@@ -14,10 +14,16 @@ PREPARED=${PREPARED:-data/synth-small-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 # seeds 0 and 2 first: their step 1s are the recorded ones; seed 1's cells train again on
 # today's step 1 (docs/results.md, "The plateaued sweeps' step 1s"); EWC's λ test
-# (ewc-weight-plateau-synth) runs only if seed 1 makes EWC's claim fail
-QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table2-plateau-synth --seed 1")
+# (ewc-weight-plateau-synth) runs only if seed 1 makes EWC's claim fail. The queues hold about
+# equal hours (Table II's seed 1 is the largest part): seed 1's Table II cells run in queue B in
+# a folder of their own (one sweep process per folder, and queue A holds Table II's), taking
+# seed 1's step 1 from the memory-share sweep before it; queue A's Table V seed 1 takes the
+# KDF cell (Table II's) and step 1 from that folder.
+SEED1=runs/sweeps/table2-plateau-synth-seed1
+QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1 --reuse-from $SEED1"
+         "table2-seeds-transloc3d")
 QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
-         "table5-plateau-synth --seed 1" "table2-seeds-transloc3d")
+         "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 
@@ -26,10 +32,12 @@ if [ "${1:-}" = "--status" ]; then
     state=stopped; alive $q && state="running (pid $(cat "$QUEUES/$q.pid"))"
     echo "queue $q: $state"
     [ -f "$QUEUES/$q.log" ] || continue
-    sweep=$(grep -E "^\[queue\] $q: clpr sweep " "$QUEUES/$q.log" | tail -n 1 | awk '{print $5}')
+    line=$(grep -E "^\[queue\] $q: clpr sweep " "$QUEUES/$q.log" | tail -n 1)
+    sweep=$(echo "$line" | awk '{print $5}')
+    folder=$(echo "$line" | grep -oE -- "--out [^ ]+" | cut -d" " -f2 || true)
     cell=$(grep -E ": running$" "$QUEUES/$q.log" | tail -n 1 | sed 's/^\[sweep\] //; s/: running$//')
     echo "  sweep $sweep, cell $cell"
-    scalars=runs/sweeps/$sweep/$cell/scalars.csv
+    scalars=${folder:-runs/sweeps/$sweep}/$cell/scalars.csv
     [ -f "$scalars" ] && echo "  at step, epoch $(tail -n 1 "$scalars" | cut -d, -f1,2)"
   done
   exit 0
@@ -47,6 +55,10 @@ run_queue() {  # name, sweeps...
   local name=$1 tree=$QUEUES/tree-$1; shift
   for sweep in "$@"; do
     echo "[queue] $name: clpr sweep $sweep ($(date -u +%FT%TZ))"
+    # a folder to reuse from that a fresh machine lacks (its cells recorded): nothing to reuse
+    for dir in $(echo "$sweep" | grep -oE -- "--reuse-from [^ ]+" | cut -d" " -f2); do
+      mkdir -p "$dir"
+    done
     # shellcheck disable=SC2086  # the sweep's name and its seed options
     PYTHONPATH=$tree nice "$CLPR" sweep "$tree/sweeps/${sweep%% *}.yaml" ${sweep#"${sweep%% *}"} \
       --background --jobs 1 --prepared "$PREPARED" \
