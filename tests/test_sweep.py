@@ -646,6 +646,13 @@ def test_kdf_without_its_losses_takes_the_steps_of_base(tmp_path, tiny_prepared)
     base, rkd, fused, plain = build_cells(spec, tmp_path / "out")
     assert fused.twin is base and fused.config.steps_from == str(base.folder)
     assert rkd.twin is None and plain.twin is None and plain.leader is base
+    # the variants built on KDF keep terms (or a place loss) of their own: not Base
+    from clpr.methods.base import build_method
+
+    off = {"rkd": False, "dkd": False}
+    for variant in ("kdf-plus", "kdf-compact", "kdf-c"):
+        assert build_method(variant, off).trains_as() is None, variant
+    assert build_method("kdf", off).trains_as() == ("finetune", {"replay": True})
 
 
 def test_a_twin_run_again_only_for_its_steps_runs_just_before_the_cell_that_takes_them():

@@ -75,8 +75,9 @@ class KDF(Method):
 
     def trains_as(self) -> Optional[tuple[str, dict]]:
         # without L_RKD and L_DKD only the place loss on new data + memory is left: Base
-        # (tests/test_methods.py: the same weights after every step)
-        if not (self.params.rkd or self.params.dkd):
+        # (tests/test_methods.py: the same weights after every step); not for the variants
+        # built on KDF (kdf-plus, kdf-compact, kdf-c), whose own terms or place loss remain
+        if type(self) is KDF and not (self.params.rkd or self.params.dkd):
             return "finetune", {"replay": True}
         return None
 
