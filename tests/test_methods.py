@@ -401,6 +401,16 @@ def test_a_fused_run_on_its_twins_steps_equals_one_trained(trained_run, tiny_pre
     assert ours.definition == theirs.definition
     assert ours.step_one["sha256"] == theirs.step_one["sha256"]
     assert not ours.step_one["trained_here"]
+    # it names the training it evaluated, and that training's loss terms and batches
+    plain_record = record_of_run(plain, cell)
+    assert ours.produced["steps_of"] == {
+        "definition_sha256": plain_record.definition_sha256,
+        "method": plain_record.definition["method"],
+    }
+    assert ours.produced["loss_terms"] == plain_record.produced["loss_terms"]
+    assert ours.produced["loss_terms"]["2"]["mean"]["rkd"] > 0
+    assert ours.produced["batch_sizes"] == plain_record.produced["batch_sizes"]
+    assert "steps_of" not in theirs.produced
     # KDF without its losses on Base's steps (Table V's Base + fusion): as if trained itself
     start, no_losses = f"initial_from={fused}", "method.params={rkd: false, dkd: false}"
     base = trained_run("method.name=finetune", "method.params={replay: true}", start)

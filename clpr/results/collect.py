@@ -46,6 +46,7 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
                         f"{len(protocol['steps'])} steps recorded)")  # fmt: skip
     unseen = [e for e in matrix["environments"] if e not in matrix["trained"]]
     final = metrics.get("final_recall_at_1", {})
+    trainer = RunFolder(config["steps_from"]) if config.get("steps_from") else run
     produced = {
         "environments": matrix["environments"],
         "trained": matrix["trained"],
@@ -56,10 +57,13 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         "forgetting": rec._finite(metrics["forgetting"]),
         "forgetting_per_env": metrics.get("forgetting_per_env", {}),
         "unseen_recall_at_1": {e: final.get(e) for e in unseen},
-        "loss_terms": run.loss_terms_per_step(),
+        # what trained the evaluated weights: this run, or the twin whose steps it took
+        "loss_terms": trainer.loss_terms_per_step(),
         # per step: the first and the largest batch (the list a batch-wide loss ranks)
-        "batch_sizes": run.batch_sizes_per_step(),
+        "batch_sizes": trainer.batch_sizes_per_step(),
     }
+    if trainer is not run:
+        produced["steps_of"] = twin_of(trainer)
     curve = learning_curve(run)
     if curve:
         produced["learning_curve"] = curve
@@ -71,6 +75,14 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         steps=steps_of(run.path, len(protocol["steps"])),
         versions=run.versions(),
     )
+
+
+def twin_of(twin: RunFolder) -> dict:
+    """Which training a run that took its twin's steps (``steps_from``) evaluated: the twin's
+    definition (its record's, where the ledger has one) and method."""
+    config = twin.config_data()
+    found = definition_of(config, twin.protocol_data(), Path(config["prepared"]))
+    return {"definition_sha256": found["sha256"], "method": found["method"]}
 
 
 def steps_of(folder: Path, total: int) -> list[dict]:
