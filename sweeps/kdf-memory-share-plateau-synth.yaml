@@ -23,7 +23,7 @@ seeds: [0, 1]
 # plateau-step-ones: seed 0's step 1 as its records continued from it (trained
 # by code before ebbc8cd, which rounds otherwise; sweeps/plateau-step-ones.sh makes it)
 reuse_sweeps: [table2-plateau-synth, table5-plateau-synth, plateau-step-ones]  # step 1s
-order: row  # each row's seeds before the next row
+order: seed  # a seed's four rows before the next seed: each seed answers the test as it finishes
 reference: "KDF, share 0.1"
 tables: [methods, cost, environments]
 description: >
