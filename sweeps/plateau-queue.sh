@@ -21,7 +21,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # KDF cell (Table II's) and step 1 from that folder.
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
-# its own epoch took 1709 s against 918 s beside one other cell (AMD EPYC, AVX2, 2026-12-22).
+# its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
+# AVX2, 2026-12-22).
 SEED1=runs/sweeps/table2-plateau-synth-seed1
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1 --reuse-from $SEED1"
          "table2-seeds-transloc3d")
