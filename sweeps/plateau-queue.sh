@@ -19,6 +19,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # a folder of their own (one sweep process per folder, and queue A holds Table II's), taking
 # seed 1's step 1 from the memory-share sweep before it; queue A's Table V seed 1 takes the
 # KDF cell (Table II's) and step 1 from that folder.
+# kdf-micl-batches-plateau-synth (the test of the failing KDF >= MICL-T) runs before Table II's
+# seed 1, so that its seeds 0 and 1 answer it first.
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
@@ -27,7 +29,7 @@ SEED1=runs/sweeps/table2-plateau-synth-seed1
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1 --reuse-from $SEED1"
          "table2-seeds-transloc3d")
 QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
-         "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth")
+         "kdf-micl-batches-plateau-synth" "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 

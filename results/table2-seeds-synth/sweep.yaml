@@ -85,6 +85,7 @@ claims:
 - F[KDF] <= 0.17 * F[Fine-tuning]
 - mR@1[KDF] >= mR@1[Joint] - 3
 - mR@1[KDF] >= mR@1[InCloud]
+- mR@1[KDF] >= mR@1[MICL-T]
 - mR@1[LwF] >= mR@1[Fine-tuning]
 - mR@1[EWC] >= mR@1[Fine-tuning]
 - mR@1[KDF-C] >= mR@1[CCL]
