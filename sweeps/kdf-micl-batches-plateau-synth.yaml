@@ -8,15 +8,17 @@
 # and 61.5, seeds 0 and 2) and its suburb step levels off (73.1 and 74.5, where KDF's ends at
 # 65.7 and 63.5 still rising). KDF with MICL's batches, and its unfused twin (which takes its
 # steps), seeds 0 and 1; each cell starts from Table II's step 1 of its seed (the share is
-# chosen after step 1). The comparison is with Table II's MICL-T records of the same seeds.
+# chosen after step 1). MICL-T's cells are Table II's: the sweep copies their records.
 name: kdf-micl-batches-plateau-synth
 protocol: synth-4step
 config: ../configs/synth-small-minkloc3d.yaml
 overrides: [eval.curve_every=5, eval.curve_environments=current, optim.epochs=60,
-            "optim.milestones=[30]", memory.share=0.5]
+            "optim.milestones=[30]"]
 methods:
-  - {name: kdf, params: {fusion: false}, label: "Base + RKD + DKD, share 0.5"}
-  - {name: kdf, label: "KDF, share 0.5"}
+  - {name: kdf, params: {fusion: false}, overrides: [memory.share=0.5],
+     label: "Base + RKD + DKD, share 0.5"}
+  - {name: kdf, overrides: [memory.share=0.5], label: "KDF, share 0.5"}
+  - {name: micl, label: MICL-T}  # Table II's cells (their records are copied)
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0, 1]
@@ -27,6 +29,9 @@ reuse_sweeps: [table2-plateau-synth, plateau-step-ones, kdf-memory-share-plateau
 order: seed  # a seed's rows before the next seed: each seed answers the test as it finishes
 reference: "KDF, share 0.5"
 tables: [methods, cost, environments]
+claims:
+  - "mR@1[KDF, share 0.5] >= mR@1[MICL-T]"
+  - "mR@1[Base + RKD + DKD, share 0.5] >= mR@1[MICL-T]"
 description: >
   KDF with MICL's batch composition (half of every batch's pairs from the replay memory, an
   epoch one pass over the new data), the hypothesis for the failing

@@ -463,6 +463,40 @@ def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
     assert trained.step_one["sha256"] == reused.step_one["sha256"]  # KDF began at its step 1
 
 
+def test_a_cell_another_sweep_recorded_is_copied_from_its_record_not_trained(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+    from clpr.sweep.recorded import SweepLedger
+
+    ledger = Ledger(tmp_path / "results")
+    first = load_sweep(_file(tmp_path, tiny_prepared, name="first"))
+    book = SweepLedger(ledger, first, tiny_prepared)
+    for cell in build_cells(first, tmp_path / "first"):  # finished on a machine now gone
+        ledger.put(_hand_made(book, cell, mr1=12.5))
+    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
+    messages = []
+    rendered = run_sweep(second, tmp_path / "second", echo=messages.append, ledger=ledger.root,
+                         report=False)  # fmt: skip
+    for cell in build_cells(second, tmp_path / "second"):
+        assert not cell.folder.exists()  # nothing trained here
+        copy = ledger.get("second", "minkloc3d", cell.method.title(), 0)
+        row = cell.method.title().lower()
+        assert copy.notes["copied_from"] == f"first/minkloc3d/{row}/seed0.json"
+        original = ledger.get("first", "minkloc3d", cell.method.title(), 0)
+        assert copy.cell.sweep == "second" and copy.produced == original.produced
+        assert copy.definition_sha256 == original.definition_sha256
+    assert any("recorded in the ledger by another sweep (first/minkloc3d/kdf/seed0.json)" in m
+               for m in messages)  # fmt: skip
+    assert "| KDF | " in rendered["methods"] and "12.50" in rendered["methods"]
+    # a cell of another definition (here: another schedule) is not theirs
+    other = load_sweep(_file(tmp_path, tiny_prepared, name="third",
+                             overrides=SPEC["overrides"] + ["optim.lr=0.5"]))  # fmt: skip
+    cell = build_cells(other, tmp_path / "third")[0]
+    assert SweepLedger(ledger, other, tiny_prepared).adopt(cell) is None
+    assert ledger.get("third", "minkloc3d", cell.method.title(), 0) is None
+
+
 def test_a_row_on_its_own_protocol_is_the_joint_bound_of_the_table(tmp_path, tiny_prepared):
     from clpr.results.ledger import Ledger
 

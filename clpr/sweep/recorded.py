@@ -10,16 +10,20 @@
   would train again after it, so the sweep stops, naming both hashes and the ways on
   (``other_step_one``). Recorded cells left on other step-1 weights than their leader's here
   run again at the end (``stale``). ``clpr results`` refuses records that do not pair.
+* A cell whose definition another sweep's record has (Table V's KDF row is Table II's) is that
+  record, copied to this sweep's place with ``notes.copied_from`` naming it (``adopt``): a cell
+  two sweeps share trains once, and a machine that lost its run folder does not train it again.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.results.collect import definition_of, record_of_run, step_one_of
-from clpr.results.ledger import Ledger
+from clpr.results.ledger import Ledger, read_record
 from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
 from clpr.run import RunFolder
@@ -35,6 +39,7 @@ class SweepLedger:
     def __init__(self, ledger: Ledger, spec, prepared: Path) -> None:
         self.ledger, self.spec, self.prepared = ledger, spec, prepared
         self._definitions: dict[str, str] = {}
+        self._by_definition: dict[str, list[Path]] | None = None  # the ledger's, read once
 
     def name_of(self, cell) -> LedgerCell:
         return ledger_cell(self.spec, cell)
@@ -56,6 +61,29 @@ class SweepLedger:
         if record is not None and record.definition_sha256 == self.definition_sha256(cell):
             return record
         return None
+
+    def adopt(self, cell) -> ResultRecord | None:
+        """Another sweep's record with this cell's definition, copied to this cell's place (the
+        first in path order); None when no other sweep has one."""
+        for path in self._records_by_definition().get(self.definition_sha256(cell), []):
+            record = read_record(path)
+            if record.cell.sweep == self.spec.name:
+                continue
+            where = path.relative_to(self.ledger.root).as_posix()
+            copy = dataclasses.replace(
+                record, cell=self.name_of(cell), notes={**record.notes, "copied_from": where}
+            )
+            self.ledger.put(copy)
+            return copy
+        return None
+
+    def _records_by_definition(self) -> dict[str, list[Path]]:
+        if self._by_definition is None:
+            self._by_definition = {}
+            for path in sorted(self.ledger.root.glob("*/*/*/seed*.json")):
+                sha = read_record(path).definition_sha256
+                self._by_definition.setdefault(sha, []).append(path)
+        return self._by_definition
 
     def path(self, cell) -> Path:
         c = self.name_of(cell)

@@ -330,6 +330,10 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         elif book is not None and not rerun and book.recorded(cell) is not None:
             skipped.add(cell.name)
             echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
+        elif book is not None and not rerun and (copy := book.adopt(cell)) is not None:
+            skipped.add(cell.name)
+            echo(f"[sweep] {cell.name}: recorded in the ledger by another sweep "
+                 f"({copy.notes['copied_from']}), copied to {book.path(cell)}, skipped")
     forced_twins: set[str] = set()
     for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
         if needs_step_one(cell, skipped) and not cell.leader.only_step_one:

@@ -5,18 +5,25 @@ overrides:
 - eval.curve_environments=current
 - optim.epochs=60
 - optim.milestones=[30]
-- memory.share=0.5
 methods:
 - name: kdf
   params:
     fusion: false
   label: Base + RKD + DKD, share 0.5
   group: triplet
-  overrides: []
+  overrides:
+  - memory.share=0.5
   protocol: null
 - name: kdf
   params: {}
   label: KDF, share 0.5
+  group: triplet
+  overrides:
+  - memory.share=0.5
+  protocol: null
+- name: micl
+  params: {}
+  label: MICL-T
   group: triplet
   overrides: []
   protocol: null
@@ -39,4 +46,6 @@ description: 'KDF with MICL''s batch composition (half of every batch''s pairs f
   sweeps/kdf-micl-batches-plateau-synth.yaml --background --jobs 2`.
 
   '
-claims: []
+claims:
+- mR@1[KDF, share 0.5] >= mR@1[MICL-T]
+- mR@1[Base + RKD + DKD, share 0.5] >= mR@1[MICL-T]
