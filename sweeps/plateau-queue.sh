@@ -17,8 +17,9 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # (ewc-weight-plateau-synth) runs only if seed 1 makes EWC's claim fail. The queues hold about
 # equal hours (Table II's seed 1 is the largest part): seed 1's Table II cells run in queue B in
 # a folder of their own (one sweep process per folder, and queue A holds Table II's), taking
-# seed 1's step 1 from the memory-share sweep before it; queue A's Table V seed 1 takes the
-# KDF cell (Table II's) and step 1 from that folder.
+# seed 1's step 1 from the memory-share sweep before it; queue A's Table V seed 1 takes its
+# step 1 from that folder, and its KDF cell is Table II's (a sweep copies the record of a cell
+# another sweep recorded, or reuses the finished run folder).
 # kdf-micl-batches-plateau-synth (the test of the failing KDF >= MICL-T) runs before Table II's
 # seed 1, so that its seeds 0 and 1 answer it first.
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
