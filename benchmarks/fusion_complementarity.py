@@ -11,9 +11,11 @@ so after the last step N the twin's step-N outcomes are the student's alone, its
 outcomes the teacher's alone (the teacher is the previous step's model), and the fused row's
 step-N outcomes the fused descriptor's. For every environment learnt before step N, each
 query's top-1 outcome (``retrieval/step_N/<env>.npz``, written by every evaluation) is compared
-query by query: how often teacher and student are both right, only one of them is, and how
-often the fused descriptor is right where only one half was. A student that keeps the teacher's
-ranking is right where the teacher is: the halves then agree and fusion has little to add.
+query by query: how often teacher and student are both right, only one of them is, how often
+the fused descriptor is right where only one half was, and each half's median descriptor
+distance to its top-1 (the fused distance follows the half whose distances are larger). A
+student that keeps the teacher's ranking is right where the teacher is: the halves then agree
+and fusion has little to add.
 Nothing is trained or embedded; it reads run folders (those of the machine that trained them).
 """
 
@@ -46,6 +48,10 @@ def aligned(*sets) -> None:
                              "evaluation set")  # fmt: skip
 
 
+def share(right: np.ndarray, where: np.ndarray) -> float:
+    return 100 * float(right[where].mean()) if where.any() else float("nan")
+
+
 def compare(fused_run: Path, twin_run: Path) -> list[dict]:
     recall = RunFolder(twin_run).recall()
     last = len(recall["steps"])
@@ -61,7 +67,10 @@ def compare(fused_run: Path, twin_run: Path) -> list[dict]:
             "env": env, "queries": int(counted.sum()), "teacher": 100 * t.mean(),
             "student": 100 * s.mean(), "fused": 100 * f.mean(), "both": 100 * (t & s).mean(),
             "only_teacher": 100 * (t & ~s).mean(), "only_student": 100 * (~t & s).mean(),
-            "fused_where_one": 100 * f[one].mean() if one.any() else float("nan"),
+            "fused_where_one": share(f, one), "fused_where_only_teacher": share(f, t & ~s),
+            "fused_where_only_student": share(f, ~t & s),
+            "teacher_top1_distance": float(np.median(teacher.descriptor_distance[counted])),
+            "student_top1_distance": float(np.median(student.descriptor_distance[counted])),
         })  # fmt: skip
     return rows
 
@@ -70,12 +79,14 @@ def main(argv: list[str]) -> None:
     if len(argv) < 2 or len(argv) % 2:
         raise SystemExit(__doc__.split("\n\n")[1])
     head = ("env", "queries", "teacher", "student", "fused", "both", "only_teacher",
-            "only_student", "fused_where_one")  # fmt: skip
+            "only_student", "fused_where_one", "fused_where_only_teacher",
+            "fused_where_only_student", "teacher_top1_distance",
+            "student_top1_distance")  # fmt: skip
     for fused_run, twin_run in zip(argv[::2], argv[1::2]):
         print(f"\n{fused_run} (twin {twin_run}), Recall@1 and shares of queries in %")
         print("| " + " | ".join(head) + " |\n|" + "---|" * len(head))
         for row in compare(Path(fused_run), Path(twin_run)):
-            cells = [row["env"], str(row["queries"])] + [f"{row[k]:.1f}" for k in head[2:]]
+            cells = [row["env"], str(row["queries"])] + [f"{row[k]:.3g}" for k in head[2:]]
             print("| " + " | ".join(cells) + " |")
 
 
