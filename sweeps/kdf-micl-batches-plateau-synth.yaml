@@ -1,7 +1,8 @@
 # Does MICL-T end above KDF on the plateaued Table II because of its batches, not its loss?
 # MICL's code draws half of every batch's pairs from the replay memory and makes an epoch one
-# pass over the new data (`memory_share` 0.5: twice the gradient steps of an epoch without a
-# quota); KDF keeps InCloud's rule (memory items are ordinary items of the step's data). On
+# pass over the new data (`memory_share` 0.5: about 1.5 times the batches of an epoch under
+# InCloud's rule); KDF keeps InCloud's rule (memory items are ordinary items of the step's data,
+# an epoch one pass over both). On
 # `small` the 64 stored pairs are a third of urban's 361 training scans after step 1 (Oxford's
 # 256 pairs: about 2 % of its 21.7 k), so a heavy replay dose is close to training on the old
 # environments again: MICL-T's urban ends above its own step 1 (69.8 and 66.5 against 63.7
