@@ -58,6 +58,8 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert path == tmp_path / "results" / "t" / "minkloc3d" / "kdf" / "seed0.json"
     assert path.stat().st_size < 16_000
     assert read_record(path) == record
+    ledger.write_spec("t", {"name": "t"})  # a sweep file is not a record
+    assert list(ledger.records()) == [(path, record)]
     path.write_text(path.read_text().replace('"version": 1', '"version": 9'))
     with pytest.raises(ClprError, match="result record version 9; this clpr reads version 1"):
         read_record(path)

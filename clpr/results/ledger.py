@@ -9,6 +9,7 @@ A sweep skips a cell whose record has the cell's definition; a record whose defi
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import yaml
@@ -50,6 +51,11 @@ class Ledger:
         if not self.root.is_dir():
             raise ClprError(f"{self.root}: no ledger there (not a folder)")
         return sorted(p.parent for p in self.root.glob(f"*/{SPEC_FILE}"))  # [] while empty
+
+    def records(self) -> Iterator[tuple[Path, ResultRecord]]:
+        """Every record of the ledger with its path, in path order ([] while empty)."""
+        for path in sorted(self.root.glob("*/*/*/seed*.json")):
+            yield path, read_record(path)
 
 
 def read_record(path: Path) -> ResultRecord:

@@ -23,7 +23,7 @@ from pathlib import Path
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.results.collect import definition_of, record_of_run, step_one_of
-from clpr.results.ledger import Ledger, read_record
+from clpr.results.ledger import Ledger
 from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
 from clpr.run import RunFolder
@@ -39,7 +39,7 @@ class SweepLedger:
     def __init__(self, ledger: Ledger, spec, prepared: Path) -> None:
         self.ledger, self.spec, self.prepared = ledger, spec, prepared
         self._definitions: dict[str, str] = {}
-        self._by_definition: dict[str, list[Path]] | None = None  # the ledger's, read once
+        self._by_definition: dict[str, list[tuple[Path, ResultRecord]]] | None = None  # read once
 
     def name_of(self, cell) -> LedgerCell:
         return ledger_cell(self.spec, cell)
@@ -65,8 +65,7 @@ class SweepLedger:
     def adopt(self, cell) -> ResultRecord | None:
         """Another sweep's record with this cell's definition, copied to this cell's place (the
         first in path order); None when no other sweep has one."""
-        for path in self._records_by_definition().get(self.definition_sha256(cell), []):
-            record = read_record(path)
+        for path, record in self._records_by_definition().get(self.definition_sha256(cell), []):
             if record.cell.sweep == self.spec.name:
                 continue
             where = path.relative_to(self.ledger.root).as_posix()
@@ -77,12 +76,11 @@ class SweepLedger:
             return copy
         return None
 
-    def _records_by_definition(self) -> dict[str, list[Path]]:
+    def _records_by_definition(self) -> dict[str, list[tuple[Path, ResultRecord]]]:
         if self._by_definition is None:
             self._by_definition = {}
-            for path in sorted(self.ledger.root.glob("*/*/*/seed*.json")):
-                sha = read_record(path).definition_sha256
-                self._by_definition.setdefault(sha, []).append(path)
+            for path, record in self.ledger.records():
+                self._by_definition.setdefault(record.definition_sha256, []).append((path, record))
         return self._by_definition
 
     def path(self, cell) -> Path:
