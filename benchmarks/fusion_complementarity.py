@@ -13,7 +13,9 @@ step-N outcomes the fused descriptor's. For every environment learnt before step
 query's top-1 outcome (``retrieval/step_N/<env>.npz``, written by every evaluation) is compared
 query by query: how often teacher and student are both right, only one of them is, how often
 the fused descriptor is right where only one half was, and each half's median descriptor
-distance to its top-1 (the fused distance follows the half whose distances are larger). A
+distance to its top-1 (the fused distance follows the half whose distances are larger), and,
+where exactly one half is right, whether the fused top-1 is the right half's, the wrong half's
+or a third scan that neither half ranks first. A
 student that keeps the teacher's ranking is right where the teacher is: the halves then agree
 and fusion has little to add.
 Nothing is trained or embedded; it reads run folders (those of the machine that trained them).
@@ -52,6 +54,14 @@ def share(right: np.ndarray, where: np.ndarray) -> float:
     return 100 * float(right[where].mean()) if where.any() else float("nan")
 
 
+def follows_which(teacher, student, fused, counted, teacher_right) -> dict[str, np.ndarray]:
+    """Per counted query, whether the fused top-1 is the right half's top-1, the wrong half's,
+    or a third scan (neither half's first), for queries where exactly one half is right."""
+    tm, sm, fm = (x.match[counted] for x in (teacher, student, fused))
+    right, wrong = np.where(teacher_right, tm, sm), np.where(teacher_right, sm, tm)
+    return {"right": fm == right, "wrong": fm == wrong, "third": (fm != tm) & (fm != sm)}
+
+
 def compare(fused_run: Path, twin_run: Path) -> list[dict]:
     recall = RunFolder(twin_run).recall()
     last = len(recall["steps"])
@@ -63,12 +73,14 @@ def compare(fused_run: Path, twin_run: Path) -> list[dict]:
         counted = teacher.outcome != NO_MATCH
         t, s, f = (x.outcome[counted] == CORRECT for x in (teacher, student, fused))
         one = t ^ s
+        follows = follows_which(teacher, student, fused, counted, t)
         rows.append({
             "env": env, "queries": int(counted.sum()), "teacher": 100 * t.mean(),
             "student": 100 * s.mean(), "fused": 100 * f.mean(), "both": 100 * (t & s).mean(),
             "only_teacher": 100 * (t & ~s).mean(), "only_student": 100 * (~t & s).mean(),
             "fused_where_one": share(f, one), "fused_where_only_teacher": share(f, t & ~s),
             "fused_where_only_student": share(f, ~t & s),
+            **{f"fused_follows_{k}_where_one": share(v, one) for k, v in follows.items()},
             "teacher_top1_distance": float(np.median(teacher.descriptor_distance[counted])),
             "student_top1_distance": float(np.median(student.descriptor_distance[counted])),
         })  # fmt: skip
@@ -80,7 +92,9 @@ def main(argv: list[str]) -> None:
         raise SystemExit(__doc__.split("\n\n")[1])
     head = ("env", "queries", "teacher", "student", "fused", "both", "only_teacher",
             "only_student", "fused_where_one", "fused_where_only_teacher",
-            "fused_where_only_student", "teacher_top1_distance",
+            "fused_where_only_student", "fused_follows_right_where_one",
+            "fused_follows_wrong_where_one", "fused_follows_third_where_one",
+            "teacher_top1_distance",
             "student_top1_distance")  # fmt: skip
     for fused_run, twin_run in zip(argv[::2], argv[1::2]):
         print(f"\n{fused_run} (twin {twin_run}), Recall@1 and shares of queries in %")
