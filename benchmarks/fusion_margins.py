@@ -11,12 +11,13 @@ previous step's); retrieval with the fused descriptor teacher(x) (+) student(x) 
 scans by the sum of the halves' squared distances. Both halves are embedded here (one CPU
 thread) on ENV's evaluation set, exactly as evaluation does, and for every query with a true
 match the three top-1s are compared. Where exactly one half is right, the fused top-1 is the
-right half's when that half's margin (the squared distance from its own top-1 to the other
-half's, in its own space) exceeds the wrong half's, unless a third scan near the top of both
-halves beats both; printed: those shares, the median margins (relative to each half's median
-squared distance to its top-1, so the halves' scales compare), and the third scans' median
-rank in each half. Teacher, student and fused Recall@1 are printed beside, to be checked
-against the run's recorded recall matrix (the fused row's for the fused column).
+right half's when that half's margin (how much farther, in squared distance in its own space,
+the query is from the other half's top-1 than from its own) exceeds the wrong half's, unless
+a third scan near the top of both halves beats both; printed: those shares, the median
+margins (relative to each half's median squared distance to its top-1, so the halves' scales
+compare), and the third scans' median rank in each half. Teacher, student and fused Recall@1
+are printed beside, to be checked against the run's recorded recall matrix (the fused row's
+for the fused column).
 """
 
 from __future__ import annotations
