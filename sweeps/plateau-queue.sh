@@ -21,7 +21,9 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # step 1 from that folder, and its KDF cell is Table II's (a sweep copies the record of a cell
 # another sweep recorded, or reuses the finished run folder).
 # kdf-micl-batches-plateau-synth (the test of the failing KDF >= MICL-T) runs before Table II's
-# seed 1, so that its seeds 0 and 1 answer it first.
+# seed 1, so that its seeds 0 and 1 answer it first. kdf-c-batches-plateau-synth (the test of the
+# failing KDF-C >= CCL, >= MICL-C) runs after it: its seed 1 copies Table II's seed-1 CCL and
+# MICL-C cells and starts from their step 1.
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
@@ -30,7 +32,8 @@ SEED1=runs/sweeps/table2-plateau-synth-seed1
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1 --reuse-from $SEED1"
          "table2-seeds-transloc3d")
 QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
-         "kdf-micl-batches-plateau-synth" "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth")
+         "kdf-micl-batches-plateau-synth" "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth"
+         "kdf-c-batches-plateau-synth --reuse-from $SEED1")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 
