@@ -42,8 +42,9 @@ def variants(teacher: list, student: list) -> dict[str, list]:
         "teacher": teacher,
         "student": student,
         "fused": [np.concatenate([t, s], 1) for t, s in zip(teacher, student)],
-        "fused, unit halves": [np.concatenate([unit(t), unit(s)], 1)
-                               for t, s in zip(teacher, student)],  # fmt: skip
+        "fused, unit halves": [
+            np.concatenate([unit(t), unit(s)], 1) for t, s in zip(teacher, student)
+        ],  # fmt: skip
     }
 
 
@@ -85,8 +86,10 @@ def main(argv: list[str]) -> None:
             for v in VARIANTS:
                 ours[v][step - 1, k] = row["recall"][v]
             cells = " | ".join(f"{row['recall'][v]:.1f}" for v in VARIANTS)
-            print(f"| {step} | {env} | {row['norms'][0]:.3g} | {row['norms'][1]:.3g} | "
-                  f"{matrix[step - 1, k]:.1f} | {cells} |")
+            print(
+                f"| {step} | {env} | {row['norms'][0]:.3g} | {row['norms'][1]:.3g} | "
+                f"{matrix[step - 1, k]:.1f} | {cells} |"
+            )
     print("\n| descriptor | mR@1 | F |\n|---|---|---|")
     for v in VARIANTS:
         sub = ours[v][:, columns]
