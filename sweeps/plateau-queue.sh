@@ -12,28 +12,25 @@ set -euo pipefail
 QUEUES=${QUEUES:-runs/queues}
 PREPARED=${PREPARED:-data/synth-small-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
-# seeds 0 and 2 first: their step 1s are the recorded ones; seed 1's cells train again on
-# today's step 1 (docs/results.md, "The plateaued sweeps' step 1s"); EWC's λ test
-# (ewc-weight-plateau-synth) runs only if seed 1 makes EWC's claim fail. The queues hold about
-# equal hours (Table II's seed 1 is the largest part): seed 1's Table II cells run in queue B in
-# a folder of their own (one sweep process per folder, and queue A holds Table II's), taking
-# seed 1's step 1 from the memory-share sweep before it; queue A's Table V seed 1 takes its
-# step 1 from that folder, and its KDF cell is Table II's (a sweep copies the record of a cell
-# another sweep recorded, or reuses the finished run folder).
-# kdf-micl-batches-plateau-synth (the test of the failing KDF >= MICL-T) runs before Table II's
-# seed 1, so that its seeds 0 and 1 answer it first. kdf-c-batches-plateau-synth (the test of the
-# failing KDF-C >= CCL, >= MICL-C) runs after it: its seed 1 copies Table II's seed-1 CCL and
-# MICL-C cells and starts from their step 1.
+# What is left, in two queues of about equal hours. Every triplet cell of seeds 0 and 2 is
+# recorded, so their recorded step 1s are not made again (STEP_ONES=1 runs
+# sweeps/plateau-step-ones.sh first, for a row added later). Seed 1's Table II cells run in queue
+# B in a folder of their own (one sweep process per folder), training seed 1's step 1 there;
+# queue A's Table V seed 1 takes that step 1 and KDF's cell from it (a sweep copies the record of
+# a cell another sweep recorded, or reuses the finished run folder). kdf-c-batches-plateau-synth
+# (the test of the failing KDF-C >= CCL, >= MICL-C) runs seed 0 in queue A, after KDF-C's seed 2,
+# and seed 1 in queue B in a folder of its own, after the seed-1 CCL and MICL-C cells it copies
+# and whose step 1 it starts from.
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
 # AVX2, 2026-12-22).
 SEED1=runs/sweeps/table2-plateau-synth-seed1
-QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "table5-plateau-synth --seed 1 --reuse-from $SEED1"
+QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "kdf-c-batches-plateau-synth --seed 0"
+         "table5-plateau-synth --seed 1 --reuse-from $SEED1")
+QUEUE_B=("table2-plateau-synth --seed 1 --out $SEED1"
+         "kdf-c-batches-plateau-synth --seed 1 --out runs/sweeps/kdf-c-batches-plateau-synth-seed1 --reuse-from $SEED1"
          "table2-seeds-transloc3d")
-QUEUE_B=("table5-plateau-synth --seed 0 --seed 2" "kdf-memory-share-plateau-synth"
-         "kdf-micl-batches-plateau-synth" "table2-plateau-synth --seed 1 --out $SEED1 --reuse-from runs/sweeps/kdf-memory-share-plateau-synth"
-         "kdf-c-batches-plateau-synth --reuse-from $SEED1")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 
@@ -58,7 +55,9 @@ if [ ! -d "$PREPARED" ]; then  # the embedded benchmark, as make demo makes it
   "$CLPR" synth --preset small --out data/synth-small
   "$CLPR" prepare synth data/synth-small --out "$PREPARED" --reuse
 fi
-sweeps/plateau-step-ones.sh  # seeds 0 and 2's recorded step 1s ("there already" when they are)
+if [ "${STEP_ONES:-0}" = 1 ]; then  # seeds 0 and 2's recorded step 1s ("there already" when they are)
+  sweeps/plateau-step-ones.sh
+fi
 mkdir -p "$QUEUES"
 
 run_queue() {  # name, sweeps...
