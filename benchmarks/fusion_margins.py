@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from clpr.data.artifacts import environment_root, load_eval_set, read_index
+from clpr.data.artifacts import load_environment_eval_set
 from clpr.eval.runner import describe_runs
 from clpr.models.describe import on_device
 from clpr.place.recognizer import PlaceRecognizer
@@ -43,9 +43,7 @@ def embed(twin: Path, prepared: Path, env: str):
     recognizer = PlaceRecognizer.from_run(twin, device="cpu")
     if recognizer.teacher is None:
         raise SystemExit(f"{twin}: its last checkpoint has no teacher (a step-1 run?)")
-    index = read_index(prepared)
-    root = environment_root(index, env)
-    eval_set = load_eval_set(prepared / index["environments"][env]["eval"], root)
+    eval_set, root, _ = load_environment_eval_set(prepared, env)
     if eval_set.style != "multi_session":
         raise SystemExit(f"{env}: a single-session set; this measures multi-session sets")
     halves = {}
@@ -88,8 +86,10 @@ def summary(r: dict[str, np.ndarray]) -> dict[str, float]:
     third = ~(r["f_is_t"] | r["f_is_s"])[one]
     median = lambda x: float(np.median(x)) if len(x) else float("nan")  # noqa: E731
     return {
-        "queries": len(r["t_ok"]), "teacher": 100 * r["t_ok"].mean(),
-        "student": 100 * r["s_ok"].mean(), "fused": 100 * r["f_ok"].mean(),
+        "queries": len(r["t_ok"]),
+        "teacher": 100 * r["t_ok"].mean(),
+        "student": 100 * r["s_ok"].mean(),
+        "fused": 100 * r["f_ok"].mean(),
         "one_right": int(one.sum()),
         "follows_right": 100 * pick(r["f_is_t"], r["f_is_s"]).mean(),
         "follows_wrong": 100 * pick(r["f_is_s"], r["f_is_t"]).mean(),

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from clpr.data.artifacts import environment_root, load_eval_set, read_index
+from clpr.data.artifacts import load_environment_eval_set
 from clpr.eval.continual import forgetting, mean_final_recall
 from clpr.eval.runner import describe_runs, score_environment
 from clpr.models.describe import on_device
@@ -53,11 +53,9 @@ def step_row(run: Path, step: int, envs: list[str], prepared: Path) -> dict:
     recognizer = PlaceRecognizer.from_run(run, step=step, device="cpu")
     if recognizer.teacher is None:
         raise SystemExit(f"{run}: step {step} has no teacher (not a fused run?)")
-    index = read_index(prepared)
     out = {}
     for env in envs:
-        root = environment_root(index, env)
-        eval_set = load_eval_set(prepared / index["environments"][env]["eval"], root)
+        eval_set, root, _ = load_environment_eval_set(prepared, env)
         halves = [describe_runs(eval_set, root, on_device(lambda x, n=net: n(x).embedding, "cpu"))
                   for net in (recognizer.teacher, recognizer.model)]  # fmt: skip
         norms = [float(np.median(np.linalg.norm(np.concatenate(h), axis=1))) for h in halves]

@@ -323,6 +323,7 @@ def test_clpr_eval_refuses_unknown_and_unevaluable_environments(kdf_run, tiny_pr
         INDEX_FILE,
         _open,
         environment_root,
+        load_environment_eval_set,
         load_eval_set,
         read_index,
         save_eval_set,
@@ -332,6 +333,10 @@ def test_clpr_eval_refuses_unknown_and_unevaluable_environments(kdf_run, tiny_pr
 
     with pytest.raises(ClprError, match="--env moon: .* has no evaluation set"):
         evaluate_trained(kdf_run, tiny_prepared, ["moon"], device="cpu")
+    with pytest.raises(ClprError, match="--env moon: .* has no evaluation set for it .has: campus"):
+        load_environment_eval_set(tiny_prepared, "moon")
+    campus, root, _ = load_environment_eval_set(tiny_prepared, "campus")
+    assert campus.env == "campus" and root == environment_root(read_index(tiny_prepared), "campus")
     folder = tmp_path / "prepared"
     shutil.copytree(tiny_prepared, folder)
     index = read_index(folder)

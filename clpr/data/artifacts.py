@@ -192,3 +192,24 @@ def environment_root(index: dict, env: str) -> Path:
     """Where the scans of ``env`` live (per environment; older indexes have one root)."""
     entry = index["environments"][env]
     return Path(entry.get("root") or index["root"])
+
+
+def evaluable_environments(index: dict) -> list[str]:
+    """The environments of a prepared folder that have an evaluation set."""
+    return sorted(name for name, entry in index["environments"].items() if entry.get("eval"))
+
+
+def load_environment_eval_set(prepared: Path, env: str) -> tuple[EvalSet, Path, Path]:
+    """(evaluation set, scan root, its file) of one environment of a prepared folder; an
+    environment without one is an error naming the folder and what it has."""
+    prepared = Path(prepared)
+    index = read_index(prepared)
+    available = evaluable_environments(index)
+    if env not in available:
+        raise ClprError(
+            f"--env {env}: {prepared} has no evaluation set for it "
+            f"(has: {', '.join(available) or 'none'})"
+        )
+    path = prepared / index["environments"][env]["eval"]
+    root = environment_root(index, env)
+    return load_eval_set(path, root), root, path

@@ -14,14 +14,10 @@ import json
 import math
 from pathlib import Path
 
-from clpr.data.artifacts import environment_root, load_eval_set, read_index
+from clpr.data.artifacts import evaluable_environments, load_environment_eval_set, read_index
 from clpr.errors import ClprError
 from clpr.eval.runner import EnvironmentResult, evaluate_with_outcomes
 from clpr.place.recognizer import PlaceRecognizer
-
-
-def evaluable_environments(index: dict) -> list[str]:
-    return sorted(name for name, entry in index["environments"].items() if entry.get("eval"))
 
 
 def evaluate_trained(
@@ -51,16 +47,15 @@ def evaluate_trained(
     recognizer = PlaceRecognizer.from_run(run_dir, step, device)
     sets = {}
     for name in names:  # every set read and checked before hours of describing
-        path = prepared / index["environments"][name]["eval"]
-        sets[name] = (load_eval_set(path, environment_root(index, name)), path)
-        if sets[name][0].style == "multi_session" and sets[name][0].num_queries() == 0:
+        sets[name] = load_environment_eval_set(prepared, name)
+        eval_set, _, path = sets[name]
+        if eval_set.style == "multi_session" and eval_set.num_queries() == 0:
             raise ClprError(f"{path}: environment '{name}' has no query with a true match")
     results = []
     for name in names:
-        eval_set, path = sets[name]
+        eval_set, root, path = sets[name]
         if progress is not None:
             progress(name)
-        root = environment_root(index, name)
         try:
             result, outcomes = evaluate_with_outcomes(eval_set, root, recognizer.describe, batch)
         except ValueError as exc:  # e.g. a single-session sequence with no revisit
