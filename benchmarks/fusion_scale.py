@@ -48,14 +48,13 @@ def variants(teacher: list, student: list) -> dict[str, list]:
     }
 
 
-def step_row(run: Path, step: int, envs: list[str], prepared: Path) -> dict:
-    """{env: {norms, Recall@1 per variant}} after ``step``."""
+def step_row(run: Path, step: int, sets: dict) -> dict:
+    """{env: {norms, Recall@1 per variant}} after ``step``; ``sets``: {env: (eval set, root)}."""
     recognizer = PlaceRecognizer.from_run(run, step=step, device="cpu")
     if recognizer.teacher is None:
         raise SystemExit(f"{run}: step {step} has no teacher (not a fused run?)")
     out = {}
-    for env in envs:
-        eval_set, root, _ = load_environment_eval_set(prepared, env)
+    for env, (eval_set, root) in sets.items():
         halves = [describe_runs(eval_set, root, on_device(lambda x, n=net: n(x).embedding, "cpu"))
                   for net in (recognizer.teacher, recognizer.model)]  # fmt: skip
         norms = [float(np.median(np.linalg.norm(np.concatenate(h), axis=1))) for h in halves]
@@ -77,9 +76,11 @@ def main(argv: list[str]) -> None:
     ours = {v: matrix.copy() for v in VARIANTS}  # row 1 is the step-1 model's for every variant
     print("| step | environment | teacher norm | student norm | recorded | "
           + " | ".join(VARIANTS) + " |\n|" + "---|" * (5 + len(VARIANTS)))  # fmt: skip
+    present = [e for k, e in enumerate(envs) if np.isfinite(matrix[1:, k]).any()]
+    loaded = {env: load_environment_eval_set(prepared, env)[:2] for env in present}  # read once
     for step in range(2, len(matrix) + 1):
-        present = [e for e, v in zip(envs, matrix[step - 1]) if np.isfinite(v)]
-        for env, row in step_row(run, step, present, prepared).items():
+        sets = {e: loaded[e] for e, v in zip(envs, matrix[step - 1]) if np.isfinite(v)}
+        for env, row in step_row(run, step, sets).items():
             k = envs.index(env)
             for v in VARIANTS:
                 ours[v][step - 1, k] = row["recall"][v]

@@ -199,11 +199,14 @@ def evaluable_environments(index: dict) -> list[str]:
     return sorted(name for name, entry in index["environments"].items() if entry.get("eval"))
 
 
-def load_environment_eval_set(prepared: Path, env: str) -> tuple[EvalSet, Path, Path]:
+def load_environment_eval_set(
+    prepared: Path, env: str, index: dict | None = None
+) -> tuple[EvalSet, Path, Path]:
     """(evaluation set, scan root, its file) of one environment of a prepared folder; an
-    environment without one is an error naming the folder and what it has."""
+    environment without one is an error naming the folder and what it has. ``index``: the
+    folder's ``read_index``, for a caller that has read it already."""
     prepared = Path(prepared)
-    index = read_index(prepared)
+    index = read_index(prepared) if index is None else index
     available = evaluable_environments(index)
     if env not in available:
         raise ClprError(

@@ -36,21 +36,14 @@ def evaluate_trained(
     list, ``records`` receives each environment's retrieval record (``clpr.run.retrieval``)."""
     prepared = Path(prepared)
     index = read_index(prepared)
-    available = evaluable_environments(index)
-    names = list(envs) if envs else available
-    unknown = [n for n in names if n not in available]
-    if unknown:
-        raise ClprError(
-            f"--env {unknown[0]}: {prepared} has no evaluation set for it "
-            f"(has: {', '.join(available) or 'none'})"
-        )
-    recognizer = PlaceRecognizer.from_run(run_dir, step, device)
+    names = list(envs) if envs else evaluable_environments(index)
     sets = {}
-    for name in names:  # every set read and checked before hours of describing
-        sets[name] = load_environment_eval_set(prepared, name)
+    for name in names:  # every set read and checked (unknown names too) before the model
+        sets[name] = load_environment_eval_set(prepared, name, index)
         eval_set, _, path = sets[name]
         if eval_set.style == "multi_session" and eval_set.num_queries() == 0:
             raise ClprError(f"{path}: environment '{name}' has no query with a true match")
+    recognizer = PlaceRecognizer.from_run(run_dir, step, device)
     results = []
     for name in names:
         eval_set, root, path = sets[name]
