@@ -497,6 +497,39 @@ def test_a_cell_another_sweep_recorded_is_copied_from_its_record_not_trained(
     assert ledger.get("third", "minkloc3d", cell.method.title(), 0) is None
 
 
+def test_another_sweeps_record_is_copied_only_when_it_pairs_with_this_sweeps_step_one(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+    from clpr.sweep.recorded import SweepLedger
+
+    ledger = Ledger(tmp_path / "results")
+    first = load_sweep(_file(tmp_path, tiny_prepared, name="first"))
+    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
+    theirs = {c.method.title(): c for c in build_cells(first, tmp_path / "first")}
+    ours = {c.method.title(): c for c in build_cells(second, tmp_path / "second")}
+    book = SweepLedger(ledger, second, tiny_prepared)
+    ledger.put(_hand_made(book, ours["finetune"], step_one="ours"))  # this sweep's step 1
+    ledger.put(_hand_made(SweepLedger(ledger, first, tiny_prepared), theirs["KDF"],
+                          step_one="theirs"))  # fmt: skip
+    assert book.adopt(ours["KDF"]) is None  # it would not pair with finetune's record
+    assert "first/minkloc3d/kdf/seed0.json continued from step 1 theirs-0" in book.unpaired[
+        ours["KDF"].name]  # fmt: skip
+    assert ledger.get("second", "minkloc3d", "KDF", 0) is None
+    # with nothing recorded here, the step-1 weights on this machine decide
+    fresh = SweepLedger(Ledger(tmp_path / "other"), second, tiny_prepared)
+    fresh.ledger.put(_hand_made(SweepLedger(fresh.ledger, first, tiny_prepared), theirs["KDF"],
+                                step_one="theirs"))  # fmt: skip
+    assert fresh.adopt(ours["KDF"], step_one_here=lambda: "here-0") is None
+    copy = fresh.adopt(ours["KDF"], step_one_here=lambda: "theirs-0")
+    assert copy is not None and copy.cell.sweep == "second"
+    # and a record that pairs is copied
+    ledger.put(_hand_made(SweepLedger(ledger, first, tiny_prepared), theirs["KDF"],
+                          step_one="ours"))  # fmt: skip
+    book = SweepLedger(ledger, second, tiny_prepared)
+    assert book.adopt(ours["KDF"]).step_one["sha256"] == "ours-0"
+
+
 def test_a_row_on_its_own_protocol_is_the_joint_bound_of_the_table(tmp_path, tiny_prepared):
     from clpr.results.ledger import Ledger
 

@@ -60,6 +60,13 @@ class ResultRecord:
         """The definition without the seed: records of one row, averaged over seeds, share it."""
         return self.definition["row_sha256"]
 
+    @property
+    def pairing_key(self) -> tuple:
+        """Records of one sweep with one key must have continued from the same step-1 weights:
+        backbone, seed, loss kind and the step 1's definition."""
+        return (self.cell.backbone, self.cell.seed, self.step_one["place_kind"],
+                self.definition["step_one_sha256"])  # fmt: skip
+
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=1, sort_keys=True, allow_nan=False) + "\n"
 

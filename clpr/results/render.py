@@ -71,8 +71,7 @@ def check_pairing(records: list[tuple[str, ResultRecord]]) -> None:
                 f"schedule)"
             )
         rows.setdefault(key, (where, r))
-        first = (r.cell.backbone, r.cell.seed, r.step_one["place_kind"],
-                 r.definition["step_one_sha256"])  # fmt: skip
+        first = r.pairing_key
         if first in firsts and firsts[first][1].step_one["sha256"] != r.step_one["sha256"]:
             theirs = firsts[first][1].step_one["sha256"][:12]
             raise ClprError(

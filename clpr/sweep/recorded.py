@@ -13,6 +13,9 @@
 * A cell whose definition another sweep's record has (Table V's KDF row is Table II's) is that
   record, copied to this sweep's place with ``notes.copied_from`` naming it (``adopt``): a cell
   two sweeps share trains once, and a machine that lost its run folder does not train it again.
+  Only a record that pairs is copied: its step-1 weights are those of this sweep's records of the
+  same step 1 and of that step 1 on this machine, where either is known (another sweep may have
+  trained the same row from another step 1, e.g. on another CPU).
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ class SweepLedger:
         self.ledger, self.spec, self.prepared = ledger, spec, prepared
         self._definitions: dict[str, str] = {}
         self._by_definition: dict[str, list[tuple[Path, ResultRecord]]] | None = None  # read once
+        self._paired: dict[tuple, str] | None = None  # this sweep's step-1 hash by pairing key
+        self.unpaired: dict[str, str] = {}  # cell name: the record adopt left, and why
 
     def name_of(self, cell) -> LedgerCell:
         return ledger_cell(self.spec, cell)
@@ -62,19 +67,41 @@ class SweepLedger:
             return record
         return None
 
-    def adopt(self, cell) -> ResultRecord | None:
-        """Another sweep's record with this cell's definition, copied to this cell's place (the
-        first in path order); None when no other sweep has one."""
+    def adopt(self, cell, step_one_here=lambda: None) -> ResultRecord | None:
+        """Another sweep's record with this cell's definition that pairs here, copied to this
+        cell's place (the first in path order); None when no other sweep has one.
+        ``step_one_here()``: the hash of the step-1 weights this cell would continue from on
+        this machine, None when they are not here (asked only when another sweep has a record)."""
         for path, record in self._records_by_definition().get(self.definition_sha256(cell), []):
             if record.cell.sweep == self.spec.name:
                 continue
             where = path.relative_to(self.ledger.root).as_posix()
+            theirs = record.step_one["sha256"]
+            ours = self._step_one_of_pair(record, step_one_here())
+            if ours is not None and ours != theirs:
+                why = f"{where} continued from step 1 {theirs[:12]}, this sweep's from {ours[:12]}"
+                self.unpaired.setdefault(cell.name, why)
+                continue
             copy = dataclasses.replace(
                 record, cell=self.name_of(cell), notes={**record.notes, "copied_from": where}
             )
             self.ledger.put(copy)
+            self._paired_step_ones().setdefault(copy.pairing_key, copy.step_one["sha256"])
             return copy
         return None
+
+    def _step_one_of_pair(self, record: ResultRecord, step_one_here: str | None) -> str | None:
+        """The step-1 hash a copy of ``record`` must have: this sweep's records', else the
+        weights here; None when neither is known."""
+        return self._paired_step_ones().get(record.pairing_key) or step_one_here
+
+    def _paired_step_ones(self) -> dict[tuple, str]:
+        if self._paired is None:
+            self._paired = {}
+            for _, record in self.ledger.records():
+                if record.cell.sweep == self.spec.name:
+                    self._paired.setdefault(record.pairing_key, record.step_one["sha256"])
+        return self._paired
 
     def _records_by_definition(self) -> dict[str, list[tuple[Path, ResultRecord]]]:
         if self._by_definition is None:
@@ -96,6 +123,13 @@ class SweepLedger:
                    "order"}  # fmt: skip
         keep = self.spec.model_dump(mode="json", exclude=how_run)  # what it measures
         self.ledger.write_spec(self.spec.name, keep)
+
+
+def step_one_source(cell):
+    """The cell whose folder holds the step 1 that ``cell`` continues from."""
+    while cell.twin is not None:
+        cell = cell.twin
+    return cell.leader or cell
 
 
 def needs_step_one(cell, skipped: set[str]) -> bool:

@@ -39,6 +39,8 @@ from clpr.sweep.recorded import (
     other_step_one,
     refused_start,
     stale,
+    step_one_hash,
+    step_one_source,
 )
 from clpr.sweep.spec import CellSelection, SweepSpec
 
@@ -322,6 +324,12 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     cells it runs at once, for the time-left estimate."""
     states = {c.name: state(c) for c in cells}
     skipped: set[str] = set()
+    hashes: dict[str, str] = {}  # step-1 weights by folder: each checkpoint read once
+
+    def step_one_here(cell: Cell):
+        folder = step_one_source(cell).folder
+        return lambda: step_one_hash(folder, hashes) if RunFolder(folder).has_step(1) else None
+
     for cell in cells:
         if cell.reused:
             echo(f"[sweep] {cell.name}: reused from {cell.folder}")
@@ -330,10 +338,14 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         elif book is not None and not rerun and book.recorded(cell) is not None:
             skipped.add(cell.name)
             echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
-        elif book is not None and not rerun and (copy := book.adopt(cell)) is not None:
+        elif book is not None and not rerun and (
+            copy := book.adopt(cell, step_one_here(cell))
+        ) is not None:
             skipped.add(cell.name)
             echo(f"[sweep] {cell.name}: recorded in the ledger by another sweep "
                  f"({copy.notes['copied_from']}), copied to {book.path(cell)}, skipped")
+        elif book is not None and cell.name in book.unpaired:
+            echo(f"[sweep] {cell.name}: {book.unpaired[cell.name]}: not copied, runs here")
     forced_twins: set[str] = set()
     for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
         if needs_step_one(cell, skipped) and not cell.leader.only_step_one:
@@ -365,7 +377,6 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
     replaced = {c.name: book.recorded(c) for c in cells if c.name in forced_twins}
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped} if book else {}
-    hashes: dict[str, str] = {}  # step-1 weights by folder: each checkpoint read once
 
     def starting(cell: Cell) -> None:
         other_step_one(cell, cells, skipped, recorded, hashes)
