@@ -20,14 +20,16 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # a cell another sweep recorded, or reuses the finished run folder). kdf-c-batches-plateau-synth
 # (the test of the failing KDF-C >= CCL, >= MICL-C) runs seed 0 in queue A, after KDF-C's seed 2,
 # and seed 1 in queue B in a folder of its own, after the seed-1 CCL and MICL-C cells it copies
-# and whose step 1 it starts from.
+# and whose step 1 it starts from. Table IV (table4-plateau-synth, "if the CPU allows") follows
+# in queue A on seeds 1 and 2; its seed 0 needs seed 0's recorded step 1 (STEP_ONES=1).
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
 # AVX2, 2026-12-22).
 SEED1=runs/sweeps/table2-plateau-synth-seed1
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "kdf-c-batches-plateau-synth --seed 0"
-         "table5-plateau-synth --seed 1 --reuse-from $SEED1")
+         "table5-plateau-synth --seed 1 --reuse-from $SEED1"
+         "table4-plateau-synth --seed 1 --reuse-from $SEED1" "table4-plateau-synth --seed 2")
 QUEUE_B=("table2-plateau-synth --seed 1 --out $SEED1"
          "kdf-c-batches-plateau-synth --seed 1 --out runs/sweeps/kdf-c-batches-plateau-synth-seed1 --reuse-from $SEED1"
          "table2-seeds-transloc3d")
