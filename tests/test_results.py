@@ -36,6 +36,7 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.steps[0]["train_s"] > 0 and record.steps[1]["eval_s"] > 0
     assert record.steps[1]["cpu"] and record.steps[1]["threads"] == 1
     assert record.steps[1]["kernels"] == torch.backends.cpu.get_cpu_capability()
+    assert record.steps[1]["precision"] == "fp32"  # the default; `auto` is bf16 where native
     assert set(record.versions) >= {"clpr", "git_commit", "git_dirty", "torch"}
     # each step names the code it ran on (a run resumed on newer code is not one commit)
     assert record.steps[1]["git_commit"] == record.versions["git_commit"]
@@ -185,6 +186,11 @@ def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed
     assert "| t / KDF / seed 0 | EPYC [avx2], DEFAULT kernels | 51.50 / 2.50 | +1.50 / +0.50 |" \
            in table  # fmt: skip
     assert table.count("| t / ") == 2  # only the definition measured twice
+    # `precision: auto` is one definition that computes in bf16 where the CPU has it natively
+    half = on("EPYC", "AVX512", record("KDF", 0, 49.0, 2.0))
+    half.steps[0]["precision"] = "bf16"
+    assert "| t / KDF / seed 0 | EPYC [avx2], AVX512 kernels, bf16 | 49.00 / 2.00 | -1.00 /" \
+        in across_machines([half] + records)  # fmt: skip
 
 
 def _ledger_of_hand_made(root):

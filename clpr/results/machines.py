@@ -17,7 +17,8 @@ from clpr.results.record import ResultRecord
 
 
 def machine_of(record: ResultRecord) -> str:
-    """What the record's trained steps ran on, e.g. ``AMD EPYC [avx2 fma], DEFAULT kernels``."""
+    """What the record's trained steps ran on, e.g. ``AMD EPYC [avx2 fma], DEFAULT kernels``
+    (``, bf16`` where the backbone computed in bf16)."""
     names = []
     for step in record.steps:
         if not step.get("cpu"):
@@ -26,6 +27,8 @@ def machine_of(record: ResultRecord) -> str:
         name = f"{step['cpu']} [{flags}]" if flags else step["cpu"]
         kernels = step.get("kernels")
         name += f", {kernels} kernels" if kernels else ", kernels unrecorded"
+        if step.get("precision") == "bf16":  # precision: auto resolves per machine
+            name += ", bf16"
         if name not in names:
             names.append(name)
     return "; ".join(names) or "unrecorded machine"
