@@ -21,7 +21,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # (the test of the failing KDF-C >= CCL, >= MICL-C) runs seed 0 in queue A, after KDF-C's seed 2,
 # and seed 1 in queue B in a folder of its own, after the seed-1 CCL and MICL-C cells it copies
 # and whose step 1 it starts from. Table IV (table4-plateau-synth, "if the CPU allows") follows
-# in queue A on seeds 1 and 2; its seed 0 needs seed 0's recorded step 1 (STEP_ONES=1).
+# in queue A on seeds 1 and 2, and in queue B on seed 0 (in a folder of its own), after seed 0's
+# recorded step 1 ("step-ones 0": sweeps/plateau-step-ones.sh for that seed).
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
@@ -32,7 +33,8 @@ QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "kdf-c-batches-plateau-synth -
          "table4-plateau-synth --seed 1 --reuse-from $SEED1" "table4-plateau-synth --seed 2")
 QUEUE_B=("table2-plateau-synth --seed 1 --out $SEED1"
          "kdf-c-batches-plateau-synth --seed 1 --out runs/sweeps/kdf-c-batches-plateau-synth-seed1 --reuse-from $SEED1"
-         "table2-seeds-transloc3d")
+         "table2-seeds-transloc3d" "step-ones 0"
+         "table4-plateau-synth --seed 0 --out runs/sweeps/table4-plateau-synth-seed0")
 
 alive() { [ -f "$QUEUES/$1.pid" ] && kill -0 "$(cat "$QUEUES/$1.pid")" 2>/dev/null; }
 
@@ -65,6 +67,12 @@ mkdir -p "$QUEUES"
 run_queue() {  # name, sweeps...
   local name=$1 tree=$QUEUES/tree-$1; shift
   for sweep in "$@"; do
+    if [ "${sweep%% *}" = step-ones ]; then  # recorded step 1s the next sweeps reuse
+      echo "[queue] $name: $sweep ($(date -u +%FT%TZ))"
+      SEEDS=${sweep#step-ones } "$tree/sweeps/plateau-step-ones.sh" \
+        || { echo "[queue] $name: stopped, $sweep failed"; return 1; }
+      continue
+    fi
     echo "[queue] $name: clpr sweep $sweep ($(date -u +%FT%TZ))"
     # a folder to reuse from that a fresh machine lacks (its cells recorded): nothing to reuse
     for dir in $(echo "$sweep" | grep -oE -- "--reuse-from [^ ]+" | cut -d" " -f2); do

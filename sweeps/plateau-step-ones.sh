@@ -10,7 +10,7 @@
 # * seed 2 (2cb2b4339b0a): today's code trains it again bit for bit.
 # A seed whose step 1 a plateaued fine-tuning cell folder holds already is not trained again.
 # Run from the repository root on a machine whose runs/ came back without them (~20 min):
-#   sweeps/plateau-step-ones.sh
+#   sweeps/plateau-step-ones.sh            (SEEDS=0: only seed 0's)
 set -euo pipefail
 OLD=142e777
 OUT=${OUT:-runs/sweeps/plateau-step-ones/minkloc3d/fine-tuning}
@@ -67,7 +67,8 @@ print(weights_sha256(read_step(Path(sys.argv[1])).model)[:12])" "$folder/checkpo
 }
 
 jobs=()
-for seed in "${!WANT[@]}"; do
+for seed in ${SEEDS:-${!WANT[@]}}; do
+  [ -n "${WANT[$seed]:-}" ] || { echo "seed $seed: no recorded plateaued step 1" >&2; exit 1; }
   folder=$OUT/seed$seed
   there=$(ls runs/sweeps/{plateau-step-ones,table2-plateau-synth}/minkloc3d/fine-tuning/seed$seed/checkpoints/step_1.pt 2>/dev/null | head -n 1 || true)
   if [ -n "$there" ]; then echo "seed $seed: there already ($there)"; continue; fi
