@@ -98,9 +98,10 @@ class SweepLedger:
     def _paired_step_ones(self) -> dict[tuple, str]:
         if self._paired is None:
             self._paired = {}
-            for _, record in self.ledger.records():
-                if record.cell.sweep == self.spec.name:
-                    self._paired.setdefault(record.pairing_key, record.step_one["sha256"])
+            for found in self._records_by_definition().values():
+                for _, record in found:
+                    if record.cell.sweep == self.spec.name:
+                        self._paired.setdefault(record.pairing_key, record.step_one["sha256"])
         return self._paired
 
     def _records_by_definition(self) -> dict[str, list[tuple[Path, ResultRecord]]]:
