@@ -133,3 +133,23 @@ def test_logg3d_fp32_output_and_gradients_unchanged(monkeypatch):
     old_out, old_grad = run()
     torch.testing.assert_close(new_out, old_out, atol=1e-5, rtol=1e-5)
     torch.testing.assert_close(new_grad, old_grad, atol=1e-5, rtol=1e-4)
+
+
+def test_bf16_netvlad_keeps_the_residuals_a_trained_model_makes_small():
+    """NetVLAD's residual sum_i a_ik (x_i - c_k) is the difference of two large, nearly equal
+    sums once features sit near their centres, as a trained model's do; in bf16 it was mostly
+    rounding (a trained TransLoc3D's bf16 descriptors were 18 % off its fp32 ones)."""
+    from clpr.models.heads import NetVLAD
+
+    torch.manual_seed(0)
+    head = NetVLAD(32, cluster_size=4, output_dim=16).eval()
+    with torch.no_grad():
+        head.cluster_weights2.fill_(1.0)  # every centre at (1, ..., 1)
+    feats = 1.0 + 0.01 * torch.randn(2 * 600, 32)  # two clouds of 600 points near it
+    segment = torch.arange(2).repeat_interleave(600)
+    with torch.no_grad():
+        ref = head(feats, segment, 2)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            low = head(feats, segment, 2)
+    relative = (low.float() - ref).norm(dim=1) / ref.norm(dim=1)
+    assert relative.max() < 0.02, f"bf16 NetVLAD {relative.max():.3f} off fp32"

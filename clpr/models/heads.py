@@ -60,6 +60,13 @@ class NetVLAD(nn.Module):
         return torch.softmax(self.assignment_bn(flat_feats @ self.cluster_weights), dim=1)
 
     def _descriptor(self, feats: torch.Tensor, assign: torch.Tensor) -> torch.Tensor:
+        # The residual sum_i a_ik (x_i - c_k) is the difference of two large, nearly equal sums
+        # once features sit near their centres (a trained model's): in fp32 even under bf16
+        # autocast, where it was mostly rounding (tests/test_precision.py; no slower measured).
+        with torch.autocast(feats.device.type, enabled=False):
+            return self._descriptor_fp32(feats.float(), assign.float())
+
+    def _descriptor_fp32(self, feats: torch.Tensor, assign: torch.Tensor) -> torch.Tensor:
         # feats (B, N, F), assign (B, N, K); padded rows are zero in both.
         a = assign.sum(dim=1, keepdim=True) * self.cluster_weights2  # (B, F, K)
         # (assign^T feats)^T rather than feats^T assign: same values, but the gradient w.r.t. the

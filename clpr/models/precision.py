@@ -2,8 +2,9 @@
 
 A backbone's ``forward`` is decorated with ``autocast_forward``; the engine sets the root
 module's ``compute_dtype`` (``set_precision``). Under bf16 the backbone's matmuls and
-convolutions run in bf16 (sparse convolutions accumulate in fp32, ``clpr.models.sparse.conv``)
-and the embedding comes out in fp32, so every loss term, distance, soft rank and the optimizer
+convolutions run in bf16 (sparse convolutions accumulate in fp32, ``clpr.models.sparse.conv``;
+NetVLAD's residual aggregation runs in fp32, ``clpr.models.heads``) and the embedding comes out
+in fp32, so every loss term, distance, soft rank and the optimizer
 state stay fp32. The attribute is not a parameter or buffer: checkpoints are unchanged, and a
 teacher copied from the model describes in the same precision.
 """
