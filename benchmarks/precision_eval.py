@@ -34,7 +34,7 @@ def descriptors(model, eval_set, root, dtype) -> list[np.ndarray]:
     return describe_runs(eval_set, root, on_device(lambda x: model(x).embedding, "cpu"))
 
 
-def first_gap(eval_set, runs: list[np.ndarray]) -> float:
+def first_gap(runs: list[np.ndarray]) -> float:
     """Median (d2 - d1) / d1 over the other runs' scans against the set's first run."""
     if len(runs) < 2:
         return float("nan")
@@ -61,7 +61,7 @@ def main(argv: list[str]) -> None:
         r_full = score_environment(eval_set, full).recall_at_1
         r_half = score_environment(eval_set, half).recall_at_1
         print(f"| {env} | {r_full:.1f} | {r_half:.1f} | {np.median(rel):.4f} | "
-              f"{first_gap(eval_set, full):.4f} |")  # fmt: skip
+              f"{first_gap(full):.4f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -37,7 +37,7 @@ from clpr.errors import ClprError
 from clpr.losses.triplet import TripletLoss
 from clpr.methods.base import StepContext, build_method, freeze_as_teacher
 from clpr.models.build import build_backbone
-from clpr.models.precision import resolve_precision, set_precision
+from clpr.models.precision import precision_name, resolve_precision, set_precision
 from clpr.protocol import Protocol
 from clpr.protocol import Step as ProtocolStep
 from clpr.run import Checkpoint, RunFolder
@@ -440,11 +440,6 @@ class ContinualRun:
                 self.device,
             )
 
-    def _precision_name(self) -> str:
-        """What the backbone computed in: ``precision: auto`` is bf16 on one machine and fp32 on
-        another under one definition, so each step names it."""
-        return "bf16" if getattr(self.model, "compute_dtype", None) is torch.bfloat16 else "fp32"
-
     def _finish_step(self, t: int) -> None:
         """Record the step's recall row and checkpoint everything the next step needs."""
         row = {
@@ -455,7 +450,9 @@ class ContinualRun:
             # the code of this step (a run resumed on newer code is not its creation's code)
             code = {k: v for k, v in current_versions().items() if k.startswith("git_")}
             entry = {"eval_s": self.eval_seconds, **machine.describe(self.device),
-                     "processes": self.world.size, "precision": self._precision_name(),
+                     "processes": self.world.size,
+                     # `precision: auto` is bf16 on one machine, fp32 on another: named per step
+                     "precision": precision_name(self.model),
                      **code}  # fmt: skip
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]

@@ -62,7 +62,8 @@ class NetVLAD(nn.Module):
     def _descriptor(self, feats: torch.Tensor, assign: torch.Tensor) -> torch.Tensor:
         # The residual sum_i a_ik (x_i - c_k) is the difference of two large, nearly equal sums
         # once features sit near their centres (a trained model's): in fp32 even under bf16
-        # autocast, where it was mostly rounding (tests/test_precision.py; no slower measured).
+        # autocast, where it was mostly rounding (tests/test_precision.py). It costs 6-14 % of a
+        # bf16 training step (docs/benchmarks.md, "NetVLAD's residual in fp32").
         with torch.autocast(feats.device.type, enabled=False):
             return self._descriptor_fp32(feats.float(), assign.float())
 

@@ -4,9 +4,9 @@ A backbone's ``forward`` is decorated with ``autocast_forward``; the engine sets
 module's ``compute_dtype`` (``set_precision``). Under bf16 the backbone's matmuls and
 convolutions run in bf16 (sparse convolutions accumulate in fp32, ``clpr.models.sparse.conv``;
 NetVLAD's residual aggregation runs in fp32, ``clpr.models.heads``) and the embedding comes out
-in fp32, so every loss term, distance, soft rank and the optimizer
-state stay fp32. The attribute is not a parameter or buffer: checkpoints are unchanged, and a
-teacher copied from the model describes in the same precision.
+in fp32, so every loss term, distance, soft rank and the optimizer state stay fp32. The
+attribute is not a parameter or buffer: checkpoints are unchanged, and a teacher copied from the
+model describes in the same precision.
 """
 
 from __future__ import annotations
@@ -43,6 +43,11 @@ def resolve_precision(name: str, device: torch.device) -> torch.dtype | None:
 def set_precision(model: nn.Module, dtype: torch.dtype | None) -> nn.Module:
     model.compute_dtype = dtype
     return model
+
+
+def precision_name(model: nn.Module) -> str:
+    """What ``model`` computes in, ``bf16`` or ``fp32`` (``auto`` resolved on this machine)."""
+    return "bf16" if getattr(model, "compute_dtype", None) is torch.bfloat16 else "fp32"
 
 
 def autocast_forward(forward):
