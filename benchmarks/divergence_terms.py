@@ -2,7 +2,8 @@
 
 Usage: python benchmarks/divergence_terms.py PREPARED STEP ENV RUN [RUN ...]
   e.g. (docs/results.md, Table IV on the plateaued schedule):
-  data/synth-small-prepared 4 suburb runs/sweeps/table4-plateau-synth-seed0/minkloc3d/kdf--{kl,js}/seed0
+  data/synth-small-prepared 4 suburb \
+    runs/sweeps/table4-plateau-synth-seed0/minkloc3d/kdf--{kl,js}/seed0
 
 For each run, the model after STEP (the student) and after STEP - 1 (its teacher) describe
 ENV's evaluation clouds on one CPU thread; each pair of descriptors gives KDF's per-dimension
@@ -57,9 +58,9 @@ def main(argv: list[str]) -> None:
             student, teacher, params.temperature, params.temperature_scale
         )
         value = {d: float(divergence_rows(log_p, log_q, d).mean()) for d in DIVERGENCES}
-        print(f"| {run} | {params.divergence} | "
-              + " | ".join(f"{value[d]:.5f}" for d in DIVERGENCES)
-              + f" | {value['js'] / value['skl']:.3f} | {value['kl'] / value['skl']:.3f} |")  # fmt: skip
+        cells = [f"{value[d]:.5f}" for d in DIVERGENCES]
+        cells += [f"{value['js'] / value['skl']:.3f}", f"{value['kl'] / value['skl']:.3f}"]
+        print(f"| {run} | {params.divergence} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
