@@ -7,8 +7,9 @@
 # 4096-point cloud for the backward pass, measured peak RSS 16.9 GB at batch 113; batch 158 went past
 # 19 GB and 256 would need ~36 GB, more than the 24 GB machine has.
 # Otherwise as configs/synth-small-minkloc3d.yaml (lr 1e-3, memory 64 pairs, batch-all).
-# precision auto: bf16 autocast where the CPU has native bf16 (1.69x faster fwd+bwd here, recall
-# within noise on the demo protocol: docs/benchmarks.md#precision-and-speed).
+# precision auto: bf16 autocast where the CPU has native bf16 (1.69x faster fwd+bwd on the Xeon,
+# 2.5x on the AVX512-BF16 EPYC; NetVLAD aggregates in fp32; bf16 recall measured on MinkLoc3D and
+# TransLoc3D, not on PointNetVLAD: docs/benchmarks.md#precision-and-speed).
 protocol: synth-4step
 precision: auto
 backbone: {name: pointnetvlad}
