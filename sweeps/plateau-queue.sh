@@ -23,6 +23,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 # and whose step 1 it starts from. Table IV (table4-plateau-synth, "if the CPU allows") follows
 # in queue A on seeds 1 and 2, and in queue B on seed 0 (in a folder of its own), after seed 0's
 # recorded step 1 ("step-ones 0": sweeps/plateau-step-ones.sh for that seed).
+# Then the beyond-KDF rows (beyond-kdf-plateau-synth), the last sweep: queue A runs it with two
+# worker processes once queue B has nothing left (queue B's sweeps are all recorded).
 # Two queues on 2 cores, not more: beside them, a third one-thread cell (TransLoc3D's step 1)
 # slowed MICL-T's later-step epochs from about 62 to 105 s and Base + RKD's from 39 to 60 s, and
 # its own first epoch took 1709 s against the 918 s of its record (9177 s for 10 epochs; AMD EPYC,
@@ -30,7 +32,8 @@ CLPR=${CLPR:-.venv/bin/clpr}
 SEED1=runs/sweeps/table2-plateau-synth-seed1
 QUEUE_A=("table2-plateau-synth --seed 0 --seed 2" "kdf-c-batches-plateau-synth --seed 0"
          "table5-plateau-synth --seed 1 --reuse-from $SEED1"
-         "table4-plateau-synth --seed 1 --reuse-from $SEED1" "table4-plateau-synth --seed 2")
+         "table4-plateau-synth --seed 1 --reuse-from $SEED1" "table4-plateau-synth --seed 2"
+         "beyond-kdf-plateau-synth --jobs 2 --reuse-from $SEED1")
 QUEUE_B=("table2-plateau-synth --seed 1 --out $SEED1"
          "kdf-c-batches-plateau-synth --seed 1 --out runs/sweeps/kdf-c-batches-plateau-synth-seed1 --reuse-from $SEED1"
          "table2-seeds-transloc3d" "step-ones 0"
@@ -79,8 +82,9 @@ run_queue() {  # name, sweeps...
       mkdir -p "$dir"
     done
     # shellcheck disable=SC2086  # the sweep's name and its seed options
-    PYTHONPATH=$tree nice "$CLPR" sweep "$tree/sweeps/${sweep%% *}.yaml" ${sweep#"${sweep%% *}"} \
-      --background --jobs 1 --prepared "$PREPARED" \
+    # (the entry's options last: an entry's --jobs 2 wins, for a queue that has both cores)
+    PYTHONPATH=$tree nice "$CLPR" sweep "$tree/sweeps/${sweep%% *}.yaml" \
+      --background --jobs 1 --prepared "$PREPARED" ${sweep#"${sweep%% *}"} \
       || { echo "[queue] $name: stopped, $sweep failed"; return 1; }
   done
   echo "[queue] $name: every sweep done"
