@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from clpr.data.artifacts import load_environment_eval_set
 from clpr.eval.runner import describe_runs
@@ -29,6 +28,7 @@ from clpr.losses.distillation import DIVERGENCES, dimension_distributions, diver
 from clpr.methods.kdf import KDF
 from clpr.models.describe import on_device
 from clpr.place.recognizer import PlaceRecognizer
+from clpr.run import RunFolder
 
 
 def embeddings(run: Path, step: int, eval_set, root) -> torch.Tensor:
@@ -38,7 +38,7 @@ def embeddings(run: Path, step: int, eval_set, root) -> torch.Tensor:
 
 
 def kdf_params(run: Path) -> KDF.Params:
-    config = yaml.safe_load((run / "config.yaml").read_text())
+    config = RunFolder(run).config_data()
     return KDF.Params(**(config["method"].get("params") or {}))
 
 
