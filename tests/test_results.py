@@ -4,6 +4,7 @@ differences and claim outcomes; records that do not pair refused; a sweep that f
 cells in the ledger runs only the missing ones; the generated docs block and its check."""
 
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -43,6 +44,15 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     assert record.definition["method"]["name"] == "kdf"
     assert "learning_curve" not in record.produced  # no curves asked for
     assert record.produced["batch_sizes"] == {"1": [8, 8], "2": [8, 8]}  # batch.initial=8
+    # the regime's evidence: scans, replayed clouds (memory.pairs=8) and updates per step
+    data, train = record.produced["data"], _train_sizes(source)
+    assert data["1"] == {"train_scans": train["urban"], "memory_clouds": 0, "updates": -(
+        -train["urban"] // 8)}  # one epoch of batches of 8  # fmt: skip
+    assert data["2"]["memory_clouds"] == 16 and data["2"]["train_scans"] == train["campus"]
+    assert data["2"]["updates"] == -(-(train["campus"] + 16) // 8)
+    assert again.produced["data"] == data  # a shared step 1's sizes are its trainer's
+    plain = record_of_run(trained_run("method.name=finetune"), cell).produced["data"]
+    assert plain["2"]["memory_clouds"] == 0  # fine-tuning replays nothing
     curved = record_of_run(trained_run("eval.curve_every=1"), cell).produced["learning_curve"]
     assert sorted(curved) == ["1", "2"] and curved["1"][0][:2] == [1, "urban"]
     assert record.definition["method"]["params"]["tau"] > 0  # resolved, not {}
@@ -67,6 +77,15 @@ def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run
     path.write_text("{")
     with pytest.raises(ClprError, match="seed0.json: not a result record"):
         read_record(path)
+
+
+def _train_sizes(run) -> dict[str, int]:
+    from clpr.engine.environments import load_environments
+    from clpr.protocol import load_protocol
+
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    envs = load_environments(load_protocol(run / "protocol.yaml"), Path(cfg["prepared"]))
+    return {name: len(env.train) for name, env in envs.items() if env.train is not None}
 
 
 # -- hand-made records ---------------------------------------------------------------------------

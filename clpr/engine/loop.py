@@ -74,6 +74,12 @@ class Step:
     first_epoch: int
     base: StepContext  # the context at epoch 0
 
+    @property
+    def data_sizes(self) -> dict[str, int]:
+        """What the step trained on: its environments' training scans and the replayed memory
+        clouds mixed in (0 for a method that does not replay)."""
+        return {"train_scans": self.n_new, "memory_clouds": int(len(self.clouds) - self.n_new)}
+
     def context(self, epoch: int) -> StepContext:
         return dataclasses.replace(self.base, epoch=epoch)
 
@@ -132,6 +138,7 @@ class ContinualRun:
         self.twin = twin_source(cfg, len(protocol.steps)) if cfg.steps_from else None
         self.initial = self._initial()
         self.log = self.curve = None
+        self.step_sizes: dict | None = None  # the trained step's data sizes, for its step log
 
     def _device(self) -> torch.device:
         device = resolve_device(self.cfg.device)
@@ -176,7 +183,7 @@ class ContinualRun:
         try:
             last = len(self.protocol.steps)
             for t in range(first_step, last if until_step is None else min(until_step, last)):
-                self.eval_seconds = None
+                self.eval_seconds = self.step_sizes = None
                 if self.twin is not None:
                     self._take_step(t, self.twin.load_step(t + 1))
                 elif t == 0 and self.initial is not None:
@@ -195,6 +202,7 @@ class ContinualRun:
         self.memory_updater.after_step(
             self.memory, step.spec.train, self.envs, self.model, self.device, t, rng=self.rng
         )
+        self.step_sizes = step.data_sizes
         self._evaluate_step(t, step.epochs)
 
     def _evaluate_step(self, t: int, epochs: int) -> None:
@@ -271,6 +279,7 @@ class ContinualRun:
             "step": step.t + 1,
             "epoch": epoch + 1,
             "batch_size": step.sampler.batch_size,
+            "updates": len(shares),  # optimizer steps (records: the step's data, updates)
             "lr": lr,
             "non_zero_share": share,
             "seconds": round(time.perf_counter() - start, 2),
@@ -453,7 +462,7 @@ class ContinualRun:
                      "processes": self.world.size,
                      # `precision: auto` is bf16 on one machine, fp32 on another: named per step
                      "precision": precision_name(self.model),
-                     **code}  # fmt: skip
+                     **(self.step_sizes or {}), **code}  # fmt: skip
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]
         self.folder.write_recall(

@@ -62,6 +62,9 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         # per step: the first and the largest batch (the list a batch-wide loss ranks)
         "batch_sizes": trainer.batch_sizes_per_step(),
     }
+    data = data_of(run, len(protocol["steps"]))
+    if data:
+        produced["data"] = data
     if trainer is not run:
         produced["steps_of"] = twin_of(trainer)
     curve = learning_curve(run)
@@ -75,6 +78,30 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
         steps=steps_of(run.path, len(protocol["steps"])),
         versions=run.versions(),
     )
+
+
+def data_of(run: RunFolder, total: int) -> dict[str, dict]:
+    """Per step, keyed as ``batch_sizes``: the new environments' training scans, the replayed
+    memory clouds mixed in and the optimizer updates the step made, read from the folder that
+    trained it (a shared step 1's, a twin's); a step logged before these were is left out."""
+    out = {}
+    for step in range(1, total + 1):
+        folder = _trainer_of_step(run, step)
+        entry = folder.step_log().get(step, {})
+        sizes = {k: entry[k] for k in ("train_scans", "memory_clouds") if k in entry}
+        updates = folder.updates_per_step().get(str(step))
+        if sizes and updates is not None:
+            out[str(step)] = {**sizes, "updates": updates}
+    return out
+
+
+def _trainer_of_step(run: RunFolder, step: int) -> RunFolder:
+    config = run.config_data()
+    if config.get("steps_from"):
+        return _trainer_of_step(RunFolder(config["steps_from"]), step)
+    if step == 1 and config.get("initial_from"):
+        return _trainer_of_step(RunFolder(config["initial_from"]), 1)
+    return run
 
 
 def twin_of(twin: RunFolder) -> dict:

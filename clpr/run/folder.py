@@ -195,6 +195,9 @@ class RunFolder:
     def batch_sizes_per_step(self) -> dict[str, list[int]]:
         return logs.batch_sizes_per_step(self.path / self.SCALARS)
 
+    def updates_per_step(self) -> dict[str, int]:
+        return logs.updates_per_step(self.path / self.SCALARS)
+
     def curve_log(self, keep=None) -> logs.CurveLog:
         return logs.CurveLog(self.path / self.CURVE, keep)
 

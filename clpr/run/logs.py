@@ -117,6 +117,18 @@ def batch_sizes_per_step(path: Path) -> dict[str, list[int]]:
     return {step: [b[0], max(b)] for step, b in sizes.items()}
 
 
+def updates_per_step(path: Path) -> dict[str, int]:
+    """Per step: the optimizer updates its epochs made (logs written before the ``updates``
+    column have none: such a step is left out)."""
+    out: dict[str, int] = {}
+    if path.is_file():
+        with path.open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                if row.get("updates") not in (None, ""):
+                    out[row["step"]] = out.get(row["step"], 0) + int(row["updates"])
+    return out
+
+
 class CurveLog:
     """A run's learning curve (``learning_curve.csv``). ``keep(step, epoch) -> bool``: continue an
     existing file, keeping only the rows of epochs that the resumed checkpoint includes."""

@@ -1,5 +1,8 @@
-"""Benchmark sizes. ``tiny`` is for tests (seconds), ``small`` is the main job's default, ``full``
-is for benchmarks (>= 300 database places and >= 300 queries per environment)."""
+"""Benchmark sizes. ``tiny`` is for tests (seconds), ``small`` is the main job's default,
+``regime`` is the paper's continual-learning regime (>= 700 training scans per environment, so
+that a 64-cloud replay memory and a 64-cloud final batch are under 10 % of one, as the paper's
+are of Oxford or DCC; >= 300 queries per environment), ``full`` is for benchmarks (>= 300
+database places and >= 300 queries per run)."""
 
 from __future__ import annotations
 
@@ -38,6 +41,16 @@ PRESETS = {
         {"urban": 2400, "campus": 2000, "riverside": 2000, "suburb": 2400, "unseen": 900},
         3,
         0.4,
+        10.0,
+        10.0,
+        5.0,
+        3.0,
+    ),
+    "regime": Preset(
+        "regime",
+        {"urban": 3800, "campus": 3000, "riverside": 3000, "suburb": 3800, "unseen": 1000},
+        3,
+        0.3,
         10.0,
         10.0,
         5.0,
