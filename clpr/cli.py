@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -213,15 +214,24 @@ def train(
     until_step: Optional[int] = typer.Option(
         None, min=1, help="stop after this step (1-based); --resume continues with the next"
     ),
+    plan: bool = typer.Option(
+        False, help="print per step the data, memory, batch, updates and minutes; train nothing"
+    ),
+    json_output: bool = typer.Option(False, "--json", help="with --plan: the plan as JSON"),
 ) -> None:
     """Train a continual protocol and record the recall matrix.
 
     Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
     Extend a finished run: clpr train --extend runs/ft --env suburb --out runs/ft+suburb
+    Check a protocol against the paper's regime first: clpr train --config C --plan
     """
     from clpr.eval.continual import summary_metrics
     from clpr.run import RunFolder
 
+    if plan or json_output:
+        if extend or resume or not plan:
+            raise ClprError("--plan plans a new run (a config and overrides); --json needs --plan")
+        return _print_plan(config, list(overrides or []), protocol, prepared, json_output)
     if extend is not None:
         from clpr.engine.train import extend_protocol
 
@@ -262,6 +272,43 @@ def train(
                       f"clpr train --resume {out} continues")  # fmt: skip
         return
     _print_matrix(matrix, cfg, proto, out, summary_metrics)
+
+
+def _print_plan(config, overrides, protocol, prepared, as_json: bool) -> None:
+    from clpr.config import load_config
+    from clpr.engine import plan as planner
+    from clpr.engine.plan_inputs import environment_sizes, probe_costs
+    from clpr.methods.base import build_method
+    from clpr.protocol import load_protocol, prepared_folder
+
+    cfg = load_config(config, overrides + ([f"protocol={protocol}"] if protocol else []))
+    proto = load_protocol(cfg.protocol)
+    folder = prepared_folder(proto, prepared, cfg.prepared)
+    replays = build_method(cfg.method.name, cfg.method.params).uses_memory()
+    steps = planner.plan_protocol(proto, cfg, environment_sizes(proto, folder), replays)
+    costs = probe_costs(cfg, proto, folder)
+    rows = planner.plan_json(steps, costs)
+    if as_json:
+        typer.echo(json.dumps({"protocol": proto.name, "method": cfg.method.name,
+                               "train_s_per_cloud": costs.train_s,
+                               "eval_s_per_cloud": costs.eval_s, "steps": rows}, indent=1))
+        return
+    table = Table(title=f"plan — {proto.name}, {cfg.method.name}, {cfg.backbone.name} ({folder})")
+    for col in ("step", "train", "scans", "memory", "mem/step", "mem/old", "final batch",
+                "batch/scans", "epochs", "updates", "minutes", "outside the paper's regime"):
+        table.add_column(col)
+    for r in rows:
+        old = "–" if r["memory_of_old"] is None else f"{r['memory_of_old']:.1%}"
+        table.add_row(str(r["step"]), "+".join(r["train"]), str(r["train_scans"]),
+                      str(r["memory_clouds"]), f"{r['memory_of_step']:.1%}", old,
+                      str(r["final_batch"]), f"{r['final_batch_of_step']:.1%}", str(r["epochs"]),
+                      f"{r['updates_fewest']}–{r['updates_most']}",
+                      f"{r['minutes']:.1f}–{r['minutes_with_teacher']:.1f}",
+                      "; ".join(r["outside_regime"]) or "–")  # fmt: skip
+    console.print(table)
+    console.print(f"measured here: {1e3 * costs.train_s:.1f} ms per training cloud, "
+                  f"{1e3 * costs.eval_s:.1f} ms per evaluated cloud; updates: the batch growing "
+                  f"every epoch – never; minutes: without – with a teacher's forward per cloud")
 
 
 def _print_matrix(matrix, cfg, proto, out, summary_metrics) -> None:

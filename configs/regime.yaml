@@ -9,8 +9,10 @@
 # * evaluation: 342-360 distinct queries with a true match per environment.
 # Voxel 0.03 on the normalised clouds keeps ~1300 of 4096 points as distinct voxels (0.02:
 # ~2300) and trains ~1.8x faster on a CPU (benchmarks/regime_step_cost.py); its step-1 recall
-# against 0.02's is in docs/results.md (regime-schedule-synth). The schedule: step 1 of 40 epochs,
-# later steps of the length the regime's learning curves chose (sweeps/regime-schedule-synth.yaml).
+# against 0.02's is in docs/results.md (regime-schedule-synth). The schedule: step 1 of 48 epochs
+# (rate drop at 24: its last third is after the drop; 40 with the drop at 30 still gained 2.0
+# points over its last third, across the drop), later steps of the length the regime's learning
+# curves chose (sweeps/regime-schedule-synth.yaml), the drop at half of each.
 protocol: synth-4step
 prepared: data/synth-regime-prepared
 backbone: {name: minkloc3d, params: {voxel_size: 0.03}}
@@ -19,7 +21,7 @@ optim:
   lr: 0.001
   epochs: 30
   milestones: [15]
-  initial_epochs: 40
-  initial_milestones: [30]
+  initial_epochs: 48
+  initial_milestones: [24]
 batch: {max: 64, expansion_threshold: 0.3}
 loss: {mining: all}

@@ -1,5 +1,5 @@
 # The regime's schedule from learning curves (configs/regime.yaml, preset `regime`): step 1 of
-# 40 epochs (rate drop at 30), later steps of 20 (drop at 10) or 30 (drop at 15) epochs, joint
+# 48 epochs (rate drop at 24), later steps of 20 (drop at 10) or 30 (drop at 15) epochs, joint
 # training 30 epochs (drop at 15) over every environment; seed 0, curves of each step's own
 # environment every 2 epochs (20 epochs: 5 points in the last third, 30: 6). The rule, applied
 # per method: the shortest length after which every step's own environment gains <= 1 point of

@@ -263,9 +263,9 @@ def test_the_committed_results_page_is_current_with_the_ledger():
 def test_learning_curves_say_which_steps_levelled_off():
     from clpr.results.plateau import plateau_table, trends
 
-    rising = [[e, "a", 10.0 + e] for e in range(2, 13, 2)]  # +1 per epoch: +4 over the last third
-    flat = [[e, env, 50.0 + (0.5 if e % 4 else -0.5)] for e in range(2, 13, 2) for env in "ab"]
-    curve = {"1": rising, "2": [[e, "a", 30.0] for e in range(2, 13, 2)] + flat[1::2]}
+    rising = [[e, "a", 10.0 + e] for e in range(1, 13)]  # +1 per epoch: +4 over the last third
+    flat = [[e, env, 50.0 + (0.5 if e % 4 else -0.5)] for e in range(1, 13) for env in "ab"]
+    curve = {"1": rising, "2": [[e, "a", 30.0] for e in range(1, 13)] + flat[1::2]}
     first, second = trends(curve)
     assert first.environments == ("a",) and first.gain == pytest.approx(4.0)
     assert not first.levelled() and first.final == pytest.approx(22.0) and first.epochs == 12
@@ -276,13 +276,15 @@ def test_learning_curves_say_which_steps_levelled_off():
     table = plateau_table([("KDF/0", r)])
     assert "| KDF / 0 | 22.0 (+4.0) @12 | 49.5 (" in table and table.splitlines()[2].endswith(
         "| yes |")  # fmt: skip
-    curve["2"] = [[e, "b", 40.0 + e] for e in range(2, 13, 2)]
+    curve["2"] = [[e, "b", 40.0 + e] for e in range(1, 13)]
     assert "| no: step 2 +4.0 |" in plateau_table([("KDF/0", r)])
-    curve["2"] = [[e, "b", 40.0 + (0.26 * e if e >= 8 else 0.0)] for e in range(2, 13, 2)]  # +1.04
+    curve["2"] = [[e, "b", 40.0 + (0.26 * e if e >= 8 else 0.0)] for e in range(1, 13)]  # +1.04
     assert "| no: step 2 +1.04 |" in plateau_table([("KDF/0", r)])  # not "+1.0"
+    curve["2"] = [[e, "b", 40.0 + e] for e in range(2, 13, 2)]  # 3 points in the last third
+    assert plateau_table([("KDF/0", r)]).splitlines()[2].endswith("| – |")  # 5 points or none
     curve["2"] = [[12, "b", 40.0]]  # one point per step (a fused twin's): no verdict
     assert plateau_table([("KDF/0", r)]).splitlines()[2].endswith("@12 | – |")
-    curve["3"] = [[e, "c", 60.0] for e in range(2, 13, 2)]
+    curve["3"] = [[e, "c", 60.0] for e in range(1, 13)]
     assert "| yes; step 2 unmeasured |" in plateau_table([("KDF/0", r)])
     assert plateau_table(hand_made()) == ""  # no record with a curve: no table
 

@@ -6,7 +6,9 @@
 A side is ``[factor *] metric[row] [+|- constant]``; metrics are ``mR@1`` and ``F`` (over the
 trained environments, %), rows are the sweep's row titles. Per seed the claim holds or not;
 the verdict is *holds* when it holds on every seed, *does not hold* when it fails on every
-seed, and *within noise* when the seeds disagree.
+seed, and *within noise* when the seeds disagree. Only seeds whose two cells pair count
+(``clpr.results.pairing``: one machine, one step 1); the others are listed. A claim resting
+on a cell with a step that had not levelled off reads *not levelled*, never a verdict.
 """
 
 from __future__ import annotations
@@ -50,11 +52,16 @@ class Verdict:
     held: tuple[int, ...]  # seeds on which it holds
     seeds: tuple[int, ...]
     margin: float  # mean over seeds of left - right
+    excluded: tuple[tuple[int, str], ...] = ()  # (seed, why its cells do not pair)
+    levelling: str = "unmeasured"  # yes | no | unmeasured, over the counted cells
+    rising: str = ""  # which counted cells had a step still rising
 
     @property
     def outcome(self) -> str:
+        if self.levelling == "no":
+            return "not levelled"
         if not self.seeds:
-            return "no finished seeds"
+            return "no paired seeds" if self.excluded else "no finished seeds"
         if len(self.held) == len(self.seeds):
             return "holds"
         if not self.held:
@@ -62,7 +69,12 @@ class Verdict:
         return "within noise"
 
     def text(self) -> str:
-        return f"{self.outcome} ({len(self.held)}/{len(self.seeds)} seeds)"
+        out = f"{self.outcome} ({len(self.held)}/{len(self.seeds)} seeds)"
+        if self.rising:
+            out += f": {self.rising}"
+        if self.excluded:
+            out += "; " + ", ".join(f"seed {seed} {why}" for seed, why in self.excluded)
+        return out
 
 
 def parse_claim(text: str) -> Claim:
@@ -84,9 +96,16 @@ def _side(part: str, text: str) -> Side:
     return Side(match["metric"], match["row"].strip(), float(match["factor"] or 1.0), constant)
 
 
-def evaluate(claim: Claim, per_seed: dict[str, dict[int, dict[str, float]]]) -> Verdict:
+def evaluate(
+    claim: Claim,
+    per_seed: dict[str, dict[int, dict[str, float]]],
+    excluded: tuple[tuple[int, str], ...] = (),
+    levelling: tuple[str, str] = ("unmeasured", ""),
+) -> Verdict:
     """``per_seed[row][seed] = {"mR@1": ..., "F": ...}`` for every row of the sweep (whose file
-    was refused if a claim names no row: ``SweepSpec``); seeds both rows have."""
+    was refused if a claim names no row: ``SweepSpec``); seeds both rows have. ``excluded``:
+    the seeds left out because their cells do not pair; ``levelling``: (state, which cells
+    rose) of the counted cells (``clpr.results.plateau.levelling``)."""
     seeds = tuple(sorted(set(per_seed[claim.left.row]) & set(per_seed[claim.right.row])))
     held, margins = [], []
     for seed in seeds:
@@ -96,4 +115,4 @@ def evaluate(claim: Claim, per_seed: dict[str, dict[int, dict[str, float]]]) -> 
         if _OPS[claim.op](a, b):
             held.append(seed)
     margin = sum(margins) / len(margins) if margins else float("nan")
-    return Verdict(claim, tuple(held), seeds, margin)
+    return Verdict(claim, tuple(held), seeds, margin, excluded, *levelling)

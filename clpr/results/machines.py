@@ -1,10 +1,11 @@
 """The same cell measured on different machines (pure): how far a number moves when only the
 CPU or torch's kernels change, beside the seed spread that is the yardstick for it.
 
-Records with one ``definition_sha256`` are one experiment; where the ledger holds such a
-definition from more than one machine (CPU model, its kernel flags, the kernels torch used), the
-table shows each measurement, its difference to the first (the machine with the most records),
-and the standard deviation over seeds of that row on the first machine.
+Records with one ``definition_sha256`` that continued from the same step-1 weights are one
+experiment; where the ledger holds such an experiment from more than one machine (CPU model,
+its kernel flags, the kernels torch used), the table shows each measurement, its difference to
+the first (the machine with the most records), and the standard deviation over seeds of that
+row on the first machine.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def across_machines(records: list[ResultRecord]) -> str:
     groups: dict[str, list[tuple[str, ResultRecord]]] = {}
     measured: dict[str, int] = {}  # records per machine: the one with most comes first
     for name, r in named:
-        groups.setdefault(r.definition_sha256, []).append((name, r))
+        # one experiment: one definition continued from the same step-1 weights
+        groups.setdefault((r.definition_sha256, r.step_one.get("sha256")), []).append((name, r))
         measured[name] = measured.get(name, 0) + 1
     rows = []
     for group in groups.values():
@@ -88,7 +90,8 @@ def across_machines(records: list[ResultRecord]) -> str:
     buf.write("|---|---|---|---|---|\n")
     buf.write("\n".join(rows) + "\n\n")
     buf.write(
-        "one definition (config, protocol, data, seed) measured on several machines; the seed "
+        "one definition (config, protocol, data, seed) continued from the same step-1 weights "
+        "and measured on several machines; the seed "
         "std is the row's over its seeds on the first machine\n"
     )
     return buf.getvalue()

@@ -4,7 +4,9 @@ For every step, the curve of the environments that step trains (its own): Recall
 step's last curve point, and the *gain over the last third* of the step, the slope of a
 least-squares line through the curve points of that third times its length. The line keeps a
 single noisy evaluation from deciding the verdict, as the difference of two points would.
-A step has levelled off when that gain is at most ``LEVEL_POINTS``.
+A step has levelled off when that gain is at most ``LEVEL_POINTS`` over at least
+``MIN_POINTS`` curve points in its last third; with fewer it is unmeasured, neither levelled
+nor rising. A claim resting on a cell with a rising step reads "not levelled" (``levelling``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 LEVEL_POINTS = 1.0  # Recall@1 points over a step's last third
+MIN_POINTS = 5  # curve points in the last third that a verdict on a step needs
 
 
 @dataclass(frozen=True)
@@ -24,7 +27,7 @@ class StepTrend:
     environments: tuple[str, ...]
     epochs: int  # the step's last curve point
     final: float  # own environments' mean Recall@1 there
-    gain: float  # over the step's last third; nan with fewer than two points there
+    gain: float  # over the step's last third; nan with fewer than MIN_POINTS points there
 
     def levelled(self) -> bool:
         return math.isfinite(self.gain) and self.gain <= LEVEL_POINTS
@@ -52,10 +55,27 @@ def trends(curve: dict[str, list]) -> list[StepTrend]:
 def _gain(points: list[tuple[int, float]], epochs: int) -> float:
     start = epochs - epochs / 3
     last = [(e, r) for e, r in points if e >= start]
-    if len(last) < 2:
+    if len(last) < MIN_POINTS:
         return math.nan
     slope = np.polyfit([e for e, _ in last], [r for _, r in last], 1)[0]
     return float(slope * (epochs / 3))
+
+
+def levelling(record) -> tuple[str, str]:
+    """(state, detail) of a record: ``no`` when a step measurably rose over its last third
+    (detail: which, by how much), ``unmeasured`` when it has no learning curve or a step has
+    too few points, else ``yes``."""
+    curve = record.produced.get("learning_curve")
+    if not curve:
+        return "unmeasured", "no learning curve"
+    found = trends(curve)
+    rising = [t for t in found if math.isfinite(t.gain) and not t.levelled()]
+    if rising:
+        return "no", ", ".join(f"step {t.step} {_gain_text(t.gain)}" for t in rising)
+    unmeasured = [str(t.step) for t in found if not math.isfinite(t.gain)]
+    if unmeasured:
+        return "unmeasured", f"step {', '.join(unmeasured)} unmeasured"
+    return "yes", ""
 
 
 def plateau_table(records: list) -> str:
@@ -84,7 +104,7 @@ def plateau_table(records: list) -> str:
     buf.write(
         f"\nlearning curves: the step's own environments' Recall@1 (%) at the step's end (epochs) "
         f"and, in brackets, its gain over the step's last third (least-squares line); levelled "
-        f"off: a gain of at most {LEVEL_POINTS:g} point\n"
+        f"off: a gain of at most {LEVEL_POINTS:g} point over at least {MIN_POINTS} points\n"
     )
     return buf.getvalue()
 

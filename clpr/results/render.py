@@ -18,7 +18,8 @@ from clpr.report.summary import RunSummary
 from clpr.results.claims import Verdict, evaluate, parse_claim
 from clpr.results.cost import cost_table
 from clpr.results.environments import environment_table
-from clpr.results.plateau import plateau_table
+from clpr.results.pairing import pair_problem
+from clpr.results.plateau import levelling, plateau_table
 from clpr.results.record import ResultRecord
 from clpr.sweep import seeds, tables
 from clpr.sweep.spec import SweepSpec
@@ -105,7 +106,7 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     if "cost" in spec.tables:
         built["cost"] = cost_table([r for _, r in records], [m.title() for m in spec.methods])
         parts.append(built["cost"][0])
-    verdicts = _verdicts(spec, done)
+    verdicts = _verdicts(spec, records)
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:
         parts.append(claims)
@@ -127,31 +128,57 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     return Rendered("\n".join(parts), csv_text, means, verdicts, claims, built)
 
 
-def _verdicts(spec: SweepSpec, done) -> list[tuple[str, Verdict]]:
+def _verdicts(spec: SweepSpec, records: list[tuple[str, ResultRecord]]):
+    """Each claim per backbone over the seeds whose two cells pair (one machine, one step 1),
+    with the levelling of the cells it counts."""
+    cells: dict[tuple[str, str], dict[int, tuple[str, ResultRecord]]] = {}
+    for where, r in records:
+        cells.setdefault((r.cell.row, r.cell.backbone), {})[r.cell.seed] = (where, r)
     out = []
     for text in spec.claims:
         claim = parse_claim(text)
         for backbone in [b.name for b in spec.backbones]:
-            per_seed = {}
-            for m in spec.methods:
-                runs = done.get((m.title(), backbone), [])
-                per_seed[m.title()] = {
-                    r.seed: {"mR@1": r.mean_recall, "F": r.forgetting}
-                    for r in runs
-                    if math.isfinite(r.mean_recall)
-                }
-            out.append((backbone, evaluate(claim, per_seed)))
+            out.append((backbone, _verdict(claim, backbone, spec, cells)))
     return out
+
+
+def _verdict(claim, backbone: str, spec: SweepSpec, cells) -> Verdict:
+    left = cells.get((claim.left.row, backbone), {})
+    right = cells.get((claim.right.row, backbone), {})
+    per_seed = {m.title(): {} for m in spec.methods}
+    excluded, states, rising = [], [], []
+    for seed in sorted(set(left) & set(right)):
+        pair = [left[seed][1], right[seed][1]]
+        problem = pair_problem(*pair)
+        if problem is not None:
+            excluded.append((seed, problem))
+            continue
+        for record in pair:
+            summary = summary_of(record)
+            if math.isfinite(summary.mean_recall):
+                per_seed[record.cell.row][seed] = {"mR@1": summary.mean_recall,
+                                                   "F": summary.forgetting}  # fmt: skip
+            state, detail = levelling(record)
+            states.append(state)
+            if state == "no":
+                rising.append(f"{record.cell.row} seed {seed} {detail}")
+    state = "no" if "no" in states else ("yes" if states and set(states) == {"yes"} else
+                                         "unmeasured")  # fmt: skip
+    return evaluate(claim, per_seed, tuple(excluded), (state, "; ".join(dict.fromkeys(rising))))
 
 
 def _claims_table(verdicts: list[tuple[str, Verdict]]) -> str:
     buf = io.StringIO()
-    buf.write("| claim | backbone | left − right, mean over seeds | verdict |\n|---|---|---|---|\n")
+    buf.write("| claim | backbone | left − right, mean over seeds | verdict | levelled |\n"
+              "|---|---|---|---|---|\n")  # fmt: skip
     for backbone, v in verdicts:
         margin = "–" if not math.isfinite(v.margin) else f"{v.margin:+.2f}"
-        buf.write(f"| `{v.claim.text}` | {backbone} | {margin} | {v.text()} |\n")
+        buf.write(f"| `{v.claim.text}` | {backbone} | {margin} | {v.text()} | {v.levelling} |\n")
     buf.write(
         "\nclaims seed by seed: *holds* on every seed, *does not hold* on none, *within noise* "
-        "when the seeds disagree\n"
+        "when the seeds disagree; a seed counts only where its two cells ran on one machine "
+        "(CPU, kernels, precision) from one step 1; *not levelled* where a counted cell's step "
+        "still rose (levelled: yes, no, or unmeasured without 5 curve points in a step's last "
+        "third)\n"
     )
     return buf.getvalue()

@@ -15,7 +15,10 @@
   two sweeps share trains once, and a machine that lost its run folder does not train it again.
   Only a record that pairs is copied: its step-1 weights are those of this sweep's records of the
   same step 1 and of that step 1 on this machine, where either is known (another sweep may have
-  trained the same row from another step 1, e.g. on another CPU).
+  trained the same row from another step 1, e.g. on another CPU), and it ran on the machine of
+  this sweep's records of its seed (this machine where there are none): a copy carries its
+  machine, and a claim pairs cells of one machine only. A run reused from another folder
+  (``--reuse-from``) that ran on another machine than those records is refused in one line.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from clpr.errors import ClprError
 from clpr.protocol import load_protocol
 from clpr.results.collect import definition_of, record_of_run, step_one_of
 from clpr.results.ledger import Ledger
+from clpr.results.machines import machine_of
 from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
 from clpr.run import RunFolder
@@ -82,6 +86,11 @@ class SweepLedger:
                 why = f"{where} continued from step 1 {theirs[:12]}, this sweep's from {ours[:12]}"
                 self.unpaired.setdefault(cell.name, why)
                 continue
+            mine = self._machine_of_seed(cell) or machine_here(record)
+            if machine_of(record) != mine:
+                why = f"{where} ran on {machine_of(record)}, this sweep's cells on {mine}"
+                self.unpaired.setdefault(cell.name, why)
+                continue
             copy = dataclasses.replace(
                 record, cell=self.name_of(cell), notes={**record.notes, "copied_from": where}
             )
@@ -116,14 +125,44 @@ class SweepLedger:
         return self.ledger.path(c.sweep, c.backbone, c.row, c.seed)
 
     def put(self, cell) -> Path:
-        """The record of a cell that finished here."""
-        return self.ledger.put(record_of_run(cell.folder, self.name_of(cell)))
+        """The record of a cell that finished here (or of a run reused from elsewhere, refused
+        when it ran on another machine than this sweep's records of its seed)."""
+        record = record_of_run(cell.folder, self.name_of(cell))
+        mine = self._machine_of_seed(cell)
+        if getattr(cell, "reused", False) and mine is not None and machine_of(record) != mine:
+            raise ClprError(
+                f"{cell.folder} (reused for {cell.name}) ran on {machine_of(record)}, this "
+                f"sweep's seed-{cell.seed} cells on {mine}: they would not pair; run it here "
+                f"(drop that --reuse-from) or finish the sweep on that machine"
+            )
+        return self.ledger.put(record)
+
+    def _machine_of_seed(self, cell) -> str | None:
+        """The machine of this sweep's records of the cell's backbone and seed (the one with
+        the most records), None when it has none."""
+        c = self.name_of(cell)
+        counts: dict[str, int] = {}
+        for found in self._records_by_definition().values():
+            for _, r in found:
+                if (r.cell.sweep, r.cell.backbone, r.cell.seed) == (c.sweep, c.backbone, c.seed):
+                    counts[machine_of(r)] = counts.get(machine_of(r), 0) + 1
+        return max(counts, key=counts.get) if counts else None
 
     def write_spec(self) -> None:
         how_run = {"base_dir", "prepared", "reuse_from", "reuse_sweeps", "config", "resources",
                    "order"}  # fmt: skip
         keep = self.spec.model_dump(mode="json", exclude=how_run)  # what it measures
         self.ledger.write_spec(self.spec.name, keep)
+
+
+def machine_here(like: ResultRecord) -> str:
+    """This machine as ``machine_of`` names a record's, with ``like``'s precision (one
+    definition resolves ``precision: auto`` alike on one CPU)."""
+    from clpr.machine import describe
+
+    precision = next((s.get("precision") for s in like.steps if s.get("cpu")), None)
+    here = {**describe("cpu"), "precision": precision}
+    return machine_of(dataclasses.replace(like, steps=[here]))
 
 
 def step_one_source(cell):
