@@ -11,7 +11,7 @@ methods:
 backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0]
-tables: [methods, cost]
+tables: [methods, cost, data]
 description: >
   The regime's step 1 at voxel 0.02 (against 0.03 in regime-schedule-synth), MinkLoc3D, seed 0.
   Command: `clpr sweep sweeps/regime-voxel-synth.yaml --background`.

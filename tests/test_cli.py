@@ -32,7 +32,7 @@ def test_list_shows_every_registered_name_under_its_kind():
 @pytest.mark.parametrize(
     "args, message",
     [
-        (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, full"),
+        (("synth", "--preset", "huge"), "unknown preset 'huge'; valid: tiny, small, regime, full"),
         (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
         (
             ("prepare", "oxfordx", "/nonexistent"),

@@ -189,6 +189,60 @@ def test_records_that_do_not_pair_or_average_are_refused_in_one_line():
     render(spec(), records)
 
 
+def _on(machine: str, r, kernels="AVX2"):
+    r.steps = [{"step": 2, "cpu": machine, "cpu_flags": ["avx2"], "kernels": kernels}]
+    return r
+
+
+def test_a_claim_counts_only_seeds_whose_cells_ran_on_one_machine_from_one_step_1():
+    from clpr.results.pairing import pair_problem, refusal
+
+    records = [(w, _on("EPYC", r)) for w, r in hand_made()]
+    claim = "mR@1[KDF] >= mR@1[Fine-tuning] + 9"  # margins +10, +9, +11: holds on each seed
+    assert render(spec([claim]), records).verdicts[0][1].text() == "holds (3/3 seeds)"
+    _on("Xeon", records[4][1])  # KDF seed 1 ran on another CPU
+    _on("EPYC", records[5][1], kernels="DEFAULT")  # KDF seed 2 with other kernels
+    verdict = render(spec([claim]), records).verdicts[0][1]
+    assert verdict.seeds == (0,) and verdict.outcome == "holds"
+    assert verdict.text() == "holds (1/1 seeds); seed 1 other machine, seed 2 other machine"
+    failing = "mR@1[KDF] >= mR@1[Fine-tuning] + 10.5"  # would fail on seeds 0 and 1, hold on 2
+    assert render(spec([failing]), records).verdicts[0][1].outcome == "does not hold"
+    # a seed on bf16 is another machine too (precision: auto resolves per CPU)
+    half = _on("EPYC", record("KDF", 0, 50, 2))
+    half.steps[0]["precision"] = "bf16"
+    assert pair_problem(half, records[0][1]) == "other machine"
+    # two cells of one step-1 definition continued from other weights do not pair
+    a, b = _on("EPYC", record("KDF", 0, 50, 2)), _on("EPYC", record("Fine-tuning", 0, 40, 20))
+    assert pair_problem(a, b) is None
+    b.step_one["sha256"] = "retrained"
+    assert pair_problem(a, b) == "other step 1"
+    line = refusal(a, "t/kdf/seed0", b, "t/fine-tuning/seed0")
+    assert line.startswith("t/kdf/seed0 continued from step-1 weights s1-0") and "\n" not in line
+    b.definition["step_one_sha256"] = "joint"  # another step 1 by definition (joint training)
+    assert pair_problem(a, b) is None
+    assert "does not pair with t/x (Xeon [avx2], AVX2 kernels)" in refusal(
+        a, "t/kdf", _on("Xeon", record("KDF", 0, 1, 1)), "t/x")  # fmt: skip
+
+
+def test_a_claim_resting_on_a_rising_cell_reads_not_levelled():
+    flat = {"2": [[e, "b", 50.0] for e in range(1, 13)]}
+    rising = {"2": [[e, "b", 30.0 + e] for e in range(1, 13)]}  # +4 over the last third
+    records = hand_made()
+    for _, r in records:
+        r.produced["learning_curve"] = flat
+    claim = "mR@1[KDF] >= mR@1[Fine-tuning] + 9"
+    out = render(spec([claim]), records)
+    assert out.verdicts[0][1].outcome == "holds" and out.verdicts[0][1].levelling == "yes"
+    assert "| holds (3/3 seeds) | yes |" in out.claims
+    records[1][1].produced["learning_curve"] = rising  # Fine-tuning seed 1
+    verdict = render(spec([claim]), records).verdicts[0][1]
+    assert verdict.outcome == "not levelled" and verdict.levelling == "no"
+    assert "Fine-tuning seed 1 step 2 +4.0" in verdict.text()
+    records[1][1].produced["learning_curve"] = {"2": [[12, "b", 50.0]]}  # one point: unmeasured
+    verdict = render(spec([claim]), records).verdicts[0][1]
+    assert verdict.outcome == "holds" and verdict.levelling == "unmeasured"
+
+
 def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed_spread():
     from clpr.results.machines import across_machines
 
@@ -205,6 +259,8 @@ def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed
     assert "| t / KDF / seed 0 | EPYC [avx2], DEFAULT kernels | 51.50 / 2.50 | +1.50 / +0.50 |" \
            in table  # fmt: skip
     assert table.count("| t / ") == 2  # only the definition measured twice
+    again.step_one["sha256"] = "another step 1"  # the same definition from other weights
+    assert across_machines([again] + records) == ""  # is another experiment
     # `precision: auto` is one definition that computes in bf16 where the CPU has it natively
     half = on("EPYC", "AVX512", record("KDF", 0, 49.0, 2.0))
     half.steps[0]["precision"] = "bf16"

@@ -392,8 +392,10 @@ def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_pa
     assert not {c.method.label: c for c in build_cells(spec, tmp_path / "out")}["KDF"].reused
 
 
-def _hand_made(book, cell, step_one="bogus", mr1=10.0):
-    """A record with the cell's definition (as if finished on another machine)."""
+def _hand_made(book, cell, step_one="bogus", mr1=10.0, cpu=None):
+    """A record with the cell's definition (as if finished here before, its run folder gone;
+    ``cpu``: on a machine of that CPU model instead)."""
+    from clpr.machine import describe
     from clpr.results.collect import definition_of
     from clpr.results.record import ResultRecord
 
@@ -403,7 +405,9 @@ def _hand_made(book, cell, step_one="bogus", mr1=10.0):
                 "steps": ["step 1", "step 2"], "recall_at_1": [[mr1, None, None], [mr1] * 3],
                 "recall_at_1pct": None}  # fmt: skip
     place = {"sha256": f"{step_one}-{cell.seed}", "place_kind": "triplet", "trained_here": False}
-    return ResultRecord(book.name_of(cell), definition, produced, place, [], {})
+    machine = {**describe("cpu"), "precision": "fp32", **({"cpu": cpu} if cpu else {})}
+    steps = [{"step": 2, "train_s": 1.0, **machine}]
+    return ResultRecord(book.name_of(cell), definition, produced, place, steps, {})
 
 
 def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_pair(
@@ -528,6 +532,55 @@ def test_another_sweeps_record_is_copied_only_when_it_pairs_with_this_sweeps_ste
                           step_one="ours"))  # fmt: skip
     book = SweepLedger(ledger, second, tiny_prepared)
     assert book.adopt(ours["KDF"]).step_one["sha256"] == "ours-0"
+
+
+def test_another_sweeps_record_from_another_machine_is_not_copied_and_says_both(
+    tmp_path, tiny_prepared
+):
+    from clpr.results.ledger import Ledger
+    from clpr.results.machines import machine_of
+    from clpr.sweep.recorded import SweepLedger
+
+    ledger = Ledger(tmp_path / "results")
+    first = load_sweep(_file(tmp_path, tiny_prepared, name="first"))
+    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
+    theirs = {c.method.title(): c for c in build_cells(first, tmp_path / "first")}
+    ours = {c.method.title(): c for c in build_cells(second, tmp_path / "second")}
+    elsewhere = _hand_made(SweepLedger(ledger, first, tiny_prepared), theirs["KDF"],
+                           step_one="s", cpu="Intel Xeon")  # fmt: skip
+    ledger.put(elsewhere)
+    book = SweepLedger(ledger, second, tiny_prepared)
+    assert book.adopt(ours["KDF"], step_one_here=lambda: "s-0") is None  # nothing recorded here
+    why = book.unpaired[ours["KDF"].name]
+    assert "first/minkloc3d/kdf/seed0.json ran on Intel Xeon" in why
+    assert f"this sweep's cells on {machine_of(_hand_made(book, ours['KDF']))}" in why
+    # where this sweep's records of the seed are from that machine, the copy pairs with them
+    ledger.put(_hand_made(book, ours["finetune"], step_one="s", cpu="Intel Xeon"))
+    book = SweepLedger(ledger, second, tiny_prepared)
+    assert book.adopt(ours["KDF"], step_one_here=lambda: None).cell.sweep == "second"
+
+
+def test_a_run_reused_from_another_machine_is_refused_in_one_line(tmp_path, tiny_prepared):
+    from clpr.results.ledger import Ledger
+    from clpr.sweep.recorded import SweepLedger
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    ledger = Ledger(tmp_path / "results")
+    out = tmp_path / "out"
+    run_sweep(spec, out, echo=lambda m: None, ledger=ledger.root, report=False)
+    cells = {c.method.title(): c for c in build_cells(spec, out)}
+    book = SweepLedger(ledger, spec, tiny_prepared)
+    kept = ledger.get("t", "minkloc3d", "finetune", 0)
+    kept.steps = [{**s, "cpu": "Intel Xeon"} for s in kept.steps]  # its seed's cells ran there
+    ledger.put(kept)
+    ledger.path("t", "minkloc3d", "KDF", 0).unlink()
+    cell = dataclasses.replace(cells["KDF"], reused=True)
+    with pytest.raises(ClprError) as exc:
+        SweepLedger(ledger, spec, tiny_prepared).put(cell)
+    text = str(exc.value)
+    assert f"{cells['KDF'].folder} (reused for minkloc3d/kdf/seed0) ran on " in text
+    assert "seed-0 cells on Intel Xeon" in text and "\n" not in text
+    assert book.put(cells["KDF"]).is_file()  # trained here: recorded (a table may move machine)
 
 
 def test_a_row_on_its_own_protocol_is_the_joint_bound_of_the_table(tmp_path, tiny_prepared):

@@ -95,7 +95,7 @@ def test_prepared_artifacts_load_back_and_have_positives(tiny_prepared, tiny_roo
 
 
 def test_unknown_preset_and_environment(tmp_path):
-    with pytest.raises(ClprError, match="unknown preset 'huge'; valid: tiny, small, full"):
+    with pytest.raises(ClprError, match="unknown preset 'huge'; valid: tiny, small, regime, full"):
         generate(tmp_path / "x", "huge")
     with pytest.raises(ClprError, match="unknown environment 'mars'"):
         generate(tmp_path / "x", "tiny", envs=["mars"])

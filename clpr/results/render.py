@@ -17,6 +17,7 @@ from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
 from clpr.results.claims import Verdict, evaluate, parse_claim
 from clpr.results.cost import cost_table
+from clpr.results.data_table import data_table
 from clpr.results.environments import environment_table
 from clpr.results.pairing import pair_problem
 from clpr.results.plateau import levelling, plateau_table
@@ -94,7 +95,8 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     shown = spec.model_copy(update={"seeds": sorted({r.cell.seed for _, r in records})})
     if not shown.seeds:
         shown = spec
-    md, csv_text = tables.methods_table(shown, done)
+    rising = frozenset(r.cell.row for _, r in records if levelling(r)[0] == "no")
+    md, csv_text = tables.methods_table(shown, done, rising)
     built = {"methods": (md, csv_text)}
     parts = [md]
     if "generalization" in spec.tables:
@@ -113,6 +115,10 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     if "environments" in spec.tables:
         built["environments"] = environment_table(records)
         parts.append(built["environments"][0])
+    if "data" in spec.tables:
+        built["data"] = data_table(records)
+        if built["data"][0]:
+            parts.append(built["data"][0])
     levelled = plateau_table(records)
     if levelled:
         parts.append(levelled)

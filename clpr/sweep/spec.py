@@ -43,7 +43,7 @@ from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
 from clpr.report.summary import label_of
 
-TABLES = ("methods", "generalization", "cost", "environments")
+TABLES = ("methods", "generalization", "cost", "environments", "data")
 
 
 class _Strict(BaseModel):

@@ -28,10 +28,15 @@ def _grouped(spec: SweepSpec):
             yield group, entries
 
 
-def methods_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]):
+def methods_table(
+    spec: SweepSpec,
+    done: dict[tuple[str, str], list[RunSummary]],
+    rising: frozenset[str] = frozenset(),
+):
     """``done[(method title, backbone)]``: finished runs (one per seed). Returns (markdown, csv).
     With several seeds a cell is mean ± std, and a second table gives every row's paired
-    difference to the reference row (``spec.reference``, default the last)."""
+    difference to the reference row (``spec.reference``, default the last). ``rising``: the
+    titles of rows with a cell whose step had not levelled off, marked †."""
     backbones = [b.name for b in spec.backbones]
     header = ["method"] + backbones + ["overall"]
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -65,12 +70,15 @@ def methods_table(spec: SweepSpec, done: dict[tuple[str, str], list[RunSummary]]
                 if best[col][1] is not None and f.mean == best[col][1]:
                     b = f"**{b}**"
                 text.append(f"{a} / {b}")
-            md.append(f"| {m.title()} | " + " | ".join(text) + " |")
+            mark = " †" if m.title() in rising else ""
+            md.append(f"| {m.title()}{mark} | " + " | ".join(text) + " |")
             stats = [x for mr_f in cells[m.title()] for s in mr_f for x in (s.mean, s.std)]
             rows.append([m.title(), group] + stats)
     seeds_note = "mean over seeds" if len(spec.seeds) < 2 else "mean ± std over seeds"
     note = (f"\ncells: mR@1 / F (%), {seeds_note} (each row over those of {spec.seeds} it has; "
             f"one seed: no ±); best mean in bold\n")  # fmt: skip
+    if rising:
+        note += "† a cell of this row has a step that had not levelled off (learning curves)\n"
     text = "\n".join(md) + "\n" + note
     if len(spec.seeds) > 1:
         text += "\n" + _paired_table(spec, backbones, per_seed)
