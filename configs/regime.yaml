@@ -12,9 +12,12 @@
 # * evaluation: 342-360 distinct queries with a true match per environment.
 # Voxel 0.03 on the normalised clouds keeps ~1300 of 4096 points as distinct voxels (0.02:
 # ~2300) and trains ~1.8x faster on a CPU (benchmarks/regime_step_cost.py); its step-1 recall
-# against 0.02's is in docs/results.md (regime-voxel-synth). The schedule, the paper's shape (one
-# rate drop at half a step, so that a step's last third is after it): step 1 of 48 epochs, later
-# steps of the length the regime's learning curves chose (sweeps/regime-schedule-synth.yaml).
+# against 0.02's is in docs/results.md (regime-voxel-synth). The schedule: step 1 of 48 epochs,
+# later steps of the length the regime's learning curves chose (sweeps/regime-schedule-synth.yaml),
+# each with two rate drops (x0.1 at half and three quarters of the step: 1e-3, 1e-4, then the
+# paper's final 1e-5). With the paper's one drop at half, the regime's steps still rose over
+# their last third at 1e-4 (step 1 and the campus step of "Fine-tuning, 24" in
+# regime-schedule-synth).
 protocol: synth-4step
 prepared: data/synth-regime-prepared
 backbone: {name: minkloc3d, params: {voxel_size: 0.03}}
@@ -22,8 +25,8 @@ memory: {pairs: 32}
 optim:
   lr: 0.001
   epochs: 24
-  milestones: [12]
+  milestones: [12, 18]
   initial_epochs: 48
-  initial_milestones: [24]
+  initial_milestones: [24, 36]
 batch: {max: 32, expansion_threshold: 0.3}
 loss: {mining: all}

@@ -17,7 +17,8 @@ from clpr.protocol import load_protocol
 def _plan(tmp_path, prepared, *overrides):
     res = clpr("train", "--protocol", TINY_2STEP, "--prepared", prepared, "--plan", "--json",
                "batch.initial=8", "batch.max=16", "memory.pairs=8", "optim.epochs=3",
-               "optim.initial_epochs=2", "eval.curve_every=1", *overrides, cwd=tmp_path)  # fmt: skip
+               "optim.initial_epochs=2", "eval.curve_every=1", *overrides,
+               cwd=tmp_path)  # fmt: skip
     assert res.returncode == 0, res.stderr
     return json.loads(res.stdout)
 

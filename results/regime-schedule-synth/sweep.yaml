@@ -6,37 +6,57 @@ overrides:
 methods:
 - name: finetune
   params: {}
-  label: Fine-tuning, 20
+  label: Fine-tuning, 24
   group: triplet
-  overrides:
-  - optim.epochs=20
-  - optim.milestones=[10]
+  overrides: []
   protocol: null
 - name: kdf
   params: {}
-  label: KDF, 20
+  label: KDF, 24
+  group: triplet
+  overrides: []
+  protocol: null
+- name: joint
+  params: {}
+  label: Joint, 48
   group: triplet
   overrides:
-  - optim.epochs=20
-  - optim.milestones=[10]
+  - optim.initial_epochs=48
+  - optim.initial_milestones=[24]
+  protocol: synth-joint
+- name: finetune
+  params: {}
+  label: Fine-tuning, 36
+  group: triplet
+  overrides:
+  - optim.epochs=36
+  - optim.milestones=[18]
+  protocol: null
+- name: kdf
+  params: {}
+  label: KDF, 36
+  group: triplet
+  overrides:
+  - optim.epochs=36
+  - optim.milestones=[18]
   protocol: null
 - name: finetune
   params: {}
-  label: Fine-tuning, 30
+  label: Fine-tuning, 20
   group: triplet
-  overrides: []
-  protocol: null
-- name: kdf
-  params: {}
-  label: KDF, 30
-  group: triplet
-  overrides: []
+  overrides:
+  - batch.max=64
+  - optim.epochs=20
+  - optim.milestones=[10]
   protocol: null
 - name: joint
   params: {}
   label: Joint, 30
   group: triplet
   overrides:
+  - batch.max=64
+  - optim.epochs=30
+  - optim.milestones=[15]
   - optim.initial_epochs=30
   - optim.initial_milestones=[15]
   protocol: synth-joint
@@ -49,12 +69,14 @@ seeds:
 tables:
 - methods
 - cost
+- data
 share_initial: true
-reference: KDF, 30
+reference: KDF, 24
 description: 'The regime''s schedule (configs/regime.yaml on preset `regime`), MinkLoc3D,
-  seed 0, one machine: fine-tuning and KDF at later-step lengths 20 and 30, and joint
-  training 30. Command: `clpr sweep sweeps/regime-schedule-synth.yaml --background
-  --jobs 2`.
+  seed 0, one machine: fine-tuning and KDF at later-step lengths 24 and 36 and joint
+  training 48 epochs (batch expansion up to 32), and the first try with batches up
+  to 64 (fine-tuning 20, joint 30). Command: `clpr sweep sweeps/regime-schedule-synth.yaml
+  --background --jobs 2`.
 
   '
 claims: []
