@@ -320,6 +320,36 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
         assert (out / name).is_file(), name
 
 
+def test_a_claim_on_a_tiny_sweeps_unlevelled_curve_reads_not_levelled(tmp_path, tiny_prepared):
+    """A real tiny sweep with learning curves and a claim: its verdict follows the cells'
+    curves (5 points in the last third of a 15-epoch step); a rising curve in a record (as a
+    step still learning leaves it) turns the claim into "not levelled" on the results page."""
+    from clpr.results.ledger import Ledger
+    from clpr.results.plateau import levelling
+
+    claim = "mR@1[KDF] >= mR@1[finetune] - 100"  # holds on any numbers
+    overrides = SPEC["overrides"] + ["optim.epochs=15", "optim.initial_epochs=1",
+                                     "eval.curve_every=1", "eval.curve_environments=current"]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, claims=[claim], overrides=overrides))
+    ledger = Ledger(tmp_path / "results")
+    rendered = run_sweep(spec, tmp_path / "out", echo=lambda m: None, ledger=ledger.root,
+                         report=False)  # fmt: skip
+    records = [ledger.get("t", "minkloc3d", row, 0) for row in ("finetune", "KDF")]
+    states = [levelling(r)[0] for r in records]
+    assert states[1] != "unmeasured"  # 15 epochs, a point each: 6 in step 2's last third
+    assert states[0] == "unmeasured" or states[0] == "no"  # a 1-epoch step 1 has one point
+    expected = "not levelled" if "no" in states else "holds"
+    assert f"| {expected} (" in rendered["methods"]  # the claims follow the methods table
+    rising = records[1]
+    rising.produced["learning_curve"]["2"] = [[e, "campus", 40.0 + e] for e in range(1, 16)]
+    ledger.put(rising)
+    res = subprocess.run([sys.executable, "-m", "clpr.cli", "results", str(ledger.root)],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "not levelled (1/1 seeds): KDF seed 0 step 2 +5.0" in res.stdout
+    assert "| KDF † |" in res.stdout  # its row is marked in the methods table
+
+
 def test_tables_of_a_sweep_with_no_finished_cell_are_well_formed(tmp_path, tiny_prepared):
     spec = load_sweep(_file(tmp_path, tiny_prepared))
     rendered = run_sweep(spec, tmp_path / "out", render_only=True, echo=lambda _: None)
