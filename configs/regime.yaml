@@ -12,21 +12,21 @@
 # * evaluation: 342-360 distinct queries with a true match per environment.
 # Voxel 0.03 on the normalised clouds keeps ~1300 of 4096 points as distinct voxels (0.02:
 # ~2300) and trains ~1.8x faster on a CPU (benchmarks/regime_step_cost.py); its step-1 recall
-# against 0.02's is in docs/results.md (regime-voxel-synth). The schedule: step 1 of 48 epochs,
-# later steps of the length the regime's learning curves chose (sweeps/regime-schedule-synth.yaml),
-# each with two rate drops (x0.1 at half and three quarters of the step: 1e-3, 1e-4, then the
-# paper's final 1e-5). With the paper's one drop at half, the regime's steps still rose over
-# their last third at 1e-4 (step 1 and the campus step of "Fine-tuning, 24" in
-# regime-schedule-synth).
+# against 0.02's is in docs/results.md (regime-voxel-synth). The schedule, from the regime's
+# learning curves (sweeps/regime-schedule-synth.yaml, regime-step-one-synth.yaml): step 1 of 72
+# epochs, later steps of 36, each with two rate drops, x0.1 at half and at two thirds of the step
+# (1e-3, 1e-4, then the paper's final 1e-5 over the last third). With the paper's one drop at
+# half the regime's steps still rose over their last third at 1e-4; with the second drop at
+# three quarters, the last third's first epochs at 1e-4 still rose (KDF's suburb step).
 protocol: synth-4step
 prepared: data/synth-regime-prepared
 backbone: {name: minkloc3d, params: {voxel_size: 0.03}}
 memory: {pairs: 32}
 optim:
   lr: 0.001
-  epochs: 24
-  milestones: [12, 18]
-  initial_epochs: 48
-  initial_milestones: [24, 36]
+  epochs: 36
+  milestones: [18, 24]
+  initial_epochs: 72
+  initial_milestones: [36, 48]
 batch: {max: 32, expansion_threshold: 0.3}
 loss: {mining: all}

@@ -400,3 +400,18 @@ def test_the_environments_table_gives_each_seeds_final_recall_per_environment():
     assert lines[3] == "| KDF / 1 | 75.0 | – | 41.0 |"  # the last step's row, not the first
     assert table.splitlines()[0] == "row,seed,a,b,kitti"
     assert environment_table([]) == ("", "")
+
+
+def test_the_data_table_gives_each_steps_shares_from_the_records():
+    from clpr.results.data_table import data_table
+
+    r = record("KDF", 0, 50, 2)
+    r.produced["data"] = {"1": {"train_scans": 700, "memory_clouds": 0, "updates": 900},
+                          "2": {"train_scans": 760, "memory_clouds": 64, "updates": 700}}
+    r.produced["batch_sizes"] = {"2": [16, 32]}  # step 1 shared: its batches are its trainer's
+    md, text = data_table([("KDF/0", r)])
+    assert "| KDF / 0 | 1 | 700 | 0 | 0.0% | – | – | – | 900 |" in md
+    # 64 of 824 items, 64 of the 700 scans of the old environment, 32 of 760
+    assert "| KDF / 0 | 2 | 760 | 64 | 7.8% | 9.1% | 32 | 4.2% | 700 |" in md
+    assert text.splitlines()[2] == "KDF,0,2,760,64,0.0777,0.0914,32,0.0421,700"
+    assert data_table(hand_made()) == ("", "")  # records without data: no table

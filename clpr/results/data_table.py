@@ -21,12 +21,14 @@ def data_table(records: list) -> tuple[str, str]:
         old: list[int] = []
         for step in sorted(data, key=int):
             d = data[step]
-            final = max(batches.get(step, [0]))
+            # a shared step 1's batches are its trainer's record's (None: not logged here)
+            final = max(batches[step]) if step in batches else None
             items = d["train_scans"] + d["memory_clouds"]
             of_old = d["memory_clouds"] / min(old) if old and d["memory_clouds"] else None
+            of_scans = None if final is None else final / d["train_scans"]
             lines.append((record.cell.row, record.cell.seed, int(step), d["train_scans"],
                           d["memory_clouds"], d["memory_clouds"] / items, of_old, final,
-                          final / d["train_scans"], d["updates"]))  # fmt: skip
+                          of_scans, d["updates"]))  # fmt: skip
             old.append(d["train_scans"])
     if not lines:
         return "", ""
@@ -39,11 +41,13 @@ def data_table(records: list) -> tuple[str, str]:
               "updates |\n|---|---|---|---|---|---|---|---|---|\n")  # fmt: skip
     for row, seed, step, scans, memory, of_step, of_old, final, of_scans, updates in lines:
         old_text = "–" if of_old is None else f"{of_old:.1%}"
+        batch_text = "–" if final is None else str(final)
+        share_text = "–" if of_scans is None else f"{of_scans:.1%}"
         buf.write(f"| {row} / {seed} | {step} | {scans} | {memory} | {of_step:.1%} | {old_text} | "
-                  f"{final} | {of_scans:.1%} | {updates} |\n")  # fmt: skip
+                  f"{batch_text} | {share_text} | {updates} |\n")  # fmt: skip
         writer.writerow([row, seed, step, scans, memory, round(of_step, 4),
-                         None if of_old is None else round(of_old, 4), final, round(of_scans, 4),
-                         updates])  # fmt: skip
+                         None if of_old is None else round(of_old, 4), final,
+                         None if of_scans is None else round(of_scans, 4), updates])  # fmt: skip
     buf.write(f"\nwhat each step trained on, from the records: the paper's regime within 2x is a "
               f"memory of at most {MEMORY_OF_STEP_MAX:.0%} of a later step's items and "
               f"{MEMORY_OF_OLD_MAX:.0%} of an old environment, a final batch of at most "
