@@ -7,9 +7,9 @@
 # * batch expansion capped at 32: the final batch is 4.2-4.4 % of the step's environment
 #   (paper: 256 of 5.5k-22k, 1-5 %); a training cloud costs the same in a batch of 16, 32 or
 #   64 (benchmarks/regime_step_cost.py), so the smaller batch gives twice the updates of 64 for
-#   the same time, and with 64 neither step 1 nor a 20-epoch later step levelled off
-#   (regime-schedule-synth, "Fine-tuning, 20" and "Joint, 30");
-# * evaluation: 342-360 distinct queries with a true match per environment.
+#   the same time (with 64, step 1 and joint training still rose over their last third:
+#   regime-schedule-synth, "Fine-tuning, 20" and "Joint, 30");
+# * evaluation: 340-365 distinct queries with a true match per environment.
 # Voxel 0.03 on the normalised clouds keeps ~1300 of 4096 points as distinct voxels (0.02:
 # ~2300) and trains ~1.8x faster on a CPU (benchmarks/regime_step_cost.py); its step-1 recall
 # against 0.02's is in docs/results.md (regime-voxel-synth). The schedule, from the regime's

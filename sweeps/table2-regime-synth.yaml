@@ -3,7 +3,7 @@
 # curves, sweeps/regime-schedule-synth.yaml), MinkLoc3D, three seeds, one machine. Each method
 # keeps its own code's batch rule; "KDF, MICL's batches" is KDF with MICL's (half of every
 # batch's pairs from the memory). Joint training, the upper bound, learns every environment at
-# once for 48 epochs (rate x0.1 at 24 and 36), as long as step 1. Curves of each step's own
+# once for 72 epochs (rate x0.1 at 36 and 48), as long as step 1. Curves of each step's own
 # environment every 2 epochs: every cell shows whether its steps levelled off, and a claim
 # resting on a cell that did not reads "not levelled". The claims are the paper's, registered
 # before the first cell ran.
@@ -14,8 +14,7 @@ overrides: [eval.curve_every=2, eval.curve_environments=current]
 methods:
   - {name: finetune, label: Fine-tuning}
   - {name: kdf, label: KDF}
-  - {name: joint, protocol: synth-joint, label: Joint,
-     overrides: [optim.initial_epochs=48, "optim.initial_milestones=[24, 36]"]}
+  - {name: joint, protocol: synth-joint, label: Joint}  # step 1's schedule: 72 epochs
   - {name: incloud, label: InCloud}
   - {name: micl, label: MICL-T}
   - {name: lwf, label: LwF}
@@ -61,5 +60,5 @@ claims:
   - "mR@1[KDF] >= mR@1[KDF, MICL's batches]"
 description: >
   Table II in the paper's regime (preset `regime`, configs/regime.yaml), MinkLoc3D, seeds 0-2 on
-  one machine; joint training 48 epochs over every environment. Command:
+  one machine; joint training 72 epochs over every environment. Command:
   `clpr sweep sweeps/table2-regime-synth.yaml --background --jobs 2`.
