@@ -350,6 +350,26 @@ def test_a_claim_on_a_tiny_sweeps_unlevelled_curve_reads_not_levelled(tmp_path, 
     assert "| KDF † |" in res.stdout  # its row is marked in the methods table
 
 
+def test_a_cell_killed_while_its_folder_was_made_is_not_refused_as_changed(
+    tmp_path, tiny_prepared
+):
+    """Killed between writing config.yaml and protocol.yaml (a sweep killed at the wrong
+    moment): the config is what decides whether the sweep file changed, and it did not."""
+    from clpr.sweep.cells import refuse_changed_cells
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared))
+    cells = build_cells(spec, tmp_path / "out")
+    follower = cells[1]
+    follower.folder.mkdir(parents=True)
+    config = follower.config.model_dump(mode="json")
+    (follower.folder / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    refuse_changed_cells(spec, cells)  # no protocol.yaml: not an error
+    config["optim"]["lr"] = 0.5
+    (follower.folder / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    with pytest.raises(ClprError, match="optim.lr: 0.5 there"):
+        refuse_changed_cells(spec, cells)
+
+
 def test_tables_of_a_sweep_with_no_finished_cell_are_well_formed(tmp_path, tiny_prepared):
     spec = load_sweep(_file(tmp_path, tiny_prepared))
     rendered = run_sweep(spec, tmp_path / "out", render_only=True, echo=lambda _: None)

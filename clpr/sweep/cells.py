@@ -168,7 +168,9 @@ def refuse_changed_cells(spec: SweepSpec, cells: list[Cell]) -> None:
     for cell in cells:
         if cell.reused or not (cell.folder / RunFolder.CONFIG).is_file():
             continue
-        theirs = json.loads(run_key(_comparable(RunFolder(cell.folder).definition()[0])))
+        # the config alone: a run killed while its folder was being made may lack the rest
+        recorded = load_config(cell.folder / RunFolder.CONFIG)
+        theirs = json.loads(run_key(_comparable(recorded)))
         ours = json.loads(run_key(_comparable(cell.config)))
         if theirs != ours:
             key, here, there = _first_difference(theirs, ours)
