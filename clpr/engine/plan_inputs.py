@@ -1,11 +1,13 @@
 """What ``clpr.engine.plan`` needs from disk and from this machine: each environment's sizes
 from the prepared folder (training scans from its index, evaluated clouds and distinct queries
-from its evaluation sets) and a cost per cloud measured on a few of the first step's scans."""
+from its evaluation sets) and a cost per cloud measured on a few scans of every trained
+environment."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from clpr.config import RunConfig, resolve_device
@@ -35,12 +37,18 @@ def environment_sizes(protocol: Protocol, prepared: Path) -> dict[str, Environme
 
 
 def probe_costs(cfg: RunConfig, protocol: Protocol, prepared: Path) -> Costs:
-    """One backbone of the config on ``PROBE_CLOUDS`` training scans of the first step."""
+    """One backbone of the config on ``PROBE_CLOUDS`` training scans, as many from each trained
+    environment (a sparse backbone's cost follows the occupied voxels, which differ by
+    environment: the regime's riverside epochs take 2-3x its suburb's)."""
     index = read_index(prepared)
-    env = protocol.steps[0].train[0]
-    root = environment_root(index, env)
-    ts = load_training_set(prepared / index["environments"][env]["train"], root)
-    clouds = torch.from_numpy(pnv.read_clouds(root, ts.rel_paths[:PROBE_CLOUDS]))
+    envs = list(dict.fromkeys(protocol.trained_environments()))
+    each = max(PROBE_CLOUDS // len(envs), 2)
+    parts = []
+    for env in envs:
+        root = environment_root(index, env)
+        ts = load_training_set(prepared / index["environments"][env]["train"], root)
+        parts.append(pnv.read_clouds(root, ts.rel_paths[:: max(len(ts) // each, 1)][:each]))
+    clouds = torch.from_numpy(np.concatenate(parts))
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     model = build_backbone(cfg.backbone.name, **cfg.backbone.params).to(device)
