@@ -195,7 +195,7 @@ def _on(machine: str, r, kernels="AVX2"):
 
 
 def test_a_claim_counts_only_seeds_whose_cells_ran_on_one_machine_from_one_step_1():
-    from clpr.results.pairing import pair_problem, refusal
+    from clpr.results.pairing import pair_problem
 
     records = [(w, _on("EPYC", r)) for w, r in hand_made()]
     claim = "mR@1[KDF] >= mR@1[Fine-tuning] + 9"  # margins +10, +9, +11: holds on each seed
@@ -216,12 +216,8 @@ def test_a_claim_counts_only_seeds_whose_cells_ran_on_one_machine_from_one_step_
     assert pair_problem(a, b) is None
     b.step_one["sha256"] = "retrained"
     assert pair_problem(a, b) == "other step 1"
-    line = refusal(a, "t/kdf/seed0", b, "t/fine-tuning/seed0")
-    assert line.startswith("t/kdf/seed0 continued from step-1 weights s1-0") and "\n" not in line
     b.definition["step_one_sha256"] = "joint"  # another step 1 by definition (joint training)
     assert pair_problem(a, b) is None
-    assert "does not pair with t/x (Xeon [avx2], AVX2 kernels)" in refusal(
-        a, "t/kdf", _on("Xeon", record("KDF", 0, 1, 1)), "t/x")  # fmt: skip
 
 
 def test_a_claim_resting_on_a_rising_cell_reads_not_levelled():

@@ -20,20 +20,6 @@ def pair_problem(a: ResultRecord, b: ResultRecord) -> str | None:
     """Why ``a`` and ``b`` do not pair (None when they do)."""
     if machine_of(a) != machine_of(b):
         return OTHER_MACHINE
-    same_definition = (a.definition.get("step_one_sha256"), a.step_one.get("place_kind")) == (
-        b.definition.get("step_one_sha256"), b.step_one.get("place_kind"))  # fmt: skip
-    if same_definition and a.step_one.get("sha256") != b.step_one.get("sha256"):
+    if a.pairing_key == b.pairing_key and a.step_one["sha256"] != b.step_one["sha256"]:
         return OTHER_STEP_ONE
     return None
-
-
-def refusal(a: ResultRecord, where_a: str, b: ResultRecord, where_b: str) -> str | None:
-    """One line naming both records and their machines when they do not pair."""
-    problem = pair_problem(a, b)
-    if problem is None:
-        return None
-    if problem == OTHER_MACHINE:
-        return (f"{where_a} ({machine_of(a)}) does not pair with {where_b} ({machine_of(b)}): "
-                f"cells of a claim must run on one machine")  # fmt: skip
-    return (f"{where_a} continued from step-1 weights {a.step_one['sha256'][:12]}, {where_b} "
-            f"from {b.step_one['sha256'][:12]}: they do not pair")  # fmt: skip
