@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from clpr.engine.environments import load_environments
+from clpr.engine.plan import measure_costs
 from clpr.losses.triplet import TripletLoss
 from clpr.models.build import build_backbone
 from clpr.models.precision import resolve_precision, set_precision
@@ -35,31 +35,14 @@ def occupied_voxels(clouds: torch.Tensor, voxel: float) -> float:
 
 
 def measure(clouds, positives, negatives, voxel: float, precision: str, iters: int) -> dict:
+    """The plan's own probe (``clpr.engine.plan.measure_costs``) with the engine's loss."""
     torch.manual_seed(0)
     model = build_backbone("minkloc3d", voxel_size=voxel)
     set_precision(model, resolve_precision(precision, torch.device("cpu")))
-    optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
-    loss_fn = TripletLoss(0.2, True, "all")
-
-    def step():
-        optimizer.zero_grad(set_to_none=True)
-        loss, _ = loss_fn(model(clouds).embedding, positives, negatives)
-        loss.backward()
-        optimizer.step()
-
-    step()  # warm-up
-    start = time.perf_counter()
-    for _ in range(iters):
-        step()
-    train = (time.perf_counter() - start) / iters / len(clouds)
-    model.eval()
-    with torch.no_grad():
-        model(clouds)
-        start = time.perf_counter()
-        for _ in range(iters):
-            model(clouds)
-        infer = (time.perf_counter() - start) / iters / len(clouds)
-    return {"train_ms_per_cloud": round(1e3 * train, 2), "eval_ms_per_cloud": round(1e3 * infer, 2)}
+    triplet = TripletLoss(0.2, True, "all")
+    costs = measure_costs(model, clouds, iters, loss=lambda e: triplet(e, positives, negatives)[0])
+    return {"train_ms_per_cloud": round(1e3 * costs.train_s, 2),
+            "eval_ms_per_cloud": round(1e3 * costs.eval_s, 2)}
 
 
 def main() -> None:

@@ -145,15 +145,19 @@ def plan_json(steps: list[StepPlan], costs: Costs | None) -> list[dict]:
     return out
 
 
-def measure_costs(model: torch.nn.Module, clouds: torch.Tensor, repeats: int = 2) -> Costs:
-    """Seconds per cloud of a training step (a stand-in loss on the embedding: the triplet
-    loss itself costs nothing measurable) and of inference, after one warm-up each."""
+def measure_costs(
+    model: torch.nn.Module, clouds: torch.Tensor, repeats: int = 2, loss=None
+) -> Costs:
+    """Seconds per cloud of a training step and of inference, after one warm-up each.
+    ``loss(embedding)``: the step's loss (default a stand-in on the embedding: the triplet
+    loss itself costs nothing measurable)."""
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-6)
     model.train()
+    loss = loss or (lambda embedding: embedding.square().mean())
 
     def step():
         optimizer.zero_grad(set_to_none=True)
-        model(clouds).embedding.square().mean().backward()
+        loss(model(clouds).embedding).backward()
         optimizer.step()
 
     train_s = _timed(step, repeats) / len(clouds)

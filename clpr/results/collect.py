@@ -84,23 +84,29 @@ def data_of(run: RunFolder, total: int) -> dict[str, dict]:
     """Per step, keyed as ``batch_sizes``: the new environments' training scans, the replayed
     memory clouds mixed in and the optimizer updates the step made, read from the folder that
     trained it (a shared step 1's, a twin's); a step logged before these were is left out."""
+    later, first = _trainer(run, step_one=False), _trainer(run, step_one=True)
+    logs = {}  # per trainer folder: (step log, updates), each read once
     out = {}
     for step in range(1, total + 1):
-        folder = _trainer_of_step(run, step)
-        entry = folder.step_log().get(step, {})
+        folder = first if step == 1 else later
+        if folder.path not in logs:
+            logs[folder.path] = (folder.step_log(), folder.updates_per_step())
+        step_log, updates = logs[folder.path]
+        entry = step_log.get(step, {})
         sizes = {k: entry[k] for k in ("train_scans", "memory_clouds") if k in entry}
-        updates = folder.updates_per_step().get(str(step))
-        if sizes and updates is not None:
-            out[str(step)] = {**sizes, "updates": updates}
+        if sizes and str(step) in updates:
+            out[str(step)] = {**sizes, "updates": updates[str(step)]}
     return out
 
 
-def _trainer_of_step(run: RunFolder, step: int) -> RunFolder:
+def _trainer(run: RunFolder, step_one: bool) -> RunFolder:
+    """The folder that trained a run's later steps (its twin's, ``steps_from``) or its step 1
+    (also a shared step 1's trainer, ``initial_from``)."""
     config = run.config_data()
     if config.get("steps_from"):
-        return _trainer_of_step(RunFolder(config["steps_from"]), step)
-    if step == 1 and config.get("initial_from"):
-        return _trainer_of_step(RunFolder(config["initial_from"]), 1)
+        return _trainer(RunFolder(config["steps_from"]), step_one)
+    if step_one and config.get("initial_from"):
+        return _trainer(RunFolder(config["initial_from"]), step_one)
     return run
 
 

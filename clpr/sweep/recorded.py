@@ -129,7 +129,7 @@ class SweepLedger:
         when it ran on another machine than this sweep's records of its seed)."""
         record = record_of_run(cell.folder, self.name_of(cell))
         mine = self._machine_of_seed(cell)
-        if getattr(cell, "reused", False) and mine is not None and machine_of(record) != mine:
+        if cell.reused and mine is not None and machine_of(record) != mine:
             raise ClprError(
                 f"{cell.folder} (reused for {cell.name}) ran on {machine_of(record)}, this "
                 f"sweep's seed-{cell.seed} cells on {mine}: they would not pair; run it here "
