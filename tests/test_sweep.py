@@ -551,17 +551,24 @@ def test_a_cell_another_sweep_recorded_is_copied_from_its_record_not_trained(
     assert ledger.get("third", "minkloc3d", cell.method.title(), 0) is None
 
 
+def _two_sweeps(tmp_path, prepared):
+    """A ledger, sweeps "first" and "second" of one file, and their cells by row title."""
+    from clpr.results.ledger import Ledger
+
+    first = load_sweep(_file(tmp_path, prepared, name="first"))
+    second = load_sweep(_file(tmp_path, prepared, name="second"))
+    theirs = {c.method.title(): c for c in build_cells(first, tmp_path / "first")}
+    ours = {c.method.title(): c for c in build_cells(second, tmp_path / "second")}
+    return Ledger(tmp_path / "results"), first, second, theirs, ours
+
+
 def test_another_sweeps_record_is_copied_only_when_it_pairs_with_this_sweeps_step_one(
     tmp_path, tiny_prepared
 ):
     from clpr.results.ledger import Ledger
     from clpr.sweep.recorded import SweepLedger
 
-    ledger = Ledger(tmp_path / "results")
-    first = load_sweep(_file(tmp_path, tiny_prepared, name="first"))
-    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
-    theirs = {c.method.title(): c for c in build_cells(first, tmp_path / "first")}
-    ours = {c.method.title(): c for c in build_cells(second, tmp_path / "second")}
+    ledger, first, second, theirs, ours = _two_sweeps(tmp_path, tiny_prepared)
     book = SweepLedger(ledger, second, tiny_prepared)
     ledger.put(_hand_made(book, ours["finetune"], step_one="ours"))  # this sweep's step 1
     ledger.put(_hand_made(SweepLedger(ledger, first, tiny_prepared), theirs["KDF"],
@@ -587,15 +594,10 @@ def test_another_sweeps_record_is_copied_only_when_it_pairs_with_this_sweeps_ste
 def test_another_sweeps_record_from_another_machine_is_not_copied_and_says_both(
     tmp_path, tiny_prepared
 ):
-    from clpr.results.ledger import Ledger
     from clpr.results.machines import machine_of
     from clpr.sweep.recorded import SweepLedger
 
-    ledger = Ledger(tmp_path / "results")
-    first = load_sweep(_file(tmp_path, tiny_prepared, name="first"))
-    second = load_sweep(_file(tmp_path, tiny_prepared, name="second"))
-    theirs = {c.method.title(): c for c in build_cells(first, tmp_path / "first")}
-    ours = {c.method.title(): c for c in build_cells(second, tmp_path / "second")}
+    ledger, first, second, theirs, ours = _two_sweeps(tmp_path, tiny_prepared)
     elsewhere = _hand_made(SweepLedger(ledger, first, tiny_prepared), theirs["KDF"],
                            step_one="s", cpu="Intel Xeon")  # fmt: skip
     ledger.put(elsewhere)
