@@ -95,7 +95,8 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     shown = spec.model_copy(update={"seeds": sorted({r.cell.seed for _, r in records})})
     if not shown.seeds:
         shown = spec
-    rising = frozenset(r.cell.row for _, r in records if levelling(r)[0] == "no")
+    levels = {id(r): levelling(r) for _, r in records}  # each record's curves read once
+    rising = frozenset(r.cell.row for _, r in records if levels[id(r)][0] == "no")
     md, csv_text = tables.methods_table(shown, done, rising)
     built = {"methods": (md, csv_text)}
     parts = [md]
@@ -108,7 +109,7 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     if "cost" in spec.tables:
         built["cost"] = cost_table([r for _, r in records], [m.title() for m in spec.methods])
         parts.append(built["cost"][0])
-    verdicts = _verdicts(spec, records)
+    verdicts = _verdicts(spec, records, levels)
     claims = _claims_table(verdicts) if verdicts else ""
     if claims:
         parts.append(claims)
@@ -134,12 +135,15 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     return Rendered("\n".join(parts), csv_text, means, verdicts, claims, built)
 
 
-def _verdicts(spec: SweepSpec, records: list[tuple[str, ResultRecord]]):
+def _verdicts(spec: SweepSpec, records: list[tuple[str, ResultRecord]], levels: dict):
     """Each claim per backbone over the seeds whose two cells pair (one machine, one step 1),
-    with the levelling of the cells it counts."""
-    cells: dict[tuple[str, str], dict[int, tuple[str, ResultRecord]]] = {}
-    for where, r in records:
-        cells.setdefault((r.cell.row, r.cell.backbone), {})[r.cell.seed] = (where, r)
+    with the levelling of the cells it counts (``levels``: each record's, by ``id``)."""
+    cells: dict[tuple[str, str], dict[int, tuple]] = {}  # (record, mR@1 and F, levelling)
+    for _, r in records:
+        summary = summary_of(r)
+        values = {"mR@1": summary.mean_recall, "F": summary.forgetting}
+        cells.setdefault((r.cell.row, r.cell.backbone), {})[r.cell.seed] = (r, values,
+                                                                            levels[id(r)])
     out = []
     for text in spec.claims:
         claim = parse_claim(text)
@@ -154,17 +158,14 @@ def _verdict(claim, backbone: str, spec: SweepSpec, cells) -> Verdict:
     per_seed = {m.title(): {} for m in spec.methods}
     excluded, states, rising = [], [], []
     for seed in sorted(set(left) & set(right)):
-        pair = [left[seed][1], right[seed][1]]
-        problem = pair_problem(*pair)
+        pair = [left[seed], right[seed]]
+        problem = pair_problem(pair[0][0], pair[1][0])
         if problem is not None:
             excluded.append((seed, problem))
             continue
-        for record in pair:
-            summary = summary_of(record)
-            if math.isfinite(summary.mean_recall):
-                per_seed[record.cell.row][seed] = {"mR@1": summary.mean_recall,
-                                                   "F": summary.forgetting}  # fmt: skip
-            state, detail = levelling(record)
+        for record, values, (state, detail) in pair:
+            if math.isfinite(values["mR@1"]):
+                per_seed[record.cell.row][seed] = values
             states.append(state)
             if state == "no":
                 rising.append(f"{record.cell.row} seed {seed} {detail}")
