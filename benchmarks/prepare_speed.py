@@ -8,6 +8,11 @@ world) as MulRan ``Ouster/*.bin`` + ``scan_poses.csv``, Velodyne HDL-64 (suburb 
 ``velodyne/*.bin`` + ``times.txt`` + ``poses/XX.txt``. Their point counts are printed: real
 scans have about 65k (OS1-64) and 120k (HDL-64) points, and the conversion time grows with them.
 Oxford / In-house are read in place (CSV + tuples only), timed on PointNetVLAD-format clouds.
+Wild-Places: the same simulated Ouster scans as submaps of Venman's four sequences (half in
+training places, half in test region P3). HeLiPR: scans cut to 8 192 points (the size of
+HeLiPR-Place-Recognition's validation scans), one sensor, Roundabout01-02 training and
+Town01-02 test with its overlap matrix; the matrix's reading is timed apart on an N x N text
+file (``--matrix N``; it grows as N squared: a real location has ~19 k rows).
 """
 
 from __future__ import annotations
@@ -100,6 +105,59 @@ def write_oxford(root: Path, n: int) -> None:
             pnv.write_locations(root / "oxford" / run / csv, stamps, pos)
 
 
+def write_wildplaces(root: Path, n: int) -> list[int]:
+    per, sizes = n // 4, []
+    for q, seq in enumerate(("01", "02", "03", "04")):
+        folder = root / f"V-{seq}"
+        (folder / "Clouds_downsampled").mkdir(parents=True)
+        rows = ["%time,x,y,z,qx,qy,qz,qw"]
+        for k, (scan, _) in enumerate(_sensor_scans("campus", per, seed=q)):
+            t = f"{1_624_000_000 + 0.5 * k:.6f}"
+            x, y = (300.0 + k, 100.0) if k < per // 2 else (k - per // 2 - 50.0, 0.0)
+            scan.tofile(folder / "Clouds_downsampled" / f"{t}.bin")
+            rows.append(f"{t},{x},{y},0,0,0,0,1")
+            sizes.append(len(scan))
+        (folder / "submap_poses.csv").write_text("\n".join(rows) + "\n")
+    return sizes
+
+
+def write_helipr(root: Path, n: int) -> None:
+    per, xy_all = n // 4, []
+    for location in ("Roundabout", "Town"):
+        for q, seq in enumerate(("01", "02")):
+            folder = root / "data_validation" / f"{location}{seq}-Ouster"
+            (folder / "LiDAR").mkdir(parents=True)
+            rows = ["timestamp,x,y,z,qx,qy,qz,qw"]
+            rng = np.random.default_rng(q)
+            for k, (scan, _) in enumerate(_sensor_scans("campus", per, seed=10 + q)):
+                t = 1_690_000_000_000_000_000 + k * 500_000_000
+                keep = rng.choice(len(scan), 8192, replace=len(scan) < 8192)
+                scan[keep].tofile(folder / "LiDAR" / f"{t}.bin")
+                rows.append(f"{t},{5.0 * k},0,0,0,0,0,1")
+                if location == "Town":
+                    xy_all.append((5.0 * k, 0.0))
+            (folder / "trajectory.csv").write_text("\n".join(rows) + "\n")
+    write_matrix(root / "data_overlap" / "overlap_matrix_validation_Town.txt", np.array(xy_all))
+
+
+def write_matrix(path: Path, xy: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as handle:
+        for row in xy:
+            overlap = np.clip(1.0 - np.linalg.norm(xy - row, axis=1) / 10.0, 0.0, 1.0)
+            handle.write(" ".join(f"{v:.6f}" for v in overlap) + "\n")
+
+
+def matrix_read_s(folder: Path, size: int) -> float:
+    from clpr.data.overlap import read_overlap_rows
+
+    path = folder / "matrix.txt"
+    write_matrix(path, np.column_stack([np.arange(size) * 5.0, np.zeros(size)]))
+    start = time.perf_counter()
+    read_overlap_rows(path, size, np.arange(size))
+    return time.perf_counter() - start
+
+
 def timed(argv: list[str]) -> float:
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "clpr.cli", *argv], check=True, stdout=subprocess.DEVNULL)
@@ -111,21 +169,40 @@ def main() -> None:
     parser.add_argument("--scans", type=int, default=1000)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("/tmp/clpr-prepare-bench"))
+    parser.add_argument("--datasets", default="mulran,kitti,oxford,wildplaces,helipr")
+    parser.add_argument("--matrix", type=int, default=4000, help="overlap rows to time reading")
     args = parser.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
     n, w = args.scans, str(args.workers)
-    rows = []
-    sizes = write_mulran(args.out / "MulRan", n)
-    s = timed(["prepare", "mulran", str(args.out / "MulRan"), "--env", "DCC", "--out",
-               str(args.out / "mulran-prepared"), "--workers", w])  # fmt: skip
-    rows.append(("mulran (OS1-64, raw)", n, int(np.mean(sizes)), s))
-    sizes = write_kitti(args.out / "kitti", n)
-    s = timed(["prepare", "kitti", str(args.out / "kitti"), "--seq", "00", "--out",
-               str(args.out / "kitti-prepared"), "--workers", w])  # fmt: skip
-    rows.append(("kitti (HDL-64, raw)", n, int(np.mean(sizes)), s))
-    write_oxford(args.out / "bd", n)
-    s = timed(["prepare", "oxford", str(args.out / "bd"), "--out", str(args.out / "ox-prepared")])
-    rows.append(("oxford (PointNetVLAD, in place)", n, 4096, s))
+    rows, chosen = [], args.datasets.split(",")
+    out = args.out
+    if "mulran" in chosen:
+        sizes = write_mulran(out / "MulRan", n)
+        s = timed(["prepare", "mulran", str(out / "MulRan"), "--env", "DCC", "--out",
+                   str(out / "mulran-prepared"), "--workers", w])  # fmt: skip
+        rows.append(("mulran (OS1-64, raw)", n, int(np.mean(sizes)), s))
+    if "kitti" in chosen:
+        sizes = write_kitti(out / "kitti", n)
+        s = timed(["prepare", "kitti", str(out / "kitti"), "--seq", "00", "--out",
+                   str(out / "kitti-prepared"), "--workers", w])  # fmt: skip
+        rows.append(("kitti (HDL-64, raw)", n, int(np.mean(sizes)), s))
+    if "oxford" in chosen:
+        write_oxford(out / "bd", n)
+        s = timed(["prepare", "oxford", str(out / "bd"), "--out", str(out / "ox-prepared")])
+        rows.append(("oxford (PointNetVLAD, in place)", n, 4096, s))
+    if "wildplaces" in chosen:
+        sizes = write_wildplaces(out / "wildplaces", n)
+        s = timed(["prepare", "wildplaces", str(out / "wildplaces"), "--env", "Venman", "--out",
+                   str(out / "wp-prepared"), "--workers", w])  # fmt: skip
+        rows.append(("wildplaces (submaps, raw)", len(sizes), int(np.mean(sizes)), s))
+    if "helipr" in chosen:
+        write_helipr(out / "helipr", n)
+        s = timed(["prepare", "helipr", str(out / "helipr"), "--sensors", "Ouster", "--out",
+                   str(out / "he-prepared"), "--workers", w])  # fmt: skip
+        rows.append(("helipr (8 192-point scans)", n // 4 * 4, 8192, s))
+        secs = matrix_read_s(out, args.matrix)
+        print(f"overlap matrix {args.matrix} x {args.matrix}: read in {secs:.1f} s "
+              f"(x {(19_000 / args.matrix) ** 2:.0f} for a 19 k-row location)")  # fmt: skip
     print(f"| dataset | scans | points per raw scan | wall s | s per 1 000 scans |  (workers {w})")
     print("|---|---|---|---|---|")
     for name, count, points, secs in rows:

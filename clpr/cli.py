@@ -107,21 +107,34 @@ def prepare(
     position: Optional[str] = typer.Option(
         None, help="KITTI revisits from: camera (default, LoGG3D-Net) or velodyne (pose @ Tr)"
     ),
+    sensors: Optional[list[str]] = typer.Option(
+        None, help="HeLiPR: Ouster, Velodyne, Aeva, Avia (Livox) [default: all four]"
+    ),
+    train_location: Optional[str] = typer.Option(None, help="HeLiPR [default: Roundabout]"),
+    test_location: Optional[str] = typer.Option(None, help="HeLiPR [default: Town]"),
+    crop_radius: Optional[float] = typer.Option(None, help="Wild-Places, HeLiPR: metres kept"),
+    max_range: Optional[float] = typer.Option(None, help="Wild-Places, HeLiPR: range filter, m"),
+    ground: Optional[str] = typer.Option(None, help="Wild-Places, HeLiPR: ransac or none"),
+    voxel: Optional[float] = typer.Option(None, help="Wild-Places, HeLiPR: first voxel, m"),
 ) -> None:
     """Build training tuples and evaluation sets (docs/datasets.md).
 
     Examples: clpr prepare synth data/synth-small;
     clpr prepare mulran /data/MulRan --env DCC Riverside --out data/real-prepared --add;
-    clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add
+    clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add;
+    clpr prepare wildplaces /data/Wild-Places; clpr prepare helipr /data/HeLiPR --sensors Ouster
     """
     from clpr.data.prepare import PrepareRequest, prepare_dataset
 
-    env, seq = list(env or []), list(seq or [])
+    env, seq = list(env or []) + list(sensors or []), list(seq or [])
     if values:  # "--seq 00 02 07 08": click gives --seq the first value, the rest arrive here
         if not (seq or env):
             raise ClprError(f"unexpected argument '{values[0]}' (after ROOT come options only)")
         (seq if seq else env).extend(values)
-    options = {k: v for k, v in (("preprocess", preprocess), ("position", position)) if v}
+    given = dict(preprocess=preprocess, position=position, train_location=train_location,
+                 test_location=test_location, crop_radius=crop_radius, max_range=max_range,
+                 ground=ground, voxel=voxel)  # fmt: skip
+    options = {k: v for k, v in given.items() if v is not None}
     request = PrepareRequest(root, env or None, seq or None, workers, True, options)
     out = out or root.with_name(root.name + "-prepared")
     index, names, reused = prepare_dataset(dataset, request, out, add, force, reuse)
@@ -176,6 +189,20 @@ def _results_table(title: str, rows) -> Table:
             str(r.num_queries),
             f"{r.database_size:.0f}",
         )
+    return table
+
+
+def _benchmark_table(rows) -> Table:
+    """A benchmark's own metrics (``clpr.place.benchmarks.BenchmarkResult``s), beside clpr's."""
+    names = list(dict.fromkeys(k for r in rows for k in r.metrics))
+    table = Table(title="the benchmarks' own evaluation (their definitions)")
+    for col in ("benchmark", "evaluation", *names):
+        table.add_column(col, justify="right")
+    for r in rows:
+        cells = [r.metrics.get(k) for k in names]
+        table.add_row(r.benchmark, r.evaluation, *[
+            "–" if v is None else f"{v:.1f}" if isinstance(v, float) else str(v) for v in cells
+        ])  # fmt: skip
     return table
 
 
@@ -353,22 +380,20 @@ def eval_run(
         if existing and not force:
             raise ClprError(f"{existing[0]} exists; choose another --out or pass --force")
     records: list = []
+    extra: list = []
     meta, results = evaluate_trained(
-        run,
-        prepared,
-        env,
-        step,
-        device,
+        run, prepared, env, step, device, records=records, benchmarks=extra,
         progress=lambda n: console.print(f"evaluating {n} ..."),
-        records=records,
-    )
+    )  # fmt: skip
     title = f"{meta['method']} / {meta['backbone']} after step {meta['step']} on {prepared}"
     console.print(_results_table(title, results))
+    if extra:
+        console.print(_benchmark_table(extra))
     if files:
         from clpr.io.atomic import atomic_write
         from clpr.report.maps import trajectory_png
 
-        write_text(files[0], results_json(meta, results))
+        write_text(files[0], results_json(meta, results, extra))
         write_text(files[1], results_csv(results))
         label = f"{meta['method']}/{meta['backbone']}"
         for record in records:  # where the model is right and wrong, from the same descriptors

@@ -140,3 +140,66 @@ def write_inhouse(root: Path, runs: int = 2) -> Path:
         write_run(root, env, f"business_run{r}", business, "pointcloud_25m_25",
                   "pointcloud_centroids_25.csv", seed=60 + r)  # fmt: skip
     return root
+
+
+# -- Wild-Places -------------------------------------------------------------------------------
+# (x, y) of each submap, 100 s apart: four training places (outside every test region and buffer
+# of Venman; Karawatha's too), one inside Venman's buffer circle B1 (Karawatha: training), then
+# a loop in test region P3 (Karawatha: P4) that comes back to (0, 0) 600 s later (a revisit).
+WILDPLACES_PATH = [(200, 100), (202, 100), (230, 100), (232, 100), (-80, 40),
+                   (0, 0), (40, 0), (80, 0), (120, -20), (80, 1), (40, 1), (1, 0)]  # fmt: skip
+WILDPLACES_T0 = 1_624_000_000.0
+
+
+def write_wildplaces(root: Path, forests=("V", "K"), path=WILDPLACES_PATH) -> Path:
+    """``ROOT/<V|K>-0N/Clouds_downsampled/<time>.bin`` + ``submap_poses.csv`` (v3.0 layout)."""
+    for prefix in forests:
+        for k, seq in enumerate(("01", "02", "03", "04")):
+            folder = root / f"{prefix}-{seq}"
+            (folder / "Clouds_downsampled").mkdir(parents=True, exist_ok=True)
+            rows = ["%time,x,y,z,qx,qy,qz,qw"]
+            for i, (x, y) in enumerate(path):
+                t = f"{WILDPLACES_T0 + 100.0 * i + 0.25 * k:.6f}"
+                jitter = 0.3 * k  # the sequences pass within a metre of each other
+                raw_scan((x, y), 1000 * k + i).tofile(folder / "Clouds_downsampled" / f"{t}.bin")
+                rows.append(f"{t},{x + jitter},{y},0.0,0,0,0,1")
+            (folder / "submap_poses.csv").write_text("\n".join(rows) + "\n")
+    return root
+
+
+# -- HeLiPR ------------------------------------------------------------------------------------
+HELIPR_TRAIN = [(0, 0), (5, 0), (10, 0), (40, 0), (45, 0)]
+HELIPR_TEST = [(0, 0), (20, 0), (40, 0), (60, 0)]
+HELIPR_T0_NS = 1_690_000_000_000_000_000
+
+
+def _helipr_folder(folder: Path, positions, seed: int) -> list[tuple[float, float]]:
+    (folder / "LiDAR").mkdir(parents=True, exist_ok=True)
+    rows = ["timestamp,x,y,z,qx,qy,qz,qw"]
+    for i, (x, y) in enumerate(positions):
+        t = HELIPR_T0_NS + i * 2_000_000_000 + seed
+        raw_scan((x, y), seed * 100 + i).tofile(folder / "LiDAR" / f"{t}.bin")
+        rows.append(f"{t},{x},{y},0,0,0,0,1")
+    (folder / "trajectory.csv").write_text("\n".join(rows) + "\n")
+    return list(positions)
+
+
+def write_helipr(root: Path, sensors=("Aeva", "Avia", "Ouster", "Velodyne")) -> Path:
+    """``ROOT/data_validation/<Loc><NN>-<Sensor>/`` for Roundabout01-02 (training) and Town01-02
+    (test), and Town's overlap matrix: overlap 1 - distance / 10 m (> 0.5 within 5 m)."""
+    seq_root = root / "data_validation"
+    for s, sensor in enumerate(sensors):
+        for n in ("01", "02"):
+            _helipr_folder(seq_root / f"Roundabout{n}-{sensor}", HELIPR_TRAIN, 10 * s + int(n))
+    town = []
+    for n in ("01", "02"):
+        for s, sensor in enumerate(sorted(sensors)):
+            shift = 0.5 * int(n)  # sequence 02 runs half a metre beside 01
+            path = [(x + shift, y) for x, y in HELIPR_TEST]
+            town += _helipr_folder(seq_root / f"Town{n}-{sensor}", path, 50 + 10 * s + int(n))
+    # written in sorted folder-name order (n, then sensor), the matrix's order
+    xy = np.array(town, float)
+    overlap = np.clip(1.0 - np.linalg.norm(xy[:, None] - xy[None], axis=2) / 10.0, 0.0, 1.0)
+    (root / "data_overlap").mkdir(parents=True, exist_ok=True)
+    np.savetxt(root / "data_overlap" / "overlap_matrix_validation_Town.txt", overlap, fmt="%.4f")
+    return root

@@ -36,7 +36,8 @@ def test_list_shows_every_registered_name_under_its_kind():
         (("synth", "--preset", "tiny", "--env", "mars"), "unknown environment 'mars'"),
         (
             ("prepare", "oxfordx", "/nonexistent"),
-            "unknown dataset 'oxfordx'; valid: inhouse, kitti, mulran, oxford, scans, synth",
+            "unknown dataset 'oxfordx'; valid: helipr, inhouse, kitti, mulran, oxford, scans, "
+            "synth, wildplaces",
         ),
         (("prepare", "synth", "/nonexistent"), "/nonexistent: dataset root not found"),
         (("list", "widgets"), "unknown kind 'widgets'"),

@@ -66,6 +66,9 @@ class PreparedEnvironment:
     root: Path
     source: Path | None = None  # the raw dataset a converted environment came from
     options: dict = field(default_factory=dict)  # the choices it was built with
+    # A benchmark's own evaluation beside clpr's (``clpr.eval.benchmarks``): its name and
+    # parameters, e.g. Wild-Places' intra-sequence runs and thresholds.
+    benchmark: dict = field(default_factory=dict)
 
 
 def _runs(root: Path, layout: EnvironmentLayout, runs, folder: str, csv: str):
@@ -120,6 +123,8 @@ def _entry(tmp: Path, env: str, prepared: PreparedEnvironment, root: Path, datas
         entry["source"] = str(Path(prepared.source).resolve())
     if prepared.options:
         entry["options"] = dict(prepared.options)
+    if prepared.benchmark:
+        entry["benchmark"] = dict(prepared.benchmark)
     if prepared.train is not None:
         ts, csvs, digest = prepared.train
         save_training_set(tmp / f"{env}.train.npz", ts, csvs, digest)
@@ -245,16 +250,53 @@ def is_fresh(
     return True
 
 
-def resolve_options(dataset: str, given: dict, valid: dict[str, tuple]) -> dict:
-    """``given`` checked against ``valid`` (option -> choices, the first the default)."""
+@dataclass(frozen=True)
+class Number:
+    """A numeric dataset option (``--crop-radius 30``): its default; values must exceed
+    ``above``."""
+
+    default: float
+    above: float = 0.0
+
+
+@dataclass(frozen=True)
+class Text:
+    """A free-text dataset option (``--test-location Town``) and its default."""
+
+    default: str
+
+
+def _number(dataset: str, key: str, value, spec: Number) -> float:
+    flag = key.replace("_", "-")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ClprError(f"dataset '{dataset}': --{flag} must be a number, got '{value}'") from None
+    if not np.isfinite(number) or number <= spec.above:
+        raise ClprError(f"dataset '{dataset}': --{flag} must be > {spec.above:g}, got '{value}'")
+    return number
+
+
+def resolve_options(dataset: str, given: dict, valid: dict) -> dict:
+    """``given`` checked against ``valid``: option -> choices (a tuple, the first the default),
+    a ``Number`` or a ``Text``."""
     for key, value in given.items():
         if key not in valid:
-            raise ClprError(f"dataset '{dataset}' takes no --{key}")
-        if value not in valid[key]:
+            raise ClprError(f"dataset '{dataset}' takes no --{key.replace('_', '-')}")
+        spec = valid[key]
+        if isinstance(spec, tuple) and value not in spec:
             raise ClprError(
-                f"dataset '{dataset}': --{key} must be {' or '.join(valid[key])}, got '{value}'"
+                f"dataset '{dataset}': --{key} must be {' or '.join(spec)}, got '{value}'"
             )
-    return {key: given.get(key, choices[0]) for key, choices in valid.items()}
+    out = {}
+    for key, spec in valid.items():
+        if isinstance(spec, Number):
+            out[key] = _number(dataset, key, given[key], spec) if key in given else spec.default
+        elif isinstance(spec, Text):
+            out[key] = str(given.get(key, spec.default))
+        else:
+            out[key] = given.get(key, spec[0])
+    return out
 
 
 def _effective_options(dataset: str, preparer, request: PrepareRequest) -> dict:

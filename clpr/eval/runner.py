@@ -58,7 +58,13 @@ def evaluate_with_outcomes(
 ) -> tuple[EnvironmentResult, Outcomes]:
     """The metrics and every query's top-1 outcome, from one pass of describing and one search
     per run pair (or sequence)."""
-    embeddings = describe_runs(eval_set, root, describe, batch)
+    return score_with_outcomes(eval_set, describe_runs(eval_set, root, describe, batch))
+
+
+def score_with_outcomes(
+    eval_set: EvalSet, embeddings: list[np.ndarray]
+) -> tuple[EnvironmentResult, Outcomes]:
+    """The metrics and every query's outcome of precomputed descriptors (pure)."""
     searches = search_environment(eval_set, embeddings)
     return (
         score_environment(eval_set, embeddings, searches),

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from clpr.data.artifacts import evaluable_environments, load_environment_eval_set, read_index
 from clpr.errors import ClprError
-from clpr.eval.runner import EnvironmentResult, evaluate_with_outcomes
+from clpr.eval.runner import EnvironmentResult, describe_runs, score_with_outcomes
+from clpr.place.benchmarks import Described, benchmark_results
 from clpr.place.recognizer import PlaceRecognizer
 
 
@@ -30,10 +31,13 @@ def evaluate_trained(
     *,
     progress=None,
     records: list | None = None,
+    benchmarks: list | None = None,
 ) -> tuple[dict, list[EnvironmentResult]]:
     """(meta of the model, one result per environment). ``progress(name)`` is called before
     each environment. An environment without evaluable queries is an error naming it. Given a
-    list, ``records`` receives each environment's retrieval record (``clpr.run.retrieval``)."""
+    list, ``records`` receives each environment's retrieval record (``clpr.run.retrieval``), and
+    ``benchmarks`` the results of the environments' own benchmarks (``clpr.place.benchmarks``:
+    Wild-Places, HeLiPR), from the same descriptors."""
     prepared = Path(prepared)
     index = read_index(prepared)
     names = list(envs) if envs else evaluable_environments(index)
@@ -44,31 +48,39 @@ def evaluate_trained(
         if eval_set.style == "multi_session" and eval_set.num_queries() == 0:
             raise ClprError(f"{path}: environment '{name}' has no query with a true match")
     recognizer = PlaceRecognizer.from_run(run_dir, step, device)
-    results = []
+    results, described = [], []
     for name in names:
         eval_set, root, path = sets[name]
         if progress is not None:
             progress(name)
+        embeddings = describe_runs(eval_set, root, recognizer.describe, batch)
         try:
-            result, outcomes = evaluate_with_outcomes(eval_set, root, recognizer.describe, batch)
+            result, outcomes = score_with_outcomes(eval_set, embeddings)
         except ValueError as exc:  # e.g. a single-session sequence with no revisit
             raise ClprError(f"{path}: {exc}; nothing to evaluate") from None
         results.append(result)
+        entry = index["environments"][name]
+        if entry.get("benchmark"):
+            described.append(Described(name, entry, eval_set, root, embeddings))
         if records is not None:
             from clpr.run.retrieval import record_from
 
             step_done = recognizer.meta["step"]
             records.append(record_from(eval_set, outcomes, root, result.recall_at_1, step_done))
+    if benchmarks is not None:
+        benchmarks.extend(benchmark_results(described))
     meta = {**recognizer.meta, "prepared": str(prepared.resolve())}
     return meta, results
 
 
-def results_json(meta: dict, results: list[EnvironmentResult]) -> str:
-    rows = [
-        {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.to_json().items()}
-        for r in results
-    ]
-    return json.dumps({**meta, "results": rows}, indent=1) + "\n"
+def _null_nan(row: dict) -> dict:
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+
+
+def results_json(meta: dict, results: list[EnvironmentResult], benchmarks=()) -> str:
+    rows = [_null_nan(r.to_json()) for r in results]
+    extra = {"benchmarks": [_null_nan(b.to_json()) for b in benchmarks]} if benchmarks else {}
+    return json.dumps({**meta, "results": rows, **extra}, indent=1) + "\n"
 
 
 def results_csv(results: list[EnvironmentResult]) -> str:
