@@ -301,3 +301,17 @@ def test_helipr_cross_sensor_recall_at_1_and_5_by_hand():
     truth = Neighbours.from_lists([[0], [2], []])  # the third query has no true match
     result = cross_sensor(database, queries, truth)
     assert result == {"recall_at_1": 50.0, "recall_at_5": 100.0, "queries": 2}
+
+
+def test_helipr_refuses_a_normalised_scan_instead_of_mangling_it(
+    helipr_root, tmp_path, monkeypatch, capsys
+):
+    root = tmp_path / "normalised"
+    shutil.copytree(helipr_root, root)
+    scan = sorted((root / "data_validation/Town01-Ouster/LiDAR").glob("*.bin"))[0]
+    points = np.fromfile(scan, "<f4").reshape(-1, 4)
+    points[:, :3] /= np.abs(points[:, :3]).max()
+    points.tofile(scan)
+    err = _fails(monkeypatch, capsys, ["prepare", "helipr", root, "--sensors", "Ouster", "--out",
+                                       tmp_path / "out"])  # fmt: skip
+    assert scan.name in err and "not a metric scan" in err and not (tmp_path / "out").exists()

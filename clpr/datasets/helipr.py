@@ -31,7 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from clpr.data.convert import CLOUD_FOLDER, LOCATIONS_CSV, RawScan, convert_run
+from clpr.data.convert import (
+    CLOUD_FOLDER,
+    LOCATIONS_CSV,
+    RawScan,
+    convert_run,
+    read_float32_xyzi,
+)
 from clpr.data.geometry import geometry_options, preprocess_of
 from clpr.data.layout import EnvironmentLayout, Thresholds
 from clpr.data.overlap import OVERLAP_FILE, OverlapTruth, read_overlap_rows, save_overlap
@@ -129,6 +135,21 @@ def read_sequence(folder: Path) -> Sequence:
             f"in {lidar} ({files[orphan].name} has no row)"
         )
     return Sequence(folder.name, [files[n] for n in names], stamps, xy)
+
+
+# A LiDAR scan in metres reaches well beyond this; a cloud inside it is a normalised copy, which
+# the metric preprocessing (range, ground, crop) would silently mangle.
+METRIC_REACH_M = 2.0
+
+
+def read_metric_scan(path: Path) -> np.ndarray:
+    """A scan's float32 (x, y, z, intensity) rows, refused when it is not in metres."""
+    points = read_float32_xyzi(path)
+    xyz = points[:, :3][np.isfinite(points[:, :3]).all(axis=1)]
+    if len(xyz) and float(np.abs(xyz).max()) <= METRIC_REACH_M:
+        raise ClprError(f"{path}: every point within {METRIC_REACH_M:g} m of the sensor: not a "
+                        "metric scan (a normalised copy?); clpr prepare helipr reads metres")
+    return points
 
 
 def _sensor_of(folder_name: str) -> str:
@@ -242,6 +263,7 @@ class HeLiPRDataset:
                     0,
                     workers=req.workers,
                     progress=req.progress,
+                    reader=read_metric_scan,
                 )
             save_overlap(scans_dir / env / OVERLAP_FILE, truths[sensor])
             prepared = prepare_environment(
