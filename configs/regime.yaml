@@ -10,17 +10,19 @@
 #   the same time (with 64, step 1 and joint training still rose over their last third:
 #   regime-schedule-synth, "Fine-tuning, 20" and "Joint, 30");
 # * evaluation: 340-365 distinct queries with a true match per environment.
-# Voxel 0.03 on the normalised clouds keeps ~1300 of 4096 points as distinct voxels (0.02:
-# ~2300) and trains ~1.8x faster on a CPU (benchmarks/regime_step_cost.py); its step-1 recall
-# against 0.02's is in docs/results.md (regime-voxel-synth). The schedule, from the regime's
-# learning curves (sweeps/regime-schedule-synth.yaml, regime-step-one-synth.yaml): step 1 of 72
-# epochs, later steps of 36, each with two rate drops, x0.1 at half and at two thirds of the step
-# (1e-3, 1e-4, then the paper's final 1e-5 over the last third). With the paper's one drop at
+# Voxel 0.04 on the normalised clouds: a training cloud costs 4.3 ms against 7.5 at 0.03 and 14.8
+# at 0.02 (benchmarks/regime_step_cost.py); step 1's urban Recall@1 ends 1.6 points below
+# 0.03's and every step of fine-tuning and KDF levels off (sweeps/regime-voxel-coarse-synth.yaml,
+# its claim registered before its cells; 0.03 against 0.02: regime-voxel-synth). The schedule,
+# from the regime's learning curves at 0.03 (sweeps/regime-schedule-synth.yaml,
+# regime-step-one-synth.yaml; at 0.04 regime-voxel-coarse-synth's steps level off too): step 1
+# of 72 epochs, later steps of 36, each with two rate drops, x0.1 at half and at two thirds of
+# the step (1e-3, 1e-4, then the paper's final 1e-5 over the last third). With the paper's one drop at
 # half the regime's steps still rose over their last third at 1e-4; with the second drop at
 # three quarters, the last third's first epochs at 1e-4 still rose (KDF's suburb step).
 protocol: synth-4step
 prepared: data/synth-regime-prepared
-backbone: {name: minkloc3d, params: {voxel_size: 0.03}}
+backbone: {name: minkloc3d, params: {voxel_size: 0.04}}
 memory: {pairs: 32}
 optim:
   lr: 0.001

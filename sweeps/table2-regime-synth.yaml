@@ -24,7 +24,7 @@ methods:
   - {name: micl, params: {place: contrastive}, label: MICL-C, group: contrastive}
   - {name: kdf-c, label: KDF-C, group: contrastive}
 backbones:
-  - {name: minkloc3d, params: {voxel_size: 0.03}}
+  - {name: minkloc3d, params: {voxel_size: 0.04}}
 seeds: [0, 1, 2]
 order: row
 reference: KDF

@@ -11,7 +11,7 @@ methods:
   - {name: kdf, params: {divergence: js}, label: KDF (JS)}
   - {name: kdf, label: KDF (SKL)}
 backbones:
-  - {name: minkloc3d, params: {voxel_size: 0.03}}
+  - {name: minkloc3d, params: {voxel_size: 0.04}}
 seeds: [0, 1, 2]
 reuse_sweeps: [table2-regime-synth]
 order: row

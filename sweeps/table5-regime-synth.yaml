@@ -17,7 +17,7 @@ methods:
   - {name: kdf, params: {rkd: false}, label: Base + DKD + fusion}
   - {name: kdf, label: KDF}
 backbones:
-  - {name: minkloc3d, params: {voxel_size: 0.03}}
+  - {name: minkloc3d, params: {voxel_size: 0.04}}
 seeds: [0, 1, 2]
 reuse_sweeps: [table2-regime-synth]
 order: row
