@@ -75,7 +75,7 @@ methods:
 backbones:
 - name: minkloc3d
   params:
-    voxel_size: 0.03
+    voxel_size: 0.04
 seeds:
 - 0
 - 1
