@@ -26,11 +26,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/synth_speed.py
-	$(BIN)/python benchmarks/synth_difficulty.py
+	$(BIN)/python experiments/synth_difficulty.py
 	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor ring_height
 
 lint: $(STAMP)
-	$(BIN)/ruff check clpr tests benchmarks
+	$(BIN)/ruff check clpr tests benchmarks experiments
 
 clean:
 	rm -rf $(VENV) .pytest_cache

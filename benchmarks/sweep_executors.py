@@ -16,8 +16,8 @@ from pathlib import Path
 import yaml
 
 from clpr import machine
+from clpr.results.spec import load_sweep
 from clpr.sweep.runner import run_sweep
-from clpr.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = {

@@ -471,8 +471,9 @@ def sweep(
 
     Beside other work on a small machine use --background: two torch processes with 2 threads
     each on 2 cores were measured to slow a step 80x (OpenMP spin-waiting)."""
+    from clpr.results.spec import load_sweep
     from clpr.sweep.runner import commands, run_sweep, write_cell_configs
-    from clpr.sweep.spec import CellSelection, load_sweep
+    from clpr.sweep.selection import CellSelection
 
     spec = load_sweep(sweep_file)
     only = CellSelection(backbones=backbone or None, seeds=seed or None)
@@ -521,8 +522,9 @@ def results(
 
     Example: clpr results results --docs docs/results.md"""
     from clpr.results.runner import check_docs, collect, markdown, update_docs, write
+    from clpr.sweep.folder_records import records_of_runs
 
-    found = collect(list(sources or [Path("results")]))
+    found = collect(list(sources or [Path("results")]), records_of_runs)
     if check is not None:  # the page's heat-maps lie in img/ beside it
         diff = check_docs(found, check, check.parent / "img")
         if diff:

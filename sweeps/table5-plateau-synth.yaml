@@ -6,7 +6,7 @@
 # three seeds before the next row: a sweep spread over sessions has those claims with their
 # seed spread before the other ablation rows. A row with fusion trains exactly as the row
 # without it (fusion only changes the retrieval descriptor: the demo Table V's four such pairs
-# ended step 4 with bit-identical weights on every seed, benchmarks/fusion_twins.py): each
+# ended step 4 with bit-identical weights on every seed, experiments/fusion_twins.py): each
 # row without fusion comes before its fused twin, whose cells take its steps (`steps_from`)
 # and only evaluate them.
 name: table5-plateau-synth

@@ -355,7 +355,7 @@ def test_memory_terms_fire_on_at_least_95_percent_of_step_2_batches(name, params
 def test_fusion_changes_the_retrieval_descriptor_not_training(trained_run):
     """A Table V row with fusion trains as its twin without it, and KDF without its two losses
     as replaying fine-tuning (Base): the same weights after every step, so the fused rows'
-    training repeats their twins' (benchmarks/fusion_twins.py measures it on the demo Table V)."""
+    training repeats their twins' (experiments/fusion_twins.py measures it on the demo Table V)."""
     from clpr.run import RunFolder
 
     fused = trained_run("method.name=kdf")

@@ -13,11 +13,11 @@ from conftest import TINY_2STEP
 
 from clpr.engine import loop
 from clpr.errors import ClprError
+from clpr.results.spec import load_sweep
 from clpr.run import RunFolder
 from clpr.sweep.cells import build_cells, run_cell, state
 from clpr.sweep.ray_executor import log_path
 from clpr.sweep.runner import run_sweep
-from clpr.sweep.spec import load_sweep
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'clpr[cluster]')")
 

@@ -17,7 +17,7 @@ from clpr.results.collect import definition_of, record_of_run
 from clpr.results.ledger import Ledger, read_record
 from clpr.results.record import Cell, ResultRecord, weights_sha256
 from clpr.results.render import render
-from clpr.sweep.spec import SweepSpec
+from clpr.results.spec import SweepSpec
 
 
 def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run, tmp_path):

@@ -9,9 +9,9 @@ import pytest
 from pydantic import ValidationError
 
 from clpr.report.summary import RunSummary
-from clpr.sweep import seeds
-from clpr.sweep.spec import SweepSpec
-from clpr.sweep.tables import methods_table
+from clpr.results import seeds
+from clpr.results.spec import SweepSpec
+from clpr.results.tables import methods_table
 
 N = float("nan")
 # (step-1 R@1 of env a, final R@1 of a, final R@1 of b) per seed: mR@1 = mean(final a, final b),

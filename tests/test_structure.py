@@ -45,3 +45,68 @@ def test_no_function_takes_more_than_6_positional_parameters():
         if len(names) > 6:
             many.append(f"{path}:{node.lineno} {node.name} ({len(names)})")
     assert not many, many
+
+
+def _imports() -> dict[str, set[str]]:
+    """Module -> the clpr modules it imports, at its top or inside a function."""
+    modules = {}
+    for path in sorted(SOURCE.rglob("*.py")):
+        name = ".".join(path.relative_to(SOURCE.parent).with_suffix("").parts)
+        modules[name.removesuffix(".__init__")] = path
+
+    def owner(target: str) -> str:
+        while target not in modules and "." in target:
+            target = target.rsplit(".", 1)[0]
+        return target if target in modules else ""
+
+    graph = {name: set() for name in modules}
+    for name, path in modules.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                targets = [f"{node.module}.{a.name}" for a in node.names] or [node.module]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                continue
+            found = {owner(t) for t in targets if t.startswith("clpr")}
+            graph[name] |= {t for t in found if t and t != name}
+    return graph
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str]:
+    """One cycle of the graph (as a path that returns to its start), or []."""
+    state, path = {}, []
+
+    def visit(node: str) -> list[str]:
+        state[node] = "open"
+        path.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return path[path.index(nxt) :] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        state[node] = "done"
+        path.pop()
+        return []
+
+    for start in sorted(graph):
+        if start not in state and (found := visit(start)):
+            return found
+    return []
+
+
+def test_no_import_cycle_between_clpr_modules_or_packages():
+    modules = _imports()
+    assert not _cycle(modules), " -> ".join(_cycle(modules))
+    packages: dict[str, set[str]] = {}
+    for name, targets in modules.items():
+        outer = ".".join(name.split(".")[:2])
+        packages.setdefault(outer, set()).update(
+            ".".join(t.split(".")[:2]) for t in targets if ".".join(t.split(".")[:2]) != outer
+        )
+    assert not _cycle(packages), " -> ".join(_cycle(packages))  # e.g. sweep <-> results
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": set()}) == []

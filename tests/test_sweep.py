@@ -16,10 +16,10 @@ from conftest import TINY_2STEP, TINY_JOINT
 
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
+from clpr.results.spec import load_sweep
 from clpr.run import RunFolder
 from clpr.sweep.cells import build_cells, state
 from clpr.sweep.runner import commands, run_sweep
-from clpr.sweep.spec import load_sweep
 
 SPEC = {
     "name": "t",
@@ -149,7 +149,7 @@ def test_a_process_may_run_some_seeds_while_the_ledger_keeps_the_whole_sweep(
 ):
     """--seed / --backbone split a sweep over machines: only those cells train here, and the
     ledger's sweep file still names every seed and backbone (the results page keeps them)."""
-    from clpr.sweep.spec import CellSelection
+    from clpr.sweep.selection import CellSelection
 
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}], seeds=[0, 1]))
     only = CellSelection(seeds=[1])

@@ -90,7 +90,7 @@ def positions_from(
     poses: np.ndarray, times_s: np.ndarray, seq_dir: Path, position: str, source: str
 ) -> tuple[np.ndarray, np.ndarray, str]:
     """([northing, easting] per scan, microsecond timestamps, how) from read pose rows and scan
-    times (``benchmarks/kitti_revisits.py`` passes assumed times when a copy has none).
+    times (``experiments/kitti_revisits.py`` passes assumed times when a copy has none).
 
     ``camera``: the camera-0 position (LoGG3D-Net's revisit definition; its (x, z) here, its
     height y is not kept: positions are 2-D throughout clpr); ``velodyne``: the Velodyne origin

@@ -16,6 +16,7 @@ import statistics
 
 from clpr.results.machines import machine_of
 from clpr.results.record import ResultRecord
+from clpr.results.summary import summary_of
 
 
 def _minutes(values: list) -> float:
@@ -54,7 +55,6 @@ def _mean(values: list[float]) -> str:
 
 def cost_table(records: list[ResultRecord], order: list[str]) -> tuple[str, str]:
     """Markdown and CSV, one line per (row, backbone) in ``order`` (the sweep's row titles)."""
-    from clpr.results.render import summary_of
 
     trainers = {r.step_one["sha256"]: r for r in records if r.step_one.get("trained_here")}
     rows: dict[tuple[str, str], list[ResultRecord]] = {}

@@ -15,6 +15,7 @@ import math
 import statistics
 
 from clpr.results.record import ResultRecord
+from clpr.results.summary import summary_of
 
 
 def machine_of(record: ResultRecord) -> str:
@@ -36,7 +37,6 @@ def machine_of(record: ResultRecord) -> str:
 
 
 def _metrics(record: ResultRecord) -> tuple[float, float]:
-    from clpr.results.render import summary_of
 
     summary = summary_of(record)
     return summary.mean_recall, summary.forgetting

@@ -11,10 +11,9 @@ import io
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from clpr.errors import ClprError
 from clpr.report.summary import RunSummary
+from clpr.results import seeds, tables
 from clpr.results.claims import Verdict, evaluate, parse_claim
 from clpr.results.cost import cost_table
 from clpr.results.data_table import data_table
@@ -22,8 +21,8 @@ from clpr.results.environments import environment_table
 from clpr.results.pairing import pair_problem
 from clpr.results.plateau import levelling, plateau_table
 from clpr.results.record import ResultRecord
-from clpr.sweep import seeds, tables
-from clpr.sweep.spec import SweepSpec
+from clpr.results.spec import SweepSpec
+from clpr.results.summary import summary_of
 
 
 @dataclass
@@ -34,29 +33,6 @@ class Rendered:
     verdicts: list[tuple[str, Verdict]]  # (backbone, verdict)
     claims: str  # the claims table ("" without claims)
     tables: dict  # {table name: (markdown, csv)} of every table the sweep file asks for
-
-
-def summary_of(record: ResultRecord, where: str = "") -> RunSummary:
-    p = record.produced
-
-    def matrix(rows):
-        return np.array([[np.nan if v is None else v for v in r] for r in rows], dtype=float)
-
-    r1 = matrix(p["recall_at_1"])
-    pct = matrix(p["recall_at_1pct"]) if p.get("recall_at_1pct") else np.full(r1.shape, np.nan)
-    return RunSummary(
-        path=where or record.cell.row,
-        label=record.cell.row,
-        method=record.definition["method"]["name"],
-        backbone=record.cell.backbone,
-        seed=record.cell.seed,
-        environments=list(p["environments"]),
-        trained=list(p["trained"]),
-        steps=list(p["steps"]),
-        recall_at_1=r1,
-        recall_at_1pct=pct,
-        total_steps=len(p["steps"]),
-    )
 
 
 def check_pairing(records: list[tuple[str, ResultRecord]]) -> None:

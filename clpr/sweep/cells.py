@@ -18,9 +18,9 @@ from clpr.engine.twin import training_key
 from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
+from clpr.results.spec import BackboneEntry, MethodEntry, SweepSpec
 from clpr.run import RunFolder
 from clpr.sweep.reuse import finished_runs, is_complete, run_key
-from clpr.sweep.spec import BackboneEntry, MethodEntry, SweepSpec
 
 
 @dataclass

@@ -19,9 +19,10 @@ from clpr.protocol import load_protocol, prepared_folder
 from clpr.report.figures import heatmaps_png
 from clpr.report.runner import write_report
 from clpr.report.tables import to_markdown
+from clpr.results import seeds
 from clpr.results.ledger import Ledger
+from clpr.results.spec import SweepSpec
 from clpr.run import RunFolder
-from clpr.sweep import seeds
 from clpr.sweep.cells import (
     Cell,
     build_cells,
@@ -42,7 +43,7 @@ from clpr.sweep.recorded import (
     step_one_hash,
     step_one_source,
 )
-from clpr.sweep.spec import CellSelection, SweepSpec
+from clpr.sweep.selection import CellSelection
 
 
 def _prepared(spec: SweepSpec, cells: list[Cell]) -> str:

@@ -1,8 +1,11 @@
-"""KDF's and LwF's distillation terms under the old and the new definitions, on one trained pair.
+"""Backs docs/methods.md, "Loss terms per backbone at the start of step 2": KDF's and LwF's
+distillation terms under the old and new definitions (their scale against the place loss).
 
-Usage: python benchmarks/distillation_scale.py runs/loss-terms/<backbone>/kdf [--batches 4]
+KDF's and LwF's distillation terms under the old and the new definitions, on one trained pair.
 
-Takes a run of benchmarks/loss_terms.py: its step-1 model is the teacher, its model after one
+Usage: python experiments/distillation_scale.py runs/loss-terms/<backbone>/kdf [--batches 4]
+
+Takes a run of experiments/loss_terms.py: its step-1 model is the teacher, its model after one
 epoch of step 2 the student (the start of step 2). On a few campus training batches (16 clouds,
 pairs, no augmentation) it prints the place loss and each term as clpr computes it now and as it
 did before the faithful-methods fixes (raw temperatures, KL + KL without the 1/2, soft ranks

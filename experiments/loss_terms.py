@@ -1,6 +1,9 @@
-"""Size and firing rate of every method's loss terms in the first epoch of step 2, per backbone.
+"""Backs docs/methods.md, "Loss terms per backbone at the start of step 2": no faithful method's
+loss term is almost always zero.
 
-Usage: nice python benchmarks/loss_terms.py --backbones minkloc3d logg3d [--initial-epochs 10]
+Size and firing rate of every method's loss terms in the first epoch of step 2, per backbone.
+
+Usage: nice python experiments/loss_terms.py --backbones minkloc3d logg3d [--initial-epochs 10]
     [--methods finetune lwf ...] [--out runs/loss-terms]
 
 Trains step 1 (urban, ``--initial-epochs``) once per backbone with the engine, then one epoch of

@@ -1,6 +1,9 @@
-"""How much the student adds to the teacher in KDF's fused descriptor, from recorded outcomes.
+"""Backs docs/results.md, "When a claim of the paper fails" (Table V, fusion): the student adds
+little where it keeps the teacher's ranking.
 
-Usage: python benchmarks/fusion_complementarity.py FUSED_RUN UNFUSED_TWIN [FUSED_RUN TWIN ...]
+How much the student adds to the teacher in KDF's fused descriptor, from recorded outcomes.
+
+Usage: python experiments/fusion_complementarity.py FUSED_RUN UNFUSED_TWIN [FUSED_RUN TWIN ...]
   e.g. (docs/results.md, L_RKD beside L_DKD and fusion),
   R=runs/sweeps/kdf-memory-share-plateau-synth/minkloc3d:
   $R/kdf--share-0.1/seed1 $R/base---rkd---dkd--share-0.1/seed1

@@ -1,9 +1,12 @@
-"""Do rows that differ only in knowledge fusion train the same model? Fusion changes KDF's
+"""Backs docs/benchmarks.md, "Rows with and without fusion train the same model": twins end with
+bit-identical weights.
+
+Do rows that differ only in knowledge fusion train the same model? Fusion changes KDF's
 retrieval descriptor (old ⊕ new), not its training, so a Table V row with fusion and its twin
 without should end every step with the same weights; then a fused row needs only the evaluation
 of its twin's step checkpoints, not a training run of its own.
 
-Usage: python benchmarks/fusion_twins.py [--runs runs/sweeps] [--seeds 0 1 2]
+Usage: python experiments/fusion_twins.py [--runs runs/sweeps] [--seeds 0 1 2]
            [--pair A=B ...]
 
 A pair names two row folders under ``--runs`` (``SWEEP/BACKBONE/ROW``); the default pairs are

@@ -1,6 +1,9 @@
-"""Does bf16 lose recall at evaluation or in training? One checkpoint embedded in fp32 and in bf16.
+"""Backs docs/results.md, "bf16 against fp32": bf16 evaluation loses no recall beyond the seeds'
+spread.
 
-Usage: python benchmarks/precision_eval.py PREPARED RUN STEP ENV [ENV ...]
+Does bf16 lose recall at evaluation or in training? One checkpoint embedded in fp32 and in bf16.
+
+Usage: python experiments/precision_eval.py PREPARED RUN STEP ENV [ENV ...]
   e.g. (docs/results.md, "Every backbone through the protocol"):
   data/synth-small-prepared runs/sweeps/table2-seeds-transloc3d/transloc3d/fine-tuning/seed0 1 urban
 

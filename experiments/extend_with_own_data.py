@@ -1,8 +1,11 @@
-"""A trained run extended with "your own" data: one more synthetic world written out as a folder of
+"""Backs docs/your-own-data.md, "4. Extend the model with the new place": a run extended with a
+scan folder learns it and keeps the old places.
+
+A trained run extended with "your own" data: one more synthetic world written out as a folder of
 scans with a TUM trajectory (what a rosbag export and a SLAM system give), prepared by
 ``clpr prepare scans`` and added as a fifth continual step with ``clpr train --extend``.
 
-    python benchmarks/extend_with_own_data.py --prepared data/synth-small-prepared --runs \\
+    python experiments/extend_with_own_data.py --prepared data/synth-small-prepared --runs \\
         runs/sweeps/table2-seeds-synth/minkloc3d/{kdf,fine-tuning}/seed0
 
 Prints, per run, the recall matrix before and after and what each old environment lost in the

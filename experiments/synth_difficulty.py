@@ -1,6 +1,9 @@
-"""Is the synthetic benchmark a real problem? Recall@1 of chance and of a handcrafted descriptor.
+"""Backs docs/benchmarks.md, "Synthetic benchmark: is it a real problem?": chance and a handcrafted
+descriptor stay far below a trained model.
 
-Usage: python benchmarks/synth_difficulty.py [--preset small]
+Is the synthetic benchmark a real problem? Recall@1 of chance and of a handcrafted descriptor.
+
+Usage: python experiments/synth_difficulty.py [--preset small]
 Generates (or reuses) data/synth-PRESET, prepares it, and prints a Markdown table per
 environment: random descriptors (chance), and the ring-height descriptor (training-free).
 """

@@ -17,8 +17,8 @@ import numpy as np
 
 from clpr.protocol import load_protocol
 from clpr.report.summary import RunSummary
-from clpr.sweep.seeds import Spread, paired, spread
-from clpr.sweep.spec import SweepSpec
+from clpr.results.seeds import Spread, paired, spread
+from clpr.results.spec import SweepSpec
 
 
 def _grouped(spec: SweepSpec):

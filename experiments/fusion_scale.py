@@ -1,6 +1,9 @@
-"""Does one half of a fused descriptor outweigh the other? Each half's scale and Recall@1 by step.
+"""Backs docs/results.md, "When a claim of the paper fails" (KDF-C against CCL): what fusion does
+on the last step's environment.
 
-Usage: python benchmarks/fusion_scale.py PREPARED RUN
+Does one half of a fused descriptor outweigh the other? Each half's scale and Recall@1 by step.
+
+Usage: python experiments/fusion_scale.py PREPARED RUN
   e.g. (docs/results.md, the KDF-C claims):
   data/synth-small-prepared runs/sweeps/table2-plateau-synth/minkloc3d/kdf-c/seed0
 

@@ -1,6 +1,9 @@
-"""L_DKD's three divergences on one student and its teacher: is JS a quarter of SKL there?
+"""Backs docs/results.md, "When a claim of the paper fails" (Table IV): JS's training term is
+0.41-0.55 of SKL's, not a quarter.
 
-Usage: python benchmarks/divergence_terms.py PREPARED STEP ENV RUN [RUN ...]
+L_DKD's three divergences on one student and its teacher: is JS a quarter of SKL there?
+
+Usage: python experiments/divergence_terms.py PREPARED STEP ENV RUN [RUN ...]
   e.g. (docs/results.md, Table IV on the plateaued schedule):
   data/synth-small-prepared 4 suburb \
     runs/sweeps/table4-plateau-synth-seed0/minkloc3d/kdf--{kl,js}/seed0

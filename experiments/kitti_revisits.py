@@ -1,6 +1,8 @@
-"""KITTI revisit counts as clpr evaluates them, against LoGG3D-Net's.
+"""Backs docs/datasets.md, "KITTI odometry": clpr's revisit counts against LoGG3D-Net's.
 
-Usage: python benchmarks/kitti_revisits.py ROOT [--seq 00 02 05 06 07 08]
+KITTI revisit counts as clpr evaluates them, against LoGG3D-Net's.
+
+Usage: python experiments/kitti_revisits.py ROOT [--seq 00 02 05 06 07 08]
            [--position camera|velodyne] [--assume-hz 10] [--logg3d-json is_revisit_D-3_T-30.json]
 
 ROOT holds ``sequences/<seq>/poses.txt`` (SemanticKITTI) or ``poses/<seq>.txt`` (odometry), with

@@ -1,6 +1,9 @@
-"""What KDF's soft rank sees per query: the list it ranks (the batch) and the positives in it.
+"""Backs docs/results.md, "When a claim of the paper fails" (Table V, RKD): the list KDF's soft
+rank sees holds several positives per query on `small`.
 
-Usage: python benchmarks/rank_list.py [--prepared data/synth-small-prepared]
+What KDF's soft rank sees per query: the list it ranks (the batch) and the positives in it.
+
+Usage: python experiments/rank_list.py [--prepared data/synth-small-prepared]
     [--runs runs/sweeps/table2-plateau-synth/minkloc3d/kdf/seed0 ...]
 
 L_RKD ranks every element of the batch for every query, so its list is the batch: 16 clouds

@@ -1,5 +1,5 @@
 # urban, then campus (the first two steps of synth-4step): the cheapest synth-4step prefix on which every method's
-# continual terms run (benchmarks/loss_terms.py measures them in the first epoch of step 2).
+# continual terms run (experiments/loss_terms.py measures them in the first epoch of step 2).
 name: loss-terms-2step
 prepared: data/synth-small-prepared
 environments:

@@ -1,6 +1,9 @@
-"""Why KDF's fused descriptor picks the right half's top-1, or not, where only one half is right.
+"""Backs docs/results.md, "When a claim of the paper fails" (Table V, fusion): the fused descriptor
+follows the half with the larger margin, not the larger scale.
 
-Usage: python benchmarks/fusion_margins.py PREPARED ENV TWIN_RUN [TWIN_RUN ...]
+Why KDF's fused descriptor picks the right half's top-1, or not, where only one half is right.
+
+Usage: python experiments/fusion_margins.py PREPARED ENV TWIN_RUN [TWIN_RUN ...]
   e.g. (docs/results.md, L_RKD beside L_DKD and fusion),
   R=runs/sweeps/kdf-memory-share-plateau-synth/minkloc3d:
   data/synth-small-prepared urban $R/base---rkd---dkd--share-0.1/seed1
