@@ -30,7 +30,7 @@ bench: $(STAMP)
 	$(BIN)/clpr baseline $(DATA)/synth-$(PRESET)-prepared --descriptor ring_height
 
 lint: $(STAMP)
-	$(BIN)/ruff check clpr tests benchmarks experiments
+	$(BIN)/ruff check clpr tests benchmarks experiments examples
 
 clean:
 	rm -rf $(VENV) .pytest_cache
