@@ -8,6 +8,7 @@ from pathlib import Path
 
 from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
+from clpr.results import facts
 from clpr.results.claims_across import claims_across_sweeps
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
 from clpr.results.machines import across_machines
@@ -120,7 +121,8 @@ def write(results: list[SweepResults], out: Path) -> list[Path]:
 
 
 def update_docs(results: list[SweepResults], page: Path, image_dir: Path) -> None:
-    """Replace the generated block of ``page`` (the rest is hand-written) and its images."""
+    """Replace the generated block of ``page`` and its images, and rewrite the prose's sourced
+    numbers from the records (``clpr.results.facts``); the rest is hand-written."""
     from clpr.report.figures import heatmaps_png
 
     text = _page(page)
@@ -128,19 +130,37 @@ def update_docs(results: list[SweepResults], page: Path, image_dir: Path) -> Non
     for r in results:
         if r.rendered.means:
             write_bytes(image_dir / f"results-{r.spec.name}.png", heatmaps_png(r.rendered.means))
-    write_text(page, _replace_block(text, markdown(results, str(relative)), page))
+    text = _replace_block(text, markdown(results, str(relative)), page)
+    write_text(page, _prose_facts(text, results, page)[0])
 
 
 def check_docs(results: list[SweepResults], page: Path, image_dir: Path) -> list[str]:
-    """The lines where ``page``'s generated block differs from the records (empty: current)."""
+    """The lines where ``page``'s generated block differs from the records, and the prose's
+    numbers that differ from their sources or have none (empty: current)."""
     import difflib
 
     text = _page(page)
     relative = _relative(image_dir, page)
     want = markdown(results, str(relative))
     have = _block(text, page)
-    return list(difflib.unified_diff(have.splitlines(), want.splitlines(), str(page), "records",
+    diff = list(difflib.unified_diff(have.splitlines(), want.splitlines(), str(page), "records",
                                      lineterm=""))  # fmt: skip
+    return diff + [f"{page}: {p}" for p in _prose_facts(text, results, page)[1]]
+
+
+def _prose_facts(text: str, results: list[SweepResults], page: Path) -> tuple[str, list[str]]:
+    """The page with its prose's sourced numbers rewritten, and the problems; the generated
+    block is left as it is. A page that begins with ``facts.STRICT`` also has every decimal
+    number of its prose checked for a source."""
+    records = {r.spec.name: [rec for _, rec in r.records] for r in results}
+    block = _block(text, page)
+    start = text.index(BEGIN)
+    before, after = text[:start], text[start + len(block) :]
+    strict = text.startswith(facts.STRICT)
+    first = [1, (before + block).count("\n") + 1]  # the page's line numbers in the problems
+    parts = [facts.render_facts(t, records, strict, n) for t, n in zip((before, after), first)]
+    problems = parts[0][1] + parts[1][1]
+    return parts[0][0] + block + parts[1][0], problems
 
 
 def _relative(image_dir: Path, page: Path) -> Path:
