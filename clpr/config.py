@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from clpr.errors import ClprError
 from clpr.io.yamlfile import read_yaml_mapping
+from clpr.training.augment_params import AugmentConfig
 
 
 class _Section(BaseModel):
@@ -78,15 +79,25 @@ class LossConfig(_Section):
     mining: Literal["hard", "all"] = "hard"
 
 
-class AugmentSection(_Section):
-    enabled: bool = True
-    jitter_sigma: float = 0.001
-    jitter_clip: float = 0.002
-    remove_max_share: float = Field(0.1, ge=0, lt=1)
-    translate_sigma: float = 0.01
-    erase_prob: float = Field(0.4, ge=0, le=1)
-    yaw_max_deg: float = 5.0
-    flip_prob: float = Field(0.25, ge=0, le=1)
+def _section_of(name: str, source) -> type:
+    """A config section with the fields, defaults and bounds of the dataclass ``source`` (its
+    fields marked ``config: False`` left out)."""
+    import dataclasses
+    import typing
+
+    from pydantic import create_model
+
+    hints = typing.get_type_hints(source)
+    fields = {
+        f.name: (hints[f.name], Field(f.default, **{k: v for k, v in f.metadata.items()}))
+        for f in dataclasses.fields(source)
+        if f.metadata.get("config", True)
+    }
+    return create_model(name, __base__=_Section, **fields)
+
+
+# The training augmentation's keys, defaults and bounds are its dataclass's (one declaration).
+AugmentSection = _section_of("AugmentSection", AugmentConfig)
 
 
 class CheckpointConfig(_Section):

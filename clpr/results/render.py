@@ -150,8 +150,23 @@ def _verdict(claim, backbone: str, spec: SweepSpec, cells) -> Verdict:
     return evaluate(claim, per_seed, tuple(excluded), (state, "; ".join(dict.fromkeys(rising))))
 
 
+# each outcome as a count of claims says it
+OUTCOMES = {"holds": "hold", "does not hold": "do not hold", "within noise": "within noise",
+            "not levelled": "not levelled", "no paired seeds": "without paired seeds",
+            "no finished seeds": "without finished seeds"}  # fmt: skip
+
+
+def verdict_counts(verdicts: list[tuple[str, Verdict]]) -> str:
+    """One line: how many of the claims hold, do not, are within noise, are not levelled, or
+    have no seed to rest on yet."""
+    counts = {o: sum(v.outcome == o for _, v in verdicts) for o in OUTCOMES}
+    parts = [f"{n} {OUTCOMES[o]}" for o, n in counts.items() if n]
+    return f"**{len(verdicts)} claims:** " + ", ".join(parts) + "\n"
+
+
 def _claims_table(verdicts: list[tuple[str, Verdict]]) -> str:
     buf = io.StringIO()
+    buf.write(verdict_counts(verdicts) + "\n")
     buf.write("| claim | backbone | left − right, mean over seeds | verdict | levelled |\n"
               "|---|---|---|---|---|\n")  # fmt: skip
     for backbone, v in verdicts:

@@ -11,22 +11,10 @@ a sparse backbone does not see a spurious occupied voxel at the origin.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 
-
-@dataclass(frozen=True)
-class AugmentConfig:
-    enabled: bool = True
-    jitter_sigma: float = 0.001
-    jitter_clip: float = 0.002
-    remove_max_share: float = 0.1
-    translate_sigma: float = 0.01
-    erase_prob: float = 0.4
-    erase_scale: tuple[float, float] = (0.02, 0.33)  # share of the cloud's extent, per axis
-    yaw_max_deg: float = 5.0
-    flip_prob: float = 0.25
+from clpr.training.augment_params import AugmentConfig
 
 
 def _replace(cloud: torch.Tensor, drop: torch.Tensor, g: torch.Generator) -> torch.Tensor:
