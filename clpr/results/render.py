@@ -161,7 +161,8 @@ def verdict_counts(verdicts: list[tuple[str, Verdict]]) -> str:
     have no seed to rest on yet."""
     counts = {o: sum(v.outcome == o for _, v in verdicts) for o in OUTCOMES}
     parts = [f"{n} {OUTCOMES[o]}" for o, n in counts.items() if n]
-    return f"**{len(verdicts)} claims:** " + ", ".join(parts) + "\n"
+    n = len(verdicts)
+    return f"**{n} claim{'' if n == 1 else 's'}:** " + ", ".join(parts) + "\n"
 
 
 def _claims_table(verdicts: list[tuple[str, Verdict]]) -> str:
