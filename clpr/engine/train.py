@@ -1,4 +1,5 @@
-"""``run_protocol`` / ``resume_protocol``: a run folder's life around ``ContinualRun``.
+"""``run_protocol`` / ``resume_protocol`` / ``extend_protocol``: a run folder's life around
+``ContinualRun``, one scaffold for the three (``_train``; each says what it does to its folder).
 
 Everything is loaded and checked first (``ContinualRun``'s construction), then the folder is
 created and locked (one writer per run folder), trained, and finished (the checkpoint to continue
@@ -11,7 +12,9 @@ from __future__ import annotations
 import contextlib
 import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -22,7 +25,48 @@ from clpr.engine.loop import ContinualRun
 from clpr.errors import ClprError
 from clpr.io.atomic import refuse_existing
 from clpr.protocol import Protocol, check_prepared, prepared_folder
-from clpr.run import RunFolder
+from clpr.run import Checkpoint, RunFolder
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What a run folder trains and how it enters it: its config, protocol and prepared data,
+    the checkpoint it starts from (None: the beginning), and what each kind of run does to its
+    folder around the training (``create``: a new folder's files; ``begin`` / ``end``: under
+    the lock, before and after)."""
+
+    cfg: RunConfig
+    protocol: Protocol
+    prepared: Path
+    start: Checkpoint | None = None
+    create: Callable[[RunFolder, bool], None] | None = None
+    begin: Callable[[RunFolder], None] = lambda folder: None
+    end: Callable[[RunFolder], None] = lambda folder: None
+
+
+def _train(folder: RunFolder, run: _Run, progress: bool, until_step: int | None) -> np.ndarray:
+    """The one scaffold of every run: everything loaded and checked (``ContinualRun``), then the
+    folder created (a new run) and locked, trained, and finished."""
+    world = ddp.world_from_env()
+    with _written_folder(folder, world) as target:
+        loop = ContinualRun(run.cfg, run.protocol, run.prepared, target,
+                            progress=progress and world.main, resume=run.start)  # fmt: skip
+        if run.create is not None:
+            ddp.barrier(world)  # every rank checked the folder before rank 0 creates it
+            run.create(target, not world.main)
+        elif not world.main:  # a resumed run's other ranks write a scratch copy
+            RunFolder.create(target.path, run.cfg.model_dump(), run.protocol.model_dump(), True)
+        with target.lock() if world.main and run.create is not None else contextlib.nullcontext():
+            run.begin(target)
+            recall = loop.run(until_step)
+            run.end(target)
+            return recall
+
+
+def _refuse_replacing(folder: RunFolder, force: bool) -> None:
+    refuse_existing(folder.path, force)
+    if force and ddp.world_from_env().main and folder.path.is_dir():
+        folder.refuse_if_locked()  # never replace a folder another process is training
 
 
 def run_protocol(
@@ -39,19 +83,14 @@ def run_protocol(
     prepared, folder = Path(prepared), RunFolder(run_dir)
     check_prepared(protocol, prepared)
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
-    refuse_existing(folder.path, force)
-    world = ddp.world_from_env()
-    if force and world.main and folder.path.is_dir():
-        folder.refuse_if_locked()  # never replace a folder another process is training
-    with _written_folder(folder, world) as target:
-        run = ContinualRun(cfg, protocol, prepared, target, progress=progress and world.main)
-        ddp.barrier(world)  # every rank checked run_dir before rank 0 creates it
-        RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(),
-                         force or not world.main)  # fmt: skip
-        with target.lock() if world.main else contextlib.nullcontext():
-            recall = run.run(until_step)
-            _finished(target, protocol, until_step)
-            return recall
+    _refuse_replacing(folder, force)
+
+    def create(target: RunFolder, scratch: bool) -> None:
+        RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), force or scratch)
+
+    run = _Run(cfg, protocol, prepared, create=create,
+               end=lambda target: _finished(target, protocol, until_step))  # fmt: skip
+    return _train(folder, run, progress, until_step)
 
 
 def resume_protocol(
@@ -75,14 +114,9 @@ def resume_protocol(
             )
         source = prepared_folder(protocol, prepared, cfg.prepared)
         check_prepared(protocol, source)
-        with _written_folder(folder, world) as target:
-            if not world.main:
-                RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), True)
-            run = ContinualRun(cfg, protocol, source, target, progress=progress and world.main,
-                               resume=state)  # fmt: skip
-            recall = run.run(until_step)
-            _finished(target, protocol, until_step)
-            return recall
+        run = _Run(cfg, protocol, source, state,
+                   end=lambda target: _finished(target, protocol, until_step))  # fmt: skip
+        return _train(folder, run, progress, until_step)
 
 
 def extend_protocol(
@@ -99,24 +133,19 @@ def extend_protocol(
     parent, folder = RunFolder(parent_dir), RunFolder(out)
     if folder.path.resolve() == parent.path.resolve():
         raise ClprError(f"{out}: the run being extended; give a new folder")
-    refuse_existing(folder.path, force)
+    _refuse_replacing(folder, force)
     plan = plan_extension(parent, env, prepared, folder.path)
-    world = ddp.world_from_env()
-    if force and world.main and folder.path.is_dir():
-        folder.refuse_if_locked()
-    with _written_folder(folder, world) as target:
-        run = ContinualRun(plan.cfg, plan.protocol, Path(plan.cfg.prepared), target,
-                           progress=progress and world.main, resume=plan.start)  # fmt: skip
-        ddp.barrier(world)
+
+    def create(target: RunFolder, scratch: bool) -> None:
         RunFolder.create(target.path, plan.cfg.model_dump(), plan.protocol.model_dump(),
-                         force or not world.main)  # fmt: skip
+                         force or scratch)  # fmt: skip
         target.adopt_history(parent, plan.parent["steps"])
         target.write_parent(plan.parent)
-        with target.lock() if world.main else contextlib.nullcontext():
-            target.save_last(plan.start)  # --resume works from the new step's first epoch
-            recall = run.run()
-            target.remove_last()
-            return recall
+
+    run = _Run(plan.cfg, plan.protocol, Path(plan.cfg.prepared), plan.start, create,
+               begin=lambda target: target.save_last(plan.start),  # --resume from its start
+               end=lambda target: target.remove_last())  # fmt: skip
+    return _train(folder, run, progress, None)
 
 
 def stops_early(protocol: Protocol, until_step: int | None) -> bool:
