@@ -180,3 +180,13 @@ def check_prepared(protocol: Protocol, prepared: Path) -> None:
                 f"{root}: scan folder of '{name}' not found (moved since `clpr prepare`?); "
                 "re-run clpr prepare"
             )
+
+
+def _register_builtin() -> None:
+    from clpr.registry import register
+
+    for name, path in builtin_protocols().items():
+        register("protocols", name)(path)
+
+
+_register_builtin()

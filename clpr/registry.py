@@ -3,7 +3,8 @@ policies.
 
 A plain dict per kind plus a decorator. Modules register themselves on import; ``load_all``
 imports every module of the registering packages (pkgutil), so adding a component never means
-editing a list in a second file. An import error there is raised, not swallowed.
+editing a list in a second file; the protocols register themselves from ``clpr.protocol``, which
+ships them. An import error there is raised, not swallowed.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ _PACKAGES = {
     "backbones": "clpr.models.backbones",
     "methods": "clpr.methods",
     "datasets": "clpr.datasets",
-    "protocols": "clpr.protocols",
+    "protocols": "clpr.protocol",  # a module: it registers the YAML files it ships
     "memory_policies": "clpr.training.memory_policies",
 }
 _SINGULAR = {"memory_policies": "memory policy"}
@@ -50,7 +51,7 @@ def load_all() -> None:
             if exc.name and package.startswith(exc.name):  # package not written yet
                 continue
             raise
-        for info in pkgutil.iter_modules(pkg.__path__):
+        for info in pkgutil.iter_modules(getattr(pkg, "__path__", [])):
             importlib.import_module(f"{package}.{info.name}")
 
 

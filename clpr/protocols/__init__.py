@@ -1,1 +1,0 @@
-"""Built-in continual protocols (YAML files under clpr/resources/protocols)."""
