@@ -29,6 +29,7 @@ METHODS = {
     "kdf": ["method.name=kdf"],
     "ccl": ["method.name=ccl"],
     "micl-c": ["method.name=micl", "method.params.place=contrastive"],
+    "kdf-c": ["method.name=kdf-c"],
     "finetune-curves": ["method.name=finetune", "eval.curve_every=1"],
 }
 TRAIN = "import sys, torch; torch.set_num_threads(1); from clpr.cli import main; main()"
