@@ -193,7 +193,7 @@ def _results_table(title: str, rows) -> Table:
 
 
 def _benchmark_table(rows) -> Table:
-    """A benchmark's own metrics (``clpr.place.benchmarks.BenchmarkResult``s), beside clpr's."""
+    """A benchmark's own metrics (``clpr.eval.benchmark_runner``'s results), beside clpr's."""
     names = list(dict.fromkeys(k for r in rows for k in r.metrics))
     table = Table(title="the benchmarks' own evaluation (their definitions)")
     for col in ("benchmark", "evaluation", *names):
@@ -218,8 +218,11 @@ def baseline(
     """Recall of a training-free descriptor on every environment (the difficulty floor)."""
     from clpr.eval.baselines import evaluate_baseline
 
-    rows = evaluate_baseline(prepared, descriptor, root)
+    extra: list = []
+    rows = evaluate_baseline(prepared, descriptor, root, extra)
     console.print(_results_table(f"{descriptor} descriptor on {prepared}", rows))
+    if extra:
+        console.print(_benchmark_table(extra))
 
 
 @app.command()

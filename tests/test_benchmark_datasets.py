@@ -315,3 +315,11 @@ def test_helipr_refuses_a_normalised_scan_instead_of_mangling_it(
     err = _fails(monkeypatch, capsys, ["prepare", "helipr", root, "--sensors", "Ouster", "--out",
                                        tmp_path / "out"])  # fmt: skip
     assert scan.name in err and "not a metric scan" in err and not (tmp_path / "out").exists()
+
+
+def test_the_training_free_baseline_reports_the_benchmarks_own_metrics_too(
+    wildplaces_prepared, monkeypatch, capsys
+):
+    out = _ok(monkeypatch, capsys, ["baseline", wildplaces_prepared])
+    assert "ring_height descriptor" in out and "the benchmarks' own evaluation" in out
+    assert "venman inter-sequence" in out and "K-04 intra-sequence" in out

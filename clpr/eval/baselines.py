@@ -7,8 +7,9 @@ from pathlib import Path
 
 from clpr.data.artifacts import environment_root, load_eval_set, read_index
 from clpr.errors import ClprError
+from clpr.eval.benchmark_runner import Described, benchmark_results
 from clpr.eval.handcrafted import random_descriptors, ring_height
-from clpr.eval.runner import EnvironmentResult, evaluate_environment
+from clpr.eval.runner import EnvironmentResult, describe_runs, score_environment
 
 DESCRIPTORS = {
     "ring_height": ring_height,
@@ -49,15 +50,23 @@ def get_descriptor(name: str):
 
 
 def evaluate_baseline(
-    prepared: Path, descriptor: str, root: Path | None = None
+    prepared: Path, descriptor: str, root: Path | None = None, benchmarks: list | None = None
 ) -> list[EnvironmentResult]:
+    """Every evaluable environment's recall with a training-free descriptor; given a list,
+    ``benchmarks`` receives the environments' own benchmarks' results (Wild-Places, HeLiPR)
+    from the same descriptors, a floor to set beside their published baselines."""
     describe = get_descriptor(descriptor)
     index = read_index(prepared)
-    results = []
+    results, described = [], []
     for env, entry in index["environments"].items():
         if "eval" not in entry:  # a training-only environment (In-house)
             continue
         env_root = Path(root) if root else environment_root(index, env)
         es = load_eval_set(Path(prepared) / entry["eval"], env_root)
-        results.append(evaluate_environment(es, env_root, describe, batch=16))
+        embeddings = describe_runs(es, env_root, describe, batch=16)
+        results.append(score_environment(es, embeddings))
+        if entry.get("benchmark"):
+            described.append(Described(env, entry, es, env_root, embeddings))
+    if benchmarks is not None:
+        benchmarks.extend(benchmark_results(described))
     return results

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from clpr.data.artifacts import evaluable_environments, load_environment_eval_set, read_index
 from clpr.errors import ClprError
+from clpr.eval.benchmark_runner import Described, benchmark_results
 from clpr.eval.runner import EnvironmentResult, describe_runs, score_with_outcomes
-from clpr.place.benchmarks import Described, benchmark_results
 from clpr.place.recognizer import PlaceRecognizer
 
 
@@ -36,8 +36,8 @@ def evaluate_trained(
     """(meta of the model, one result per environment). ``progress(name)`` is called before
     each environment. An environment without evaluable queries is an error naming it. Given a
     list, ``records`` receives each environment's retrieval record (``clpr.run.retrieval``), and
-    ``benchmarks`` the results of the environments' own benchmarks (``clpr.place.benchmarks``:
-    Wild-Places, HeLiPR), from the same descriptors."""
+    ``benchmarks`` the results of the environments' own benchmarks (Wild-Places, HeLiPR:
+    ``clpr.eval.benchmark_runner``), from the same descriptors."""
     prepared = Path(prepared)
     index = read_index(prepared)
     names = list(envs) if envs else evaluable_environments(index)

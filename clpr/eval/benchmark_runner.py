@@ -1,5 +1,6 @@
-"""A benchmark's own evaluation of a trained model, from the descriptors ``clpr eval`` made for
-clpr's (this module reads HeLiPR's overlap files; the metrics are ``clpr.eval.benchmarks``).
+"""A benchmark's own evaluation, from the descriptors ``clpr eval`` (a trained model) or ``clpr
+baseline`` (a training-free descriptor) made for clpr's (this module reads HeLiPR's overlap
+files; the metrics are ``clpr.eval.benchmarks``).
 
 An environment's index entry names its benchmark (``clpr prepare wildplaces`` / ``helipr``):
 Wild-Places gives inter-sequence Recall@1, @1 % and MRR over the environment's sequences and
