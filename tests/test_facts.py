@@ -17,6 +17,9 @@ def test_a_fact_is_the_mean_over_seeds_or_one_seed_and_terms_add():
     assert evaluate(Fact.parse("t: F[Fine-tuning], seed 2"), RECORDS) == pytest.approx(10.0)
     assert evaluate(Fact.parse("t: mR@1[KDF] - mR@1[Fine-tuning]"), RECORDS) == pytest.approx(10)
     assert evaluate(Fact.parse("t: 0.5 * F[Fine-tuning]"), RECORDS) == pytest.approx(8.0)
+    # the tables' ±: sample std over seeds, of one row or of the paired difference (10, 9, 11)
+    assert evaluate(Fact.parse("t: sd(mR@1[Fine-tuning])"), RECORDS) == pytest.approx(2.0)
+    assert evaluate(Fact.parse("t: sd(mR@1[KDF] - mR@1[Fine-tuning])"), RECORDS) == pytest.approx(1)
     # R@1 on one environment after step 1: env a = mR@1 - F/2 + F (matrix_with)
     assert evaluate(Fact.parse("t: R@1[KDF; a; step 1], seed 0"), RECORDS) == pytest.approx(51)
 

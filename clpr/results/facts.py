@@ -13,9 +13,10 @@ Numbers in code spans, tables, headings and the generated block are not prose. A
 quotes numbers of other origins (benchmarks, the paper) begins with ``<!--numbers: cited-->``
 and is left alone.
 
-A source is ``SWEEP: TERM [(+|-) TERM]``, optionally ``, seed N``; a term is
-``[FACTOR *] METRIC[ROW; ARG; ...]``, its value the mean over the row's recorded seeds (or the
-one seed). Metrics:
+A source is ``SWEEP: TERM [(+|-) TERM]`` or ``SWEEP: sd(TERM [(+|-) TERM])``, optionally
+``, seed N``; a term is ``[FACTOR *] METRIC[ROW; ARG; ...]``. The terms are summed seed by seed
+over the seeds all their rows have, then averaged (or their sample standard deviation taken:
+``sd``, as the tables' ``±``). Metrics:
 
 * ``mR@1[ROW]``, ``F[ROW]``: mean final Recall@1 and forgetting over the trained environments;
 * ``R@1[ROW; ENV; step N]``: Recall@1 on ENV after step N (default: the last);
@@ -55,6 +56,7 @@ class Fact:
     sweep: str
     terms: tuple[tuple[float, str, tuple[str, ...]], ...]  # (sign * factor, metric, args)
     seed: int | None
+    statistic: str = "mean"  # over seeds: mean, or sd (sample standard deviation)
 
     @staticmethod
     def parse(source: str) -> "Fact":
@@ -64,6 +66,9 @@ class Fact:
         seed = None
         if (m := re.search(r",\s*seed\s+(\d+)\s*$", expr)) is not None:
             seed, expr = int(m.group(1)), expr[: m.start()]
+        statistic = "mean"
+        if (m := re.fullmatch(r"\s*sd\((.*)\)\s*", expr)) is not None:
+            statistic, expr = "sd", m.group(1)
         terms = []
         for sign, text in _split_terms(expr):
             m = _TERM.match(text)
@@ -72,7 +77,7 @@ class Fact:
             factor = sign * float(m.group("factor") or 1.0)
             args = tuple(a.strip() for a in m.group("args").split(";"))
             terms.append((factor, m.group("metric"), args))
-        return Fact(sweep, tuple(terms), seed)
+        return Fact(sweep, tuple(terms), seed, statistic)
 
 
 def _split_terms(expr: str) -> list[tuple[int, str]]:
@@ -124,25 +129,39 @@ def _metric(metric: str, args: tuple[str, ...], record: ResultRecord, trainers: 
 
 
 def evaluate(fact: Fact, records: dict[str, list[ResultRecord]]) -> float:
-    """The fact's value from ``records`` ({sweep name: its records})."""
+    """The fact's value from ``records`` ({sweep name: its records}): its terms summed seed by
+    seed over the seeds every row it names has (paired, as the tables' differences are), then
+    their mean or standard deviation."""
     if fact.sweep not in records:
         raise ClprError(f"fact of sweep '{fact.sweep}': no such sweep in the ledger")
     mine = records[fact.sweep]
     trainers = {r.step_one["sha256"]: r for r in mine if r.step_one.get("trained_here")}
-    total = 0.0
-    for factor, metric, args in fact.terms:
-        rows = [r for r in mine if r.cell.row == args[0]]
-        if fact.seed is not None:
-            rows = [r for r in rows if r.cell.seed == fact.seed]
-        if not rows:
-            seeds = "" if fact.seed is None else f", seed {fact.seed}"
-            raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{args[0]}'{seeds}")
-        values = [_metric(metric, args, r, trainers) for r in rows]
-        known = [v for v in values if math.isfinite(v)]
-        if not known:
-            raise ClprError(f"fact {metric}[{'; '.join(args)}] of '{fact.sweep}': not recorded")
-        total += factor * statistics.fmean(known)
-    return total
+    by_row: dict[str, dict[int, ResultRecord]] = {}
+    for r in mine:
+        by_row.setdefault(r.cell.row, {})[r.cell.seed] = r
+    rows = list(dict.fromkeys(args[0] for _, _, args in fact.terms))
+    for row in rows:
+        if row not in by_row:
+            raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{row}'")
+    seeds = sorted(set.intersection(*(set(by_row[row]) for row in rows)))
+    if fact.seed is not None:
+        if fact.seed not in seeds:
+            raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{rows[0]}', "
+                            f"seed {fact.seed}")  # fmt: skip
+        seeds = [fact.seed]
+    values = []
+    for seed in seeds:
+        value = sum(factor * _metric(metric, args, by_row[args[0]][seed], trainers)
+                    for factor, metric, args in fact.terms)  # fmt: skip
+        if math.isfinite(value):
+            values.append(value)
+    if not values:
+        raise ClprError(f"fact of sweep '{fact.sweep}' ({rows[0]}): not recorded")
+    if fact.statistic == "sd":
+        if len(values) < 2:
+            raise ClprError(f"fact of sweep '{fact.sweep}': sd of {len(values)} seed")
+        return statistics.stdev(values)
+    return statistics.fmean(values)
 
 
 def _decimals(written: str) -> int:
