@@ -10,8 +10,9 @@ import shutil
 import numpy as np
 import pytest
 from real_fixtures import WILDPLACES_PATH, write_helipr, write_wildplaces
+from test_real_datasets import _fails, _ok
+from test_real_datasets import _run_once as _once
 
-from clpr.cli import main
 from clpr.data.artifacts import environment_root, load_eval_set, load_training_set, read_index
 from clpr.data.overlap import load_overlap
 from clpr.data.records import Neighbours
@@ -22,36 +23,11 @@ TINY_TRAINING = ["method.name=kdf", "optim.epochs=1", "optim.initial_epochs=1",
                  "batch.initial=4", "memory.pairs=4", "eval.batch=8"]  # fmt: skip
 
 
-def _clpr(monkeypatch, capsys, argv) -> tuple[int, str, str]:
-    monkeypatch.setattr("sys.argv", ["clpr", *map(str, argv)])
-    code = 0
-    try:
-        main()
-    except SystemExit as exc:
-        code = exc.code or 0
-    out, err = capsys.readouterr()
-    return code, out, err.strip()
-
-
-def _ok(monkeypatch, capsys, argv) -> str:
-    code, out, err = _clpr(monkeypatch, capsys, argv)
-    assert code == 0, err
-    return out
-
-
-def _fails(monkeypatch, capsys, argv) -> str:
-    code, _, err = _clpr(monkeypatch, capsys, argv)
-    assert code != 0
-    return err.splitlines()[-1] if err else ""
-
-
-def _once(argv) -> None:
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("sys.argv", ["clpr", *map(str, argv)])
-        try:
-            main()
-        except SystemExit as exc:
-            assert not exc.code
+def _copy(source, tmp_path, name):
+    """A copy of a fixture root that a test may damage."""
+    root = tmp_path / name
+    shutil.copytree(source, root)
+    return root
 
 
 @pytest.fixture(scope="module")
@@ -110,29 +86,24 @@ def test_wildplaces_bad_inputs_name_the_file_and_leave_nothing(
 ):
     out = tmp_path / "out"
 
-    def copy(name):
-        root = tmp_path / name
-        shutil.copytree(wildplaces_root, root)
-        return root
-
     argv = lambda root: ["prepare", "wildplaces", root, "--env", "Venman", "--out", out]  # noqa: E731
-    root = copy("truncated")
+    root = _copy(wildplaces_root, tmp_path, "truncated")
     cloud = sorted((root / "V-02/Clouds_downsampled").glob("*.bin"))[3]
     cloud.write_bytes(cloud.read_bytes()[:-5])
     err = _fails(monkeypatch, capsys, argv(root))
     assert cloud.name in err and "float32" in err
-    root = copy("short-poses")
+    root = _copy(wildplaces_root, tmp_path, "short-poses")
     poses = root / "V-03/submap_poses.csv"
     poses.write_text("\n".join(poses.read_text().splitlines()[:-1]) + "\n")
     err = _fails(monkeypatch, capsys, argv(root))
     assert "V-03/submap_poses.csv" in err and "11 pose rows for 12 clouds" in err
-    root = copy("missing-sequence")
+    root = _copy(wildplaces_root, tmp_path, "missing-sequence")
     shutil.rmtree(root / "V-04")
     assert "V-04: sequence folder not found" in _fails(monkeypatch, capsys, argv(root))
-    root = copy("old-release")
+    root = _copy(wildplaces_root, tmp_path, "old-release")
     (root / "V-01/submap_poses.csv").rename(root / "V-01/poses_aligned.csv")
     assert "v1/v2 release" in _fails(monkeypatch, capsys, argv(root))
-    root = copy("nan")
+    root = _copy(wildplaces_root, tmp_path, "nan")
     poses = root / "V-01/submap_poses.csv"
     lines = poses.read_text().splitlines()
     fields = lines[2].split(",")
@@ -215,26 +186,21 @@ def test_helipr_bad_inputs_name_the_file_and_leave_nothing(
 ):
     out = tmp_path / "out"
 
-    def copy(name):
-        root = tmp_path / name
-        shutil.copytree(helipr_root, root)
-        return root
-
     argv = lambda root: ["prepare", "helipr", root, "--sensors", "Ouster", "--out", out]  # noqa: E731
-    root = copy("truncated")
+    root = _copy(helipr_root, tmp_path, "truncated")
     scan = sorted((root / "data_validation/Town02-Ouster/LiDAR").glob("*.bin"))[1]
     scan.write_bytes(scan.read_bytes()[:-3])
     err = _fails(monkeypatch, capsys, argv(root))
     assert scan.name in err and "float32" in err
-    root = copy("short-trajectory")
+    root = _copy(helipr_root, tmp_path, "short-trajectory")
     trajectory = root / "data_validation/Roundabout01-Ouster/trajectory.csv"
     trajectory.write_text("\n".join(trajectory.read_text().splitlines()[:-1]) + "\n")
     err = _fails(monkeypatch, capsys, argv(root))
     assert "Roundabout01-Ouster/trajectory.csv: 4 rows for 5 scans" in err
-    root = copy("no-overlap")
+    root = _copy(helipr_root, tmp_path, "no-overlap")
     (root / "data_overlap/overlap_matrix_validation_Town.txt").unlink()
     assert "overlap matrix not found" in _fails(monkeypatch, capsys, argv(root))
-    root = copy("short-row")
+    root = _copy(helipr_root, tmp_path, "short-row")
     matrix = root / "data_overlap/overlap_matrix_validation_Town.txt"
     lines = matrix.read_text().splitlines()
     lines[9] = " ".join(lines[9].split()[:-1])
@@ -306,8 +272,7 @@ def test_helipr_cross_sensor_recall_at_1_and_5_by_hand():
 def test_helipr_refuses_a_normalised_scan_instead_of_mangling_it(
     helipr_root, tmp_path, monkeypatch, capsys
 ):
-    root = tmp_path / "normalised"
-    shutil.copytree(helipr_root, root)
+    root = _copy(helipr_root, tmp_path, "normalised")
     scan = sorted((root / "data_validation/Town01-Ouster/LiDAR").glob("*.bin"))[0]
     points = np.fromfile(scan, "<f4").reshape(-1, 4)
     points[:, :3] /= np.abs(points[:, :3]).max()

@@ -154,3 +154,25 @@ def read_number_table(
         raise ClprError(f"{path}: {what} has no rows")
     table = np.array(rows, dtype=np.float64)
     return (np.array(stamps, dtype=np.int64) if stamped else None), table
+
+
+def files_of_rows(
+    rows_file: Path, names: list[str], folder: Path, key: str, rows: str, kind: str
+) -> list[Path]:
+    """The ``<name>.bin`` of every row of ``rows_file`` in ``folder``, in row order. A row
+    without its file, or a file without a row, is refused in one line naming ``rows_file``
+    (``key``: what a row's name is, ``rows``: what the rows are, ``kind``: what a file is)."""
+    files = {p.stem: p for p in folder.glob("*.bin")}
+    missing = [n for n in names if n not in files]
+    if missing:
+        raise ClprError(
+            f"{rows_file}: row for {key} {missing[0]} has no {kind} "
+            f"{folder / (missing[0] + '.bin')} ({len(missing)} missing in all)"
+        )
+    if len(files) > len(names):
+        orphan = sorted(set(files) - set(names))[0]
+        raise ClprError(
+            f"{rows_file}: {len(names)} {rows} for {len(files)} {kind}s in {folder} "
+            f"({files[orphan].name} has no row)"
+        )
+    return [files[n] for n in names]

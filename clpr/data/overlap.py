@@ -59,7 +59,7 @@ def read_overlap_rows(path: Path, size: int, wanted: np.ndarray) -> dict[int, np
                 raise ClprError(f"{path}: more than {size} rows; expected {size} (its scans)")
             if rows - 1 not in keep:
                 continue
-            values = np.array(line.split(), dtype=np.float64) if line else np.zeros(0)
+            values = np.array(line.split(), dtype=np.float64)
             if len(values) != size:
                 raise ClprError(f"{path}: row {line_no}: {len(values)} values, expected {size}")
             if not np.isfinite(values).all():

@@ -36,6 +36,7 @@ from clpr.data.convert import (
     LOCATIONS_CSV,
     RawScan,
     convert_run,
+    files_of_rows,
     read_float32_xyzi,
 )
 from clpr.data.geometry import geometry_options, preprocess_of
@@ -120,21 +121,9 @@ def read_sequence(folder: Path) -> Sequence:
     lidar = folder / "LiDAR"
     if not lidar.is_dir():
         raise ClprError(f"{lidar}: scan folder not found; expected {EXPECTED}")
-    files = {p.stem: p for p in lidar.glob("*.bin")}
     names = [str(t) for t in stamps]
-    missing = [n for n in names if n not in files]
-    if missing:
-        raise ClprError(
-            f"{folder / 'trajectory.csv'}: row for timestamp {missing[0]} has no scan "
-            f"{lidar / (missing[0] + '.bin')} ({len(missing)} missing in all)"
-        )
-    if len(files) > len(names):
-        orphan = sorted(set(files) - set(names))[0]
-        raise ClprError(
-            f"{folder / 'trajectory.csv'}: {len(names)} rows for {len(files)} scans "
-            f"in {lidar} ({files[orphan].name} has no row)"
-        )
-    return Sequence(folder.name, [files[n] for n in names], stamps, xy)
+    files = files_of_rows(folder / "trajectory.csv", names, lidar, "timestamp", "rows", "scan")
+    return Sequence(folder.name, files, stamps, xy)
 
 
 # A LiDAR scan in metres reaches well beyond this; a cloud inside it is a normalised copy, which
@@ -147,8 +136,10 @@ def read_metric_scan(path: Path) -> np.ndarray:
     points = read_float32_xyzi(path)
     xyz = points[:, :3][np.isfinite(points[:, :3]).all(axis=1)]
     if len(xyz) and float(np.abs(xyz).max()) <= METRIC_REACH_M:
-        raise ClprError(f"{path}: every point within {METRIC_REACH_M:g} m of the sensor: not a "
-                        "metric scan (a normalised copy?); clpr prepare helipr reads metres")
+        raise ClprError(
+            f"{path}: every point within {METRIC_REACH_M:g} m of the sensor: not a "
+            "metric scan (a normalised copy?); clpr prepare helipr reads metres"
+        )
     return points
 
 

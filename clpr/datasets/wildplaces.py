@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.path import Path as Polygon
 
-from clpr.data.convert import CLOUD_FOLDER, LOCATIONS_CSV, RawScan, convert_run
+from clpr.data.convert import CLOUD_FOLDER, LOCATIONS_CSV, RawScan, convert_run, files_of_rows
 from clpr.data.geometry import geometry_options, preprocess_of
 from clpr.data.layout import EnvironmentLayout, Thresholds
 from clpr.data.prepare import (
@@ -129,22 +129,10 @@ def read_sequence(folder: Path) -> Submaps:
     if not clouds.is_dir():
         raise ClprError(f"{clouds}: cloud folder not found; expected {EXPECTED}")
     times, xy = _read_poses(poses)
-    files = {p.stem: p for p in clouds.glob("*.bin")}
-    if not files and any(clouds.glob("*.pcd")):
+    if any(clouds.glob("*.pcd")) and not any(clouds.glob("*.bin")):
         raise ClprError(f"{clouds}: .pcd clouds (a v1/v2 release); clpr reads v3.0's .bin")
-    missing = [t for t in times if t not in files]
-    if missing:
-        raise ClprError(
-            f"{poses}: row for time {missing[0]} has no cloud {clouds / (missing[0] + '.bin')} "
-            f"({len(missing)} missing in all)"
-        )
-    if len(files) > len(times):
-        orphan = sorted(set(files) - set(times))[0]
-        raise ClprError(
-            f"{poses}: {len(times)} pose rows for {len(files)} clouds in {clouds} "
-            f"({files[orphan].name} has no row)"
-        )
-    return Submaps([files[t] for t in times], times, xy)
+    files = files_of_rows(poses, times, clouds, "time", "pose rows", "cloud")
+    return Submaps(files, times, xy)
 
 
 def _read_poses(path: Path) -> tuple[list[str], np.ndarray]:
