@@ -158,10 +158,12 @@ def _overlap_truths(root: Path, location: str, tests: dict[str, list[Sequence]])
     """Per sensor: its test scans' matrix indices and overlap positives, from one pass over the
     location's matrix."""
     folders = location_folders(sequences_root(root), location)
+    read = {q.name: len(q.files) for seqs in tests.values() for q in seqs}
     offsets, start = {}, 0
     for folder in folders:  # every folder counts, prepared or not: the matrix indexes them all
         offsets[folder.name] = start
-        start += len(read_trajectory(folder / "trajectory.csv")[0])
+        count = read.get(folder.name)
+        start += count if count is not None else len(read_trajectory(folder / "trajectory.csv")[0])
     index = {
         s: [offsets[q.name] + np.arange(len(q.files)) for q in seqs] for s, seqs in tests.items()
     }

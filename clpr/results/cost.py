@@ -19,7 +19,7 @@ from clpr.results.record import ResultRecord
 from clpr.results.summary import summary_of
 
 
-def _minutes(values: list) -> float:
+def minutes(values: list) -> float:
     known = [v for v in values if v is not None]
     return sum(known) / 60 if known else math.nan
 
@@ -34,18 +34,18 @@ def step_one_recall(record: ResultRecord) -> float:
     return sum(values) / len(values) if values else math.nan
 
 
-def _step_one_minutes(record: ResultRecord, trainers: dict[str, ResultRecord]) -> float:
+def step_one_minutes(record: ResultRecord, trainers: dict[str, ResultRecord]) -> float:
     """Step 1's training minutes: its own, or those of the record that trained its weights."""
     first = [s for s in record.steps if s.get("step") == 1]
-    own = _minutes([s.get("train_s") for s in first])
+    own = minutes([s.get("train_s") for s in first])
     if record.step_one.get("trained_here") or math.isfinite(own):
         return own
     trainer = trainers.get(record.step_one["sha256"])
-    return _step_one_minutes(trainer, {}) if trainer is not None else math.nan
+    return step_one_minutes(trainer, {}) if trainer is not None else math.nan
 
 
-def _later_minutes(record: ResultRecord) -> float:
-    return _minutes([s.get("train_s") for s in record.steps if s.get("step") != 1])
+def later_minutes(record: ResultRecord) -> float:
+    return minutes([s.get("train_s") for s in record.steps if s.get("step") != 1])
 
 
 def _mean(values: list[float]) -> str:
@@ -73,9 +73,9 @@ def cost_table(records: list[ResultRecord], order: list[str]) -> tuple[str, str]
             _mean([step_one_recall(r) for r in group]),
             f"{_mean([s.mean_recall for s in summaries])} / "
             f"{_mean([s.forgetting for s in summaries])}",
-            _mean([_step_one_minutes(r, trainers) for r in group]),
-            _mean([_later_minutes(r) for r in group]),
-            _mean([_minutes([s.get("eval_s") for s in r.steps]) for r in group]),
+            _mean([step_one_minutes(r, trainers) for r in group]),
+            _mean([later_minutes(r) for r in group]),
+            _mean([minutes([s.get("eval_s") for s in r.steps]) for r in group]),
             "; ".join(sorted({machine_of(r) for r in group})),
         ]
         md.append("| " + " | ".join([row, backbone, *values]) + " |")

@@ -120,11 +120,11 @@ def _metric(metric: str, args: tuple[str, ...], record: ResultRecord, trainers: 
         return getattr(found[step], metric)
     which = args[1] if len(args) > 1 else ""
     if which == "step 1":
-        return cost._step_one_minutes(record, trainers)
+        return cost.step_one_minutes(record, trainers)
     if which == "later":
-        return cost._later_minutes(record)
+        return cost.later_minutes(record)
     if which == "eval":
-        return cost._minutes([s.get("eval_s") for s in record.steps])
+        return cost.minutes([s.get("eval_s") for s in record.steps])
     raise ClprError(f"minutes[{'; '.join(args)}]: say 'step 1', 'later' or 'eval'")
 
 
