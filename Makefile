@@ -19,7 +19,7 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/clpr synth --preset $(PRESET) --out $(DATA)/synth-$(PRESET)
 	$(BIN)/clpr prepare synth $(DATA)/synth-$(PRESET) --out $(DATA)/synth-$(PRESET)-prepared --reuse
-	$(BIN)/clpr sweep sweeps/demo.yaml --out runs/demo --prepared $(DATA)/synth-$(PRESET)-prepared --no-ledger
+	$(BIN)/clpr sweep sweeps/demo.yaml --out runs/demo --prepared $(DATA)/synth-$(PRESET)-prepared
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

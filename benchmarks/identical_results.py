@@ -31,6 +31,10 @@ METHODS = {
     "micl-c": ["method.name=micl", "method.params.place=contrastive"],
     "kdf-c": ["method.name=kdf-c"],
     "finetune-curves": ["method.name=finetune", "eval.curve_every=1"],
+    # a shared step 1 and a fusion twin ({name}: that run's folder, trained by the same code)
+    "kdf-on-shared-step-1": ["method.name=kdf", "initial_from={finetune-curves}"],
+    "kdf-without-fusion": ["method.name=kdf", "method.params={fusion: false}"],
+    "kdf-fused-twin": ["method.name=kdf", "steps_from={kdf-without-fusion}"],
 }
 TRAIN = "import sys, torch; torch.set_num_threads(1); from clpr.cli import main; main()"
 
@@ -71,6 +75,16 @@ def _recall_difference(a: Path, b: Path) -> str:
     return f" (max |Recall@1 difference| {gap:.2f})"
 
 
+def _runs_named(overrides: list[str], tmp: str, code: str) -> list[str]:
+    """``{name}`` in an override: the folder of that earlier run trained by the same code."""
+    out = []
+    for o in overrides:
+        for name in METHODS:
+            o = o.replace("{" + name + "}", str(Path(tmp) / f"{name}-{code}"))
+        out.append(o)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", required=True, help="the commit to compare with")
@@ -83,10 +97,9 @@ def main() -> None:
                         args.base], check=True, capture_output=True)  # fmt: skip
         try:
             for name, extra in METHODS.items():
-                common = ["--protocol", args.protocol, "--prepared", str(args.prepared), *SHORT,
-                          *extra]  # fmt: skip
-                train(base, Path(tmp) / f"{name}-base", common)
-                train(ROOT, Path(tmp) / f"{name}-new", common)
+                common = ["--protocol", args.protocol, "--prepared", str(args.prepared), *SHORT]
+                train(base, Path(tmp) / f"{name}-base", common + _runs_named(extra, tmp, "base"))
+                train(ROOT, Path(tmp) / f"{name}-new", common + _runs_named(extra, tmp, "new"))
                 found = differences(Path(tmp) / f"{name}-base", Path(tmp) / f"{name}-new")
                 print(f"{name}: " + ("identical" if not found else "differs: " + ", ".join(found)))
         finally:

@@ -244,6 +244,9 @@ def train(
     until_step: Optional[int] = typer.Option(
         None, min=1, help="stop after this step (1-based); --resume continues with the next"
     ),
+    store: Optional[Path] = typer.Option(
+        None, help="store of trained steps: take the steps found there, keep those trained"
+    ),
     plan: bool = typer.Option(
         False, help="print per step the data, memory, batch, updates and minutes; train nothing"
     ),
@@ -254,54 +257,74 @@ def train(
     Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
     Extend a finished run: clpr train --extend runs/ft --env suburb --out runs/ft+suburb
     Check a protocol against the paper's regime first: clpr train --config C --plan
+    Share trained steps between runs: clpr train ... --store runs/steps
     """
+    from clpr.engine.train import stops_early
     from clpr.eval.continual import summary_metrics
-    from clpr.run import RunFolder
 
     if plan or json_output:
         if extend or resume or not plan:
             raise ClprError("--plan plans a new run (a config and overrides); --json needs --plan")
         return _print_plan(config, list(overrides or []), protocol, prepared, json_output)
     if extend is not None:
-        from clpr.engine.train import extend_protocol
-
-        if overrides or config or protocol or resume or until_step:
+        if overrides or config or protocol or resume or until_step or store:
             raise ClprError("--extend continues a run with its own config: give the run, "
                             "--env, --out and optionally --prepared")  # fmt: skip
-        if env is None or out is None:
-            raise ClprError("--extend needs --env NAME (the new environment) and --out RUN_DIR")
-        matrix = extend_protocol(extend, env, out, prepared, force)
-        cfg, proto = RunFolder(out).definition()
+        matrix, cfg, proto, out = _train_extension(extend, env, out, prepared, force)
     elif env is not None:
         raise ClprError("--env names the new environment of --extend; give --extend RUN too")
     elif resume is not None:
-        from clpr.engine.train import resume_protocol
-
         if overrides or config or protocol or out or force:
             raise ClprError("--resume continues a run with its own config: give only the folder")
-        matrix = resume_protocol(resume, prepared, until_step=until_step)
-        cfg, proto = RunFolder(resume).definition()
-        out = resume
+        matrix, cfg, proto, out = _train_resumed(resume, prepared, until_step, store)
     else:
-        from clpr.config import load_config
-        from clpr.engine.train import run_protocol
-        from clpr.protocol import load_protocol, prepared_folder
-
-        if out is None:
-            raise ClprError("train: --out RUN_DIR is required (or --resume RUN_DIR)")
-        cfg = load_config(
-            config, list(overrides or []) + ([f"protocol={protocol}"] if protocol else [])
-        )
-        proto = load_protocol(cfg.protocol)
-        folder = prepared_folder(proto, prepared, cfg.prepared)
-        matrix = run_protocol(cfg, proto, folder, out, force=force, until_step=until_step)
-    from clpr.engine.train import stops_early
-
+        overrides = list(overrides or []) + ([f"protocol={protocol}"] if protocol else [])
+        matrix, cfg, proto = _train_new(config, overrides, prepared, out, force,
+                                        until_step=until_step, store=store)  # fmt: skip
     if stops_early(proto, until_step):
         console.print(f"stopped after step {until_step} of {len(proto.steps)}: "
                       f"clpr train --resume {out} continues")  # fmt: skip
         return
     _print_matrix(matrix, cfg, proto, out, summary_metrics)
+
+
+def _step_store(store: Optional[Path]):
+    from clpr.run.step_store import StepStore
+
+    return StepStore(store) if store is not None else None
+
+
+def _train_extension(extend: Path, env, out, prepared, force: bool):
+    from clpr.engine.train import extend_protocol
+    from clpr.run import RunFolder
+
+    if env is None or out is None:
+        raise ClprError("--extend needs --env NAME (the new environment) and --out RUN_DIR")
+    matrix = extend_protocol(extend, env, out, prepared, force)
+    return (matrix, *RunFolder(out).definition(), out)
+
+
+def _train_resumed(resume: Path, prepared, until_step, store):
+    from clpr.engine.train import resume_protocol
+    from clpr.run import RunFolder
+
+    matrix = resume_protocol(resume, prepared, until_step=until_step, store=_step_store(store))
+    return (matrix, *RunFolder(resume).definition(), resume)
+
+
+def _train_new(config, overrides: list[str], prepared, out, force: bool, *, until_step, store):
+    from clpr.config import load_config
+    from clpr.engine.train import run_protocol
+    from clpr.protocol import load_protocol, prepared_folder
+
+    if out is None:
+        raise ClprError("train: --out RUN_DIR is required (or --resume RUN_DIR)")
+    cfg = load_config(config, overrides)
+    proto = load_protocol(cfg.protocol)
+    folder = prepared_folder(proto, prepared, cfg.prepared)
+    matrix = run_protocol(cfg, proto, folder, out, force=force, until_step=until_step,
+                          store=_step_store(store))  # fmt: skip
+    return matrix, cfg, proto
 
 
 def _print_plan(config, overrides, protocol, prepared, as_json: bool) -> None:
@@ -311,7 +334,7 @@ def _print_plan(config, overrides, protocol, prepared, as_json: bool) -> None:
     from clpr.methods.base import build_method
     from clpr.protocol import load_protocol, prepared_folder
 
-    cfg = load_config(config, overrides + ([f"protocol={protocol}"] if protocol else []))
+    cfg = load_config(config, overrides)
     proto = load_protocol(cfg.protocol)
     folder = prepared_folder(proto, prepared, cfg.prepared)
     replays = build_method(cfg.method.name, cfg.method.params).uses_memory()
@@ -434,78 +457,63 @@ def sweep(
     sweep_file: Path = typer.Argument(..., help="sweep YAML (or the name of one in sweeps/)"),
     out: Optional[Path] = typer.Option(None, help="sweep folder [default: runs/sweeps/NAME]"),
     jobs: int = typer.Option(1, help="cells run in parallel worker processes"),
-    render_only: bool = typer.Option(False, help="only render the tables of finished cells"),
-    print_commands: bool = typer.Option(
-        False, help="print one `clpr train` command per cell (for a scheduler) and exit"
-    ),
+    background: bool = typer.Option(False, help="nice 19 and one torch thread per cell process"),
+    devices: Optional[str] = typer.Option(None, help="GPUs, one per worker [default: visible]"),
+    executor: str = typer.Option("local", help="local (--jobs processes) | ray (a Ray cluster)"),
+    ray_address: Optional[str] = typer.Option(None, help="--executor ray: the cluster to join"),
+    prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: the sweep's]"),
+    reuse_from: Optional[list[Path]] = typer.Option(None, help="sweep folders to reuse runs of"),
     backbone: Optional[list[str]] = typer.Option(None, help="run only these backbones"),
     seed: Optional[list[int]] = typer.Option(None, help="run only these seeds (repeatable)"),
-    prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: the sweep's]"),
-    threads: int = typer.Option(0, min=0, help="torch threads per cell [default: cores / jobs]"),
-    background: bool = typer.Option(
-        False, help="beside other work: nice 19 and one torch thread per cell process"
-    ),
-    reuse_from: Optional[list[Path]] = typer.Option(
-        None,
-        help="folders of other sweeps: a cell equal to a finished run there is that run, and a "
-        "step 1 trained there is not trained again (repeatable)",
-    ),
-    ledger: Path = typer.Option(
-        Path("results"),
-        help="results ledger: finished cells are recorded there, recorded "
-        "cells skipped (commit it: a table can be finished over days and machines)",
-    ),
-    no_ledger: bool = typer.Option(False, "--no-ledger", help="neither read nor write a ledger"),
     rerun: bool = typer.Option(False, help="train cells recorded in the ledger again"),
-    no_report: bool = typer.Option(
-        False, "--no-report", help="tables only, without the HTML report and retrieval maps"
-    ),
-    devices: Optional[str] = typer.Option(
-        None, help="GPUs for the workers, one each, e.g. 0,1,2,3 [default: the visible GPUs]"
-    ),
-    executor: str = typer.Option(
-        "local", help="local (--jobs worker processes) | ray (tasks of a Ray cluster)"
-    ),
-    ray_address: Optional[str] = typer.Option(
-        None, help="--executor ray: the cluster to join (e.g. auto) [default: a local one]"
-    ),
+    render_only: bool = typer.Option(False, help="only render the tables of finished cells"),
+    print_commands: bool = typer.Option(False, help="print a `clpr train` per cell and exit"),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
-    Beside other work on a small machine use --background: two torch processes with 2 threads
-    each on 2 cores were measured to slow a step 80x (OpenMP spin-waiting)."""
+    What the sweep is (its rows, ledger, report, threads) is in its file (docs/sweeps.md); the
+    command line says where and how this run goes. Beside other work on a small machine use
+    --background: two torch processes with 2 threads each on 2 cores were measured to slow a
+    step 80x (OpenMP spin-waiting)."""
     from clpr.results.spec import load_sweep
-    from clpr.sweep.runner import commands, run_sweep, write_cell_configs
     from clpr.sweep.selection import CellSelection
 
     spec = load_sweep(sweep_file)
     only = CellSelection(backbones=backbone or None, seeds=seed or None)
     only.check(spec)
-    if prepared is not None:
-        spec.prepared = str(prepared)
     folder = out or Path("runs") / "sweeps" / spec.name
-    spec.reuse_from = spec.reused_folders(folder, reuse_from or [])
+    given = [*map(Path, spec.reuse_from), *(reuse_from or [])]
+    spec.prepared = str(prepared) if prepared is not None else spec.prepared
+    spec.reuse_from = spec.reused_folders(folder, given)
     if print_commands:
-        chosen = only.narrowed(spec)
-        write_cell_configs(chosen, folder)
-        for line in commands(chosen, folder, sweep_file):
-            print(line)
-        return
+        return _print_sweep_commands(only.narrowed(spec), folder, sweep_file)
     if background:
         os.nice(19)  # inherited by the worker processes
-        threads = 1
-    from clpr.sweep.runner import visible_gpus
+    how = {"jobs": jobs, "threads": 1 if background else spec.resources.threads, "rerun": rerun,
+           "devices": devices, "executor": executor, "ray_address": ray_address}  # fmt: skip
+    _run_sweep_command(spec, folder, only, render_only, how)
 
+
+def _print_sweep_commands(spec, folder: Path, sweep_file: Path) -> None:
+    from clpr.sweep.runner import commands, write_cell_configs
+
+    write_cell_configs(spec, folder)
+    for line in commands(spec, folder, sweep_file):
+        print(line)
+
+
+def _run_sweep_command(spec, folder: Path, only, render_only: bool, how: dict) -> None:
+    from clpr.sweep.runner import run_sweep, visible_gpus
+
+    devices = how.pop("devices")
     gpus = [d for d in devices.split(",") if d.strip()] if devices else visible_gpus()
-    rendered = run_sweep(
-        spec, folder, jobs, echo=echo_plain, render_only=render_only, threads=threads,
-        ledger=None if no_ledger else ledger, rerun=rerun, report=not no_report, devices=gpus,
-        executor=executor, ray_address=ray_address, only=only,
-    )  # fmt: skip
+    rendered = run_sweep(spec, folder, echo=echo_plain, render_only=render_only,
+                         ledger=Path(spec.ledger) if spec.ledger else None, report=spec.report,
+                         devices=gpus, only=only, **how)  # fmt: skip
     for name, text in rendered.items():
         console.print(f"[bold]{spec.name}: {name}[/]")
         print(text, flush=True)  # Markdown rows unwrapped whatever the width (logs, `| tee`)
-    report = "" if no_report else f"   report: {folder / 'report' / 'report.html'}"
+    report = f"   report: {folder / 'report' / 'report.html'}" if spec.report else ""
     console.print(f"sweep -> {folder}{report}")
 
 

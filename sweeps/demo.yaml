@@ -10,3 +10,4 @@ backbones:
   - {name: minkloc3d, params: {voxel_size: 0.02}}
 seeds: [0]
 tables: [methods, generalization]
+ledger: null  # the demo records nothing in results/

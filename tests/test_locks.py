@@ -92,6 +92,7 @@ def test_one_sweep_process_per_sweep_folder(tiny_prepared, tmp_path):
         "methods": [{"name": "finetune"}],
         "backbones": [{"name": "minkloc3d"}],
         "seeds": [0],
+        "ledger": None,
     }
     path = tmp_path / "sweep.yaml"
     path.write_text(yaml.safe_dump(spec))
@@ -99,7 +100,7 @@ def test_one_sweep_process_per_sweep_folder(tiny_prepared, tmp_path):
     out.mkdir()
     holder = _holder(out)
     try:
-        res = _clpr("sweep", path, "--out", out, "--render-only", "--no-ledger")
+        res = _clpr("sweep", path, "--out", out, "--render-only")
         assert (
             res.returncode == 2
             and f"sweep folder in use by another clpr process (pid {holder.pid})" in res.stderr
@@ -107,4 +108,4 @@ def test_one_sweep_process_per_sweep_folder(tiny_prepared, tmp_path):
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()
-    assert _clpr("sweep", path, "--out", out, "--render-only", "--no-ledger").returncode == 0
+    assert _clpr("sweep", path, "--out", out, "--render-only").returncode == 0

@@ -231,6 +231,7 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
 
     import yaml
 
+    from clpr.engine import run_state
     from clpr.engine.loop import ContinualRun
     from clpr.engine.train import resume_protocol
     from clpr.protocol import load_protocol
@@ -241,7 +242,8 @@ def test_resume_refuses_a_finished_run_and_a_checkpoint_of_another_backbone(
     with pytest.raises(ClprError, match="nothing to resume"):
         resume_protocol(run)
     folder = RunFolder(run)
-    state = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, folder)._checkpoint(1)
+    loop = ContinualRun(cfg, load_protocol(TINY_2STEP), tiny_prepared, folder)
+    state = run_state.checkpoint_of(loop, 1)
     folder.save_last(dataclasses.replace(state, backbone={"name": "pointnetvlad"}))
     with pytest.raises(ClprError, match="checkpoint of backbone 'pointnetvlad'"):
         resume_protocol(run)

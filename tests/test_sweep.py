@@ -265,7 +265,7 @@ def test_a_data_parallel_cell_runs_with_the_processes_it_asks_for(tmp_path, tiny
 
 
 def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
-    path = _file(tmp_path, tiny_prepared)
+    path = _file(tmp_path, tiny_prepared, ledger=str(tmp_path / "results"))
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
@@ -277,8 +277,6 @@ def test_sweep_runs_renders_and_continues_after_a_kill(tmp_path, tiny_prepared):
             str(path),
             "--out",
             str(out),
-            "--ledger",
-            str(tmp_path / "results"),
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -384,9 +382,10 @@ def test_sweep_tables_are_printed_unwrapped_when_stdout_is_not_a_terminal(tmp_pa
     from clpr.cli import app
 
     long = "a method label long enough to push the Markdown table past eighty columns"
-    path = _file(tmp_path, tiny_prepared, methods=[{"name": "finetune", "label": long}])
+    path = _file(tmp_path, tiny_prepared, methods=[{"name": "finetune", "label": long}],
+                 ledger=None)  # fmt: skip
     result = CliRunner().invoke(
-        app, ["sweep", str(path), "--out", str(tmp_path / "out"), "--render-only", "--no-ledger"]
+        app, ["sweep", str(path), "--out", str(tmp_path / "out"), "--render-only"]
     )
     assert result.exit_code == 0, result.output
     rows = [line for line in result.output.splitlines() if line.startswith("|")]

@@ -4,15 +4,16 @@ Meant to be read top to bottom: the order of hooks, the single backward/step, ba
 memory update, evaluation and checkpointing are all here. A checkpoint (``clpr.run.Checkpoint``)
 is written after every ``checkpoint.every_epochs`` epochs and every step with everything needed
 to continue exactly: a resumed run ends with the same recall matrix as an uninterrupted one.
-The run folder's life (created, locked, finished) is ``clpr.engine.train``'s.
+Each step is entered one way: ``StepSource`` says whether it was trained already (another run,
+the store of trained steps) and the loop takes it, or trains it. The run folder's life (created,
+locked, finished) is ``clpr.engine.train``'s; a step's set-up is ``step_setup``'s, the state
+as a checkpoint and back ``run_state``'s.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -21,33 +22,31 @@ from tqdm import tqdm
 
 from clpr import machine
 from clpr.config import RunConfig, resolve_device
-from clpr.data.records import TrainingSet
-from clpr.engine import curve, footprint
+from clpr.engine import curve, run_state
 from clpr.engine import distributed as ddp
 from clpr.engine import split as split_pass
 from clpr.engine.descriptors import DescriptorCache
 from clpr.engine.environments import load_environments
 from clpr.engine.evaluation import Evaluation
 from clpr.engine.guards import check_terms, check_weights
-from clpr.engine.initial import load_initial
 from clpr.engine.memory_update import MemoryUpdater
-from clpr.engine.state import logged_rows, rng_state, set_rng_state
-from clpr.engine.twin import twin_source
+from clpr.engine.state import logged_rows, set_rng_state
+from clpr.engine.step_setup import Step, begin_step
+from clpr.engine.step_source import StepSource, TakenStep
 from clpr.errors import ClprError
 from clpr.losses.triplet import TripletLoss
-from clpr.methods.base import StepContext, build_method, freeze_as_teacher
+from clpr.methods.base import StepContext, build_method
 from clpr.models.build import build_backbone
 from clpr.models.precision import precision_name, resolve_precision, set_precision
 from clpr.protocol import Protocol
-from clpr.protocol import Step as ProtocolStep
 from clpr.run import Checkpoint, RunFolder
 from clpr.run.folder import current_versions
 from clpr.run.retrieval import record_from
+from clpr.run.step_store import StepStore
 from clpr.training.augment import AugmentConfig
-from clpr.training.batches import PairBatchSampler, make_batch
+from clpr.training.batches import make_batch
 from clpr.training.memory import ReplayMemory
 from clpr.training.memory_policies import build_policy
-from clpr.training.mixing import batch_source, step_data
 
 
 def _memory_policy(cfg: RunConfig):
@@ -55,37 +54,6 @@ def _memory_policy(cfg: RunConfig):
         return build_policy(cfg.memory.policy, cfg.memory.policy_params)
     except ClprError as exc:
         raise ClprError(f"config key 'memory.policy': {exc}") from None
-
-
-@dataclass
-class Step:
-    """One protocol step as it trains: its data, sampler, optimizer and the read-only context
-    the method hooks see (``context(epoch)``)."""
-
-    t: int
-    spec: ProtocolStep
-    data: TrainingSet
-    clouds: np.ndarray
-    n_new: int  # items of the step's own environments; memory items follow
-    sampler: PairBatchSampler
-    optimizer: torch.optim.Optimizer
-    scheduler: torch.optim.lr_scheduler.LRScheduler
-    epochs: int
-    first_epoch: int
-    base: StepContext  # the context at epoch 0
-
-    @property
-    def data_sizes(self) -> dict[str, int]:
-        """What the step trained on: its environments' training scans and the replayed memory
-        clouds mixed in (0 for a method that does not replay)."""
-        return {"train_scans": self.n_new, "memory_clouds": int(len(self.clouds) - self.n_new)}
-
-    def context(self, epoch: int) -> StepContext:
-        return dataclasses.replace(self.base, epoch=epoch)
-
-    @property
-    def label(self) -> str:
-        return "+".join(self.spec.train)
 
 
 class ContinualRun:
@@ -101,6 +69,7 @@ class ContinualRun:
         *,
         progress: bool = True,
         resume: Checkpoint | None = None,
+        store: StepStore | None = None,
     ) -> None:
         self.cfg, self.protocol, self.progress = cfg, protocol, progress
         self.folder = folder if isinstance(folder, RunFolder) else RunFolder(folder)
@@ -134,11 +103,11 @@ class ContinualRun:
         self.teacher = None
         self.descriptors = DescriptorCache()
         self.global_epoch = 0
-        # steps_from: every step taken from a run that trained what this one would
-        self.twin = twin_source(cfg, len(protocol.steps)) if cfg.steps_from else None
-        self.initial = self._initial()
+        at_start = resume is None or (resume.next_step == 0 and resume.epoch == 0)
+        self.source = StepSource(self, store, at_start)  # where a step trained already is
         self.log = self.curve = None
         self.step_sizes: dict | None = None  # the trained step's data sizes, for its step log
+        self.taken_from: str | None = None  # where a step not trained here was trained
 
     def _device(self) -> torch.device:
         device = resolve_device(self.cfg.device)
@@ -161,42 +130,35 @@ class ContinualRun:
             )
         return share
 
-    def _initial(self) -> Checkpoint | None:
-        """``initial_from``'s step 1, when this run is to take it (not yet past its start)."""
-        at_start = self.resume is None or (self.resume.next_step == 0 and self.resume.epoch == 0)
-        if self.cfg.initial_from and at_start:
-            return load_initial(self.cfg, self.method.place_kind)
-        return None
-
     # -- the protocol ------------------------------------------------------------------------
     def run(self, until_step: int | None = None) -> np.ndarray:
         """Train (or take) the protocol's steps; ``until_step``: stop after that step (1-based),
         its checkpoints written as for an interruption, so that the run resumes with the next."""
         resume = self.resume
-        first_step, mid_step = self._restore(resume) if resume is not None else (0, None)
+        first_step, mid_step = run_state.restore(self, resume) if resume else (0, None)
         resumed_at = None if resume is None else (self.global_epoch, first_step)
         self.log = self.folder.scalar_log(logged_rows(resume), resumed_at)
         if self.cfg.eval.curve_every and self.world.main:
             self.curve = self.folder.curve_log(logged_rows(resume))
         if resume is None:  # so that a run killed in its first epoch can be resumed too
-            self.folder.save_last(self._checkpoint(0))
+            self.folder.save_last(run_state.checkpoint_of(self, 0))
         try:
             last = len(self.protocol.steps)
             for t in range(first_step, last if until_step is None else min(until_step, last)):
-                self.eval_seconds = self.step_sizes = None
-                if self.twin is not None:
-                    self._take_step(t, self.twin.load_step(t + 1))
-                elif t == 0 and self.initial is not None:
-                    self._take_initial(self.initial)
+                self.eval_seconds = self.step_sizes = self.taken_from = None
+                inside = mid_step if t == first_step else None
+                taken = self.source.find(t, at_step_start=inside is None)
+                if taken is not None:
+                    self._take_step(t, taken)
                 else:
-                    self._train_step(t, mid_step if t == first_step else None)
-                self._finish_step(t)
+                    self._train_step(t, inside)
+                self._finish_step(t, trained=taken is None)
         finally:
             self.log.close()
         return self.recall
 
     def _train_step(self, t: int, mid_step: Checkpoint | None) -> None:
-        step = self._begin_step(t, mid_step)
+        step = begin_step(self, t, mid_step)
         for epoch in range(step.first_epoch, step.epochs):
             self._epoch(step, epoch)
         self.memory_updater.after_step(
@@ -222,20 +184,25 @@ class ContinualRun:
             self._write_curve(t, epochs, row)
         self.descriptors.advance()  # this step's model is the next step's teacher
 
-    def _take_step(self, t: int, state: Checkpoint) -> None:
-        """Step ``t`` from ``steps_from``'s checkpoint of it (the model and teacher it ended
-        with, its memory, method state and random state), evaluated with this run's method."""
-        if t > 0:
-            self.teacher = copy.deepcopy(self.model)
-            self.teacher.load_state_dict(state.teacher)
-            freeze_as_teacher(self.teacher, self.cfg.teacher.mode)
-        self.model.load_state_dict(state.model)
-        self.memory.load_state_dict(state.memory)
-        self.method.load_state_dict(state.method)
-        set_rng_state(state.rng, self.rng, self.generator)
-        self.global_epoch = state.global_epoch
-        epochs = self.cfg.optim.schedule(t)[0]
-        self._evaluate_step(t, epochs + (self.method.consolidation_epochs(t) if t > 0 else 0))
+    def _take_step(self, t: int, taken: TakenStep) -> None:
+        """Step ``t`` trained elsewhere (``StepSource``): the state it ended with, evaluated with
+        this run's method, or its recall row kept."""
+        run_state.take(self, t, taken.state)
+        self.taken_from = taken.origin
+        if taken.choose_memory:  # this run's policy chooses from the taken weights
+            chosen = ReplayMemory(self.cfg.memory.pairs)
+            for k, name in enumerate(self.protocol.steps[0].train):
+                chosen = self.memory_updater.choose(
+                    chosen, name, self.envs, self.model, self.device, (0, k)
+                )
+            self.memory.load_state_dict(chosen.state_dict())
+            set_rng_state(taken.state.rng, self.rng, self.generator)
+        if taken.evaluate:
+            epochs = self.cfg.optim.schedule(t)[0]
+            self._evaluate_step(t, epochs + (self.method.consolidation_epochs(t) if t > 0 else 0))
+        else:
+            self.recall[t] = np.array(taken.state.recall[t], dtype=float)
+            self.recall_pct[t] = np.array(taken.state.recall_at_1pct[t], dtype=float)
 
     def _curve_point(self, step: Step, epoch: int) -> None:
         """Recall@1 within the step (``eval.curve_every``). The descriptor cache records only
@@ -295,7 +262,7 @@ class ContinualRun:
             step.sampler.batch_size = min(size, cfg.batch.max)
         every = cfg.checkpoint.every_epochs
         if every and (epoch + 1) % every == 0 and epoch + 1 < step.epochs:
-            self.folder.save_last(self._checkpoint(step.t, epoch + 1, step))
+            self.folder.save_last(run_state.checkpoint_of(self, step.t, epoch + 1, step))
 
     def _epoch_batches(self, step: Step, epoch: int):
         """The epoch's optimizer steps: (sums of each term, batches it was non-zero on, each
@@ -348,114 +315,14 @@ class ContinualRun:
         self.method.after_update(ctx)
         return {k: float(v.detach()) for k, v in terms.items()}, stats["non_zero_share"]
 
-    # -- a step's set-up, and where a resumed step picks up ----------------------------------
-    def _begin_step(self, t: int, mid_step: Checkpoint | None) -> Step:
-        """The teacher, the step's mixed data and sampler, the method's ``before_step`` and the
-        optimizer; with ``mid_step`` (a checkpoint inside this step) everything restored to it,
-        here and nowhere else."""
-        cfg, spec = self.cfg, self.protocol.steps[t]
-        if t > 0:  # the frozen previous model (eval mode unless teacher.mode says train)
-            self.teacher = copy.deepcopy(self.model)
-            if mid_step is not None:  # self.model holds mid-step weights already
-                self.teacher.load_state_dict(mid_step.teacher)
-            freeze_as_teacher(self.teacher, cfg.teacher.mode)
-        epochs, milestones = cfg.optim.schedule(t)
-        # epochs after the step's own (a method consolidating what it learnt, e.g. kdf-compact);
-        # the hooks' context keeps ``epochs`` = the step's own, so they can tell the two apart
-        extra = self.method.consolidation_epochs(t) if t > 0 else 0
-        replayed = self.memory if self.method.uses_memory() else ReplayMemory(0)
-        data, clouds, _ = step_data(self.envs, spec.train, replayed)
-        n_new = sum(len(self.envs[n].train) for n in spec.train)
-        self._check_footprint(t, clouds)  # before hours of training, not when batch.max is hit
-        sampler = PairBatchSampler(data, cfg.batch.initial, self.rng, n_new, self.memory_share)
-        base = self._context(t, epochs, data, replayed)
-        self.method.before_step(base)  # may create modules the optimizer must see
-        params = list(self.model.parameters())
-        params += [p for m in self.method.trainable_modules() for p in m.parameters()]
-        optimizer = torch.optim.Adam(params, lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay)
-        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimizer, milestones, cfg.optim.gamma)
-        step = Step(
-            t, spec, data, clouds, n_new, sampler, optimizer, scheduler, epochs + extra, 0, base
-        )
-        if mid_step is not None:
-            self._restore_mid_step(step, mid_step)
-        return step
-
-    def _context(self, t: int, epochs: int, data, replayed: ReplayMemory) -> StepContext:
-        cfg, spec = self.cfg, self.protocol.steps[t]
-        past = self.protocol.steps[t - 1].train if t > 0 else []
-        return StepContext(
-            t,
-            tuple(spec.train),
-            self.model,
-            self.teacher,
-            self.device,
-            0,
-            epochs,
-            memory_batches=batch_source(
-                self.envs, [], replayed, cfg.batch.initial, self.rng, self.device
-            ),
-            place_loss=self.loss_fn,
-            data=data,
-            steps=len(self.protocol.steps),
-            past_batches=batch_source(
-                self.envs, past, ReplayMemory(0), cfg.batch.initial, self.rng, self.device
-            ),
-            teacher_mode=cfg.teacher.mode,
-            sample=torch.from_numpy(self.envs[spec.train[0]].clouds[:2]).to(self.device),
-        )
-
-    def _restore_mid_step(self, step: Step, state: Checkpoint) -> None:
-        step.optimizer.load_state_dict(state.optimizer)
-        step.scheduler.load_state_dict(state.scheduler)
-        # never above the cap (a run may be resumed with a lowered batch.max)
-        step.sampler.batch_size = min(state.batch_size, self.cfg.batch.max)
-        self.method.load_state_dict(state.method)
-        set_rng_state(state.rng, self.rng, self.generator)
-        step.first_epoch = state.epoch
-
-    def _take_initial(self, initial: Checkpoint) -> None:
-        """Step 1 from another run: the same state after it as if trained here."""
-        self.model.load_state_dict(initial.model)
-        self.memory.load_state_dict(initial.memory)  # the random draw, and the rng after it
-        if self.memory_updater.policy.needs_embeddings:  # this run's policy chooses again
-            chosen = ReplayMemory(self.cfg.memory.pairs)
-            for k, name in enumerate(self.protocol.steps[0].train):
-                chosen = self.memory_updater.choose(
-                    chosen, name, self.envs, self.model, self.device, (0, k)
-                )
-            self.memory.load_state_dict(chosen.state_dict())
-        self.method.load_state_dict(initial.method)
-        set_rng_state(initial.rng, self.rng, self.generator)
-        # epochs count from the start of the protocol (TensorBoard, learning curves)
-        self.global_epoch = initial.global_epoch
-        self.recall[0] = np.array(initial.recall[0], dtype=float)
-        self.recall_pct[0] = np.array(initial.recall_at_1pct[0], dtype=float)
-
-    def _check_footprint(self, t: int, clouds: np.ndarray) -> None:
-        """Warn if batch expansion up to ``batch.max`` cannot fit in memory, measured on the
-        step's own clouds (sparse backbones keep more for denser scans). Every rank measures
-        (synchronised batch norm needs them all); the main one warns."""
-        probe = torch.from_numpy(clouds[: footprint.PROBE_CLOUDS]).to(self.device)
-        per_cloud = footprint.saved_bytes_per_cloud(self.model, probe)
-        if self.world.main:
-            step = f"step {t + 1} ({'+'.join(self.protocol.steps[t].train)})"
-            footprint.warn_if_cannot_fit(
-                step,
-                per_cloud,
-                self.cfg.batch.max,
-                self.cfg.batch.split,
-                self.world.size,
-                self.device,
-            )
-
-    def _finish_step(self, t: int) -> None:
-        """Record the step's recall row and checkpoint everything the next step needs."""
+    def _finish_step(self, t: int, trained: bool) -> None:
+        """Record the step's recall row and checkpoint everything the next step needs (a step
+        trained here also in the store)."""
         row = {
             n: self.recall[t, k] for k, n in enumerate(self.names) if np.isfinite(self.recall[t, k])
         }
         self.log.recall(t + 1, row)
-        if self.world.main:  # where and how long (a step taken from initial_from: not here)
+        if self.world.main:  # where and how long (a taken step: where it was trained)
             # the code of this step (a run resumed on newer code is not its creation's code)
             code = {k: v for k, v in current_versions().items() if k.startswith("git_")}
             entry = {"eval_s": self.eval_seconds, **machine.describe(self.device),
@@ -463,59 +330,18 @@ class ContinualRun:
                      # `precision: auto` is bf16 on one machine, fp32 on another: named per step
                      "precision": precision_name(self.model),
                      **(self.step_sizes or {}), **code}  # fmt: skip
+            if self.taken_from:
+                entry["taken_from"] = self.taken_from
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]
         self.folder.write_recall(
             self.recall[: t + 1], self.names, [f"step {i + 1}" for i in range(t + 1)],
             trained, self.recall_pct[: t + 1],
         )  # fmt: skip
-        state = self._checkpoint(t + 1)
-        self.folder.save_step(t + 1, dataclasses.replace(state, teacher=self._teacher_state()))
+        state = run_state.checkpoint_of(self, t + 1)
+        closed = dataclasses.replace(state, teacher=run_state.teacher_state(self))
+        self.folder.save_step(t + 1, closed)
+        if trained and self.world.main:
+            self.source.keep(t, closed, self.folder.path)
         if t + 1 < len(self.protocol.steps):
             self.folder.save_last(state)
-
-    # -- checkpoints -------------------------------------------------------------------------
-    def _teacher_state(self) -> dict | None:
-        return self.teacher.state_dict() if self.teacher is not None else None
-
-    def _checkpoint(self, next_step: int, epoch: int = 0, step: Step | None = None) -> Checkpoint:
-        """``epoch`` == 0: the state at the start of step ``next_step``; otherwise after
-        ``epoch`` epochs of it (then with ``step``'s optimizer, scheduler, batch size and the
-        teacher)."""
-        mid = epoch > 0 and step is not None
-        return Checkpoint(
-            next_step=next_step,
-            epoch=epoch,
-            backbone=self.cfg.backbone.model_dump(),
-            place_kind=self.method.place_kind,
-            model=self.model.state_dict(),
-            method=self.method.state_dict(),
-            memory=self.memory.state_dict(),
-            rng=rng_state(self.rng, self.generator),
-            recall=self.recall.tolist(),
-            recall_at_1pct=self.recall_pct.tolist(),
-            global_epoch=self.global_epoch,
-            teacher=self._teacher_state() if mid else None,
-            optimizer=step.optimizer.state_dict() if mid else None,
-            scheduler=step.scheduler.state_dict() if mid else None,
-            batch_size=step.sampler.batch_size if mid else None,
-        )
-
-    def _restore(self, state: Checkpoint) -> tuple[int, Checkpoint | None]:
-        """The run-level state of a checkpoint; returns (step to continue, the checkpoint when
-        it is inside that step, for ``_begin_step``)."""
-        if state.backbone_name != self.cfg.backbone.name:
-            raise ClprError(
-                f"{self.folder}: checkpoint of backbone '{state.backbone_name}', "
-                f"config says '{self.cfg.backbone.name}'"
-            )
-        self.model.load_state_dict(state.model)
-        self.memory.load_state_dict(state.memory)
-        self.recall = np.array(state.recall, dtype=float)
-        self.recall_pct = np.array(state.recall_at_1pct, dtype=float)
-        self.global_epoch = state.global_epoch
-        if state.epoch == 0:  # at a step boundary
-            self.method.load_state_dict(state.method)
-            set_rng_state(state.rng, self.rng, self.generator)
-            return state.next_step, None
-        return state.next_step, state

@@ -26,6 +26,7 @@ from clpr.errors import ClprError
 from clpr.io.atomic import refuse_existing
 from clpr.protocol import Protocol, check_prepared, prepared_folder
 from clpr.run import Checkpoint, RunFolder
+from clpr.run.step_store import StepStore
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,8 @@ class _Run:
     """What a run folder trains and how it enters it: its config, protocol and prepared data,
     the checkpoint it starts from (None: the beginning), and what each kind of run does to its
     folder around the training (``create``: a new folder's files; ``begin`` / ``end``: under
-    the lock, before and after)."""
+    the lock, before and after); ``store``: the store of trained steps it takes from and keeps
+    in (``clpr.run.step_store``)."""
 
     cfg: RunConfig
     protocol: Protocol
@@ -42,6 +44,7 @@ class _Run:
     create: Callable[[RunFolder, bool], None] | None = None
     begin: Callable[[RunFolder], None] = lambda folder: None
     end: Callable[[RunFolder], None] = lambda folder: None
+    store: StepStore | None = None
 
 
 def _train(folder: RunFolder, run: _Run, progress: bool, until_step: int | None) -> np.ndarray:
@@ -50,7 +53,8 @@ def _train(folder: RunFolder, run: _Run, progress: bool, until_step: int | None)
     world = ddp.world_from_env()
     with _written_folder(folder, world) as target:
         loop = ContinualRun(run.cfg, run.protocol, run.prepared, target,
-                            progress=progress and world.main, resume=run.start)  # fmt: skip
+                            progress=progress and world.main, resume=run.start,
+                            store=run.store)  # fmt: skip
         if run.create is not None:
             ddp.barrier(world)  # every rank checked the folder before rank 0 creates it
             run.create(target, not world.main)
@@ -78,8 +82,10 @@ def run_protocol(
     progress: bool = True,
     *,
     until_step: int | None = None,
+    store: StepStore | None = None,
 ) -> np.ndarray:
-    """``until_step``: stop after that step (1-based); the folder resumes with the next."""
+    """``until_step``: stop after that step (1-based); the folder resumes with the next.
+    ``store``: take the steps trained already there, keep there the steps trained."""
     prepared, folder = Path(prepared), RunFolder(run_dir)
     check_prepared(protocol, prepared)
     cfg = cfg.model_copy(update={"prepared": str(prepared)})  # recorded: resume needs it
@@ -89,7 +95,7 @@ def run_protocol(
         RunFolder.create(target.path, cfg.model_dump(), protocol.model_dump(), force or scratch)
 
     run = _Run(cfg, protocol, prepared, create=create,
-               end=lambda target: _finished(target, protocol, until_step))  # fmt: skip
+               end=lambda target: _finished(target, protocol, until_step), store=store)  # fmt: skip
     return _train(folder, run, progress, until_step)
 
 
@@ -99,9 +105,10 @@ def resume_protocol(
     progress: bool = True,
     *,
     until_step: int | None = None,
+    store: StepStore | None = None,
 ):
     """Continue an interrupted run from its last checkpoint, with its own config and protocol
-    (``until_step``: as for ``run_protocol``)."""
+    (``until_step``, ``store``: as for ``run_protocol``)."""
     folder = RunFolder(run_dir)
     cfg, protocol = folder.definition()
     world = ddp.world_from_env()
@@ -114,8 +121,8 @@ def resume_protocol(
             )
         source = prepared_folder(protocol, prepared, cfg.prepared)
         check_prepared(protocol, source)
-        run = _Run(cfg, protocol, source, state,
-                   end=lambda target: _finished(target, protocol, until_step))  # fmt: skip
+        end = lambda target: _finished(target, protocol, until_step)  # noqa: E731
+        run = _Run(cfg, protocol, source, state, end=end, store=store)
         return _train(folder, run, progress, until_step)
 
 

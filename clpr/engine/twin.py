@@ -28,7 +28,7 @@ def twin_source(cfg: RunConfig, total_steps: int) -> RunFolder:
     if not source.is_complete(total_steps):
         raise ClprError(f"steps_from: {source.path} is not a finished run of {total_steps} steps")
     theirs = RunConfig.model_validate(source.config_data())
-    mine, other = _training(cfg), _training(theirs)
+    mine, other = training_config(cfg), training_config(theirs)
     for key in sorted(mine.keys() | other.keys()):
         if mine.get(key) != other.get(key):
             raise ClprError(
@@ -40,10 +40,10 @@ def twin_source(cfg: RunConfig, total_steps: int) -> RunFolder:
 
 def training_key(cfg: RunConfig) -> str:
     """Equal for two configs exactly when one run can take the other's steps."""
-    return json.dumps(_training(cfg), sort_keys=True, default=str)
+    return json.dumps(training_config(cfg), sort_keys=True, default=str)
 
 
-def _training(cfg: RunConfig) -> dict:
+def training_config(cfg: RunConfig) -> dict:
     """The config as far as it decides training: the method's parameters resolved to values,
     the evaluation-only ones left out."""
     data = without_observing(cfg.model_dump(exclude=_HOW_RUN))

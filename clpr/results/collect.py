@@ -8,6 +8,7 @@ from pathlib import Path
 from clpr.errors import ClprError
 from clpr.results import record as rec
 from clpr.run import RunFolder
+from clpr.run.step_store import StepStore
 
 
 def definition_of(config: dict, protocol: dict, prepared: Path) -> dict:
@@ -21,9 +22,10 @@ def definition_of(config: dict, protocol: dict, prepared: Path) -> dict:
 
 def step_one_of(folder: Path, config: dict) -> dict:
     """The step-1 weights a run continued from: its own step 1, or ``initial_from``'s (or
-    ``steps_from``'s, whose steps it took)."""
+    ``steps_from``'s, whose steps it took); trained here unless taken (also from the store)."""
     origin = config.get("initial_from") or config.get("steps_from")
     source = RunFolder(origin if origin else folder)
+    taken = origin or RunFolder(folder).step_log().get(1, {}).get("taken_from")
     if not source.has_step(1):
         raise ClprError(
             f"{source.step_path(1)}: not found; the record needs the step 1 this run continued from"
@@ -32,7 +34,7 @@ def step_one_of(folder: Path, config: dict) -> dict:
     return {
         "sha256": rec.weights_sha256(state.model),
         "place_kind": state.place_kind,
-        "trained_here": source.path == Path(folder),
+        "trained_here": not taken and source.path == Path(folder),
     }
 
 
@@ -46,7 +48,7 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
                         f"{len(protocol['steps'])} steps recorded)")  # fmt: skip
     unseen = [e for e in matrix["environments"] if e not in matrix["trained"]]
     final = metrics.get("final_recall_at_1", {})
-    trainer = RunFolder(config["steps_from"]) if config.get("steps_from") else run
+    trainer = trainer_of_step(run, len(protocol["steps"]))  # the twin's, for a twin
     produced = {
         "environments": matrix["environments"],
         "trained": matrix["trained"],
@@ -84,11 +86,10 @@ def data_of(run: RunFolder, total: int) -> dict[str, dict]:
     """Per step, keyed as ``batch_sizes``: the new environments' training scans, the replayed
     memory clouds mixed in and the optimizer updates the step made, read from the folder that
     trained it (a shared step 1's, a twin's); a step logged before these were is left out."""
-    later, first = _trainer(run, step_one=False), _trainer(run, step_one=True)
     logs = {}  # per trainer folder: (step log, updates), each read once
     out = {}
     for step in range(1, total + 1):
-        folder = first if step == 1 else later
+        folder = trainer_of_step(run, step)
         if folder.path not in logs:
             logs[folder.path] = (folder.step_log(), folder.updates_per_step())
         step_log, updates = logs[folder.path]
@@ -99,14 +100,18 @@ def data_of(run: RunFolder, total: int) -> dict[str, dict]:
     return out
 
 
-def _trainer(run: RunFolder, step_one: bool) -> RunFolder:
-    """The folder that trained a run's later steps (its twin's, ``steps_from``) or its step 1
-    (also a shared step 1's trainer, ``initial_from``)."""
+def trainer_of_step(run: RunFolder, step: int) -> RunFolder:
+    """The folder that trained a run's ``step`` (1-based): the run, the twin whose steps it took
+    (``steps_from``), a shared step 1's trainer (``initial_from``), or the run that kept the step
+    in the store of trained steps (the step log's ``taken_from``)."""
+    taken = run.step_log().get(step, {}).get("taken_from") or ""
+    if taken.startswith("store "):
+        return RunFolder(StepStore.trainer_of(Path(taken.removeprefix("store ")))["folder"])
     config = run.config_data()
     if config.get("steps_from"):
-        return _trainer(RunFolder(config["steps_from"]), step_one)
-    if step_one and config.get("initial_from"):
-        return _trainer(RunFolder(config["initial_from"]), step_one)
+        return trainer_of_step(RunFolder(config["steps_from"]), step)
+    if step == 1 and config.get("initial_from"):
+        return trainer_of_step(RunFolder(config["initial_from"]), step)
     return run
 
 

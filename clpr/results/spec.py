@@ -21,7 +21,7 @@ Cells sharing (backbone, seed, place-recognition loss) share step 1: the first t
 others start from its checkpoint (``initial_from``), which gives the same result as training it
 again (tests/test_engine.py) in a fraction of the time. ``reuse_sweeps`` names other sweeps
 whose folders, beside this sweep's (``runs/sweeps/NAME``), hold cells and step 1s this one
-shares: ``clpr sweep`` reuses their finished runs as ``--reuse-from`` would.
+shares: ``clpr sweep`` reuses their finished runs as ``reuse_from`` would.
 """
 
 from __future__ import annotations
@@ -83,6 +83,9 @@ class CellResources(_Strict):
     # data-parallel processes per cell (torchrun; one GPU each where there are GPUs): the local
     # pool gives each worker this many of --devices, Ray asks for this many GPUs at least
     processes: int = Field(1, ge=1)
+    # torch threads per cell of the local pool (0: the cores shared by the jobs; ``clpr sweep
+    # --background``: 1)
+    threads: int = Field(0, ge=0)
 
 
 class SweepSpec(_Strict):
@@ -108,11 +111,17 @@ class SweepSpec(_Strict):
     # "F[KDF] <= 0.17 * F[Fine-tuning]".
     claims: list[str] = Field(default_factory=list)
     resources: CellResources = Field(default_factory=CellResources)
-    # Sweep (or run) folders whose finished runs are reused (``clpr sweep --reuse-from``).
+    # Sweep (or run) folders whose finished runs are reused: a cell equal to a finished run
+    # there is that run, a step 1 trained there is not trained again.
     reuse_from: list[str] = Field(default_factory=list)
     # Sweeps, by name, whose folders beside this one's are reused the same way; one not run yet
     # (no folder there) has nothing to reuse.
     reuse_sweeps: list[str] = Field(default_factory=list)
+    # The results ledger finished cells are recorded in and recorded cells are skipped from
+    # (relative to where the sweep runs; null: neither read nor written, e.g. the demo).
+    ledger: Optional[str] = "results"
+    # The HTML report with every finished cell's retrieval maps beside the tables.
+    report: bool = True
     base_dir: Path = Path(".")  # the sweep file's folder (set by load_sweep)
 
     @field_validator("tables")
@@ -167,8 +176,9 @@ class SweepSpec(_Strict):
         return self
 
     def reused_folders(self, folder: Path, given: list[Path]) -> list[str]:
-        """The folders to reuse runs from when this sweep runs in ``folder``: ``given`` (``clpr
-        sweep --reuse-from``), then the existing folders of ``reuse_sweeps`` beside ``folder``."""
+        """The folders to reuse runs from when this sweep runs in ``folder``: ``given`` (the
+        file's ``reuse_from`` and ``clpr sweep --reuse-from``), then the existing folders of
+        ``reuse_sweeps`` beside ``folder``."""
         beside = [folder.parent / name for name in self.reuse_sweeps]
         named = [p for p in beside if p.is_dir() and p.resolve() != folder.resolve()]
         return [str(p) for p in dict.fromkeys([*given, *named])]

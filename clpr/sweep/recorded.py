@@ -133,7 +133,7 @@ class SweepLedger:
             raise ClprError(
                 f"{cell.folder} (reused for {cell.name}) ran on {machine_of(record)}, this "
                 f"sweep's seed-{cell.seed} cells on {mine}: they would not pair; run it here "
-                f"(drop that --reuse-from) or finish the sweep on that machine"
+                f"(drop it from reuse_from) or finish the sweep on that machine"
             )
         return self.ledger.put(record)
 
@@ -150,7 +150,7 @@ class SweepLedger:
 
     def write_spec(self) -> None:
         how_run = {"base_dir", "prepared", "reuse_from", "reuse_sweeps", "config", "resources",
-                   "order"}  # fmt: skip
+                   "order", "ledger", "report"}  # fmt: skip
         keep = self.spec.model_dump(mode="json", exclude=how_run)  # what it measures
         self.ledger.write_spec(self.spec.name, keep)
 
@@ -248,7 +248,7 @@ def other_step_one(
             f"{leader.name}: its step 1 trained here ({here[:12]}) is not the one "
             f"{len(other)} recorded cells continued from ({theirs[:12]}: "
             f"{', '.join(c.name for c in other)}), so {cell.name} would not pair with them; "
-            f"restore those weights (a run folder holding them, --reuse-from) or train those "
+            f"restore those weights (a run folder holding them, in reuse_from) or train those "
             f"cells again (--rerun --seed {cell.seed})"
         )
 

@@ -48,7 +48,7 @@ def finished_runs(roots: list[Path]) -> list[FinishedRun]:
     runs = []
     for root in roots:
         if not Path(root).is_dir():
-            raise ClprError(f"--reuse-from {root}: not a folder")
+            raise ClprError(f"reuse_from {root}: not a folder")
         for config_file in sorted(Path(root).rglob(RunFolder.CONFIG)):
             folder = config_file.parent
             if not RunFolder(folder).has_step(1):
