@@ -36,13 +36,20 @@ METHODS = {
     "kdf-without-fusion": ["method.name=kdf", "method.params={fusion: false}"],
     "kdf-fused-twin": ["method.name=kdf", "steps_from={kdf-without-fusion}"],
 }
-TRAIN = "import sys, torch; torch.set_num_threads(1); from clpr.cli import main; main()"
+# The child checks that it imported the code it was given: run from the repository root, the
+# interpreter's own path ('' first) would otherwise import the working tree for both.
+TRAIN = ("import sys, torch, clpr; code = sys.argv.pop(1); "
+         "assert clpr.__file__.startswith(code), (clpr.__file__, code); "
+         "torch.set_num_threads(1); from clpr.cli import main; main()")  # fmt: skip
+# a sweep with a shared step 1 (KDF on fine-tuning's) and a fusion twin (KDF without fusion)
+SWEEP_ROWS = [{"name": "finetune", "label": "FT"}, {"name": "kdf", "label": "KDF"},
+              {"name": "kdf", "params": {"fusion": False}, "label": "KDF no fusion"}]  # fmt: skip
 
 
 def train(code: Path, out: Path, args: list[str]) -> None:
     env = {**os.environ, "PYTHONPATH": str(code), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-c", TRAIN, "train", *args, "--out", str(out)]
-    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+    cmd = [sys.executable, "-c", TRAIN, str(code), "train", *args, "--out", str(out)]
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, cwd=out.parent)
 
 
 def differences(a: Path, b: Path) -> list[str]:
@@ -75,6 +82,25 @@ def _recall_difference(a: Path, b: Path) -> str:
     return f" (max |Recall@1 difference| {gap:.2f})"
 
 
+def sweep(code: Path, out: Path, prepared: Path, protocol: str, new: bool) -> None:
+    """The sweep of ``SWEEP_ROWS`` with ``code``, no ledger, no report (``new``: this tree's
+    sweep file keys; the base's took them as options)."""
+    import yaml
+
+    spec = {"name": "identity", "protocol": protocol, "prepared": str(prepared),
+            "overrides": [o for o in SHORT if not o.startswith("device")],
+            "methods": SWEEP_ROWS, "backbones": [{"name": "minkloc3d"}], "seeds": [0]}  # fmt: skip
+    if new:
+        spec.update(ledger=None, report=False)
+    path = out.with_suffix(".yaml")
+    path.write_text(yaml.safe_dump(spec))
+    options = [] if new else ["--no-ledger", "--no-report"]
+    env = {**os.environ, "PYTHONPATH": str(code), "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-c", TRAIN, str(code), "sweep", str(path), "--out", str(out),
+           "--background", *options]  # fmt: skip
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, cwd=out.parent)
+
+
 def _runs_named(overrides: list[str], tmp: str, code: str) -> list[str]:
     """``{name}`` in an override: the folder of that earlier run trained by the same code."""
     out = []
@@ -90,18 +116,30 @@ def main() -> None:
     parser.add_argument("--base", required=True, help="the commit to compare with")
     parser.add_argument("--prepared", required=True, type=Path)
     parser.add_argument("--protocol", default=str(ROOT / "tests/protocols/tiny-2step.yaml"))
+    parser.add_argument("--sweep", action="store_true", help="also the sweep of SWEEP_ROWS")
+    parser.add_argument("--only-sweep", action="store_true", help="the sweep alone")
     args = parser.parse_args()
+    args.prepared = args.prepared.resolve()
+    args.protocol = str(Path(args.protocol).resolve())
     with tempfile.TemporaryDirectory(prefix="clpr-identity-") as tmp:
         base = Path(tmp) / "base"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
                         args.base], check=True, capture_output=True)  # fmt: skip
         try:
-            for name, extra in METHODS.items():
+            for name, extra in ({} if args.only_sweep else METHODS).items():
                 common = ["--protocol", args.protocol, "--prepared", str(args.prepared), *SHORT]
                 train(base, Path(tmp) / f"{name}-base", common + _runs_named(extra, tmp, "base"))
                 train(ROOT, Path(tmp) / f"{name}-new", common + _runs_named(extra, tmp, "new"))
                 found = differences(Path(tmp) / f"{name}-base", Path(tmp) / f"{name}-new")
                 print(f"{name}: " + ("identical" if not found else "differs: " + ", ".join(found)))
+            if args.sweep or args.only_sweep:
+                sweep(base, Path(tmp) / "sweep-base", args.prepared, args.protocol, False)
+                sweep(ROOT, Path(tmp) / "sweep-new", args.prepared, args.protocol, True)
+                for cell in sorted((Path(tmp) / "sweep-base").glob("minkloc3d/*/seed0")):
+                    other = Path(tmp) / "sweep-new" / cell.relative_to(Path(tmp) / "sweep-base")
+                    found = differences(cell, other)
+                    print(f"sweep {cell.parent.name}: "
+                          + ("identical" if not found else "differs: " + ", ".join(found)))
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
                            check=False, capture_output=True)  # fmt: skip

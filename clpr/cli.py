@@ -89,27 +89,17 @@ def prepare(
     *,
     dataset: str = typer.Argument(..., help="dataset name (clpr list datasets)"),
     root: Path = typer.Argument(..., help="dataset root"),
-    values: Optional[list[str]] = typer.Argument(
-        None, help="more --seq / --env values", show_default=False
-    ),
+    values: Optional[list[str]] = typer.Argument(None, help="more --seq / --env values"),
     out: Optional[Path] = typer.Option(None, help="artifact folder [default: ROOT-prepared]"),
-    env: Optional[list[str]] = typer.Option(
-        None, help="only these environments (MulRan: DCC, Riverside)"
-    ),
+    env: Optional[list[str]] = typer.Option(None, help="only these environments (MulRan)"),
     seq: Optional[list[str]] = typer.Option(None, help="KITTI sequences [default: 00 02 07 08]"),
     add: bool = typer.Option(False, help="add the environments to an existing artifact folder"),
     workers: int = typer.Option(2, min=1, help="processes converting raw scans (MulRan, KITTI)"),
     force: bool = typer.Option(False, help="replace an existing artifact folder / environment"),
     reuse: bool = typer.Option(False, help="keep an existing folder whose artifacts are fresh"),
-    preprocess: Optional[str] = typer.Option(
-        None, help="MulRan: clpr (default) or incloud (InCloud's script, step by step)"
-    ),
-    position: Optional[str] = typer.Option(
-        None, help="KITTI revisits from: camera (default, LoGG3D-Net) or velodyne (pose @ Tr)"
-    ),
-    sensors: Optional[list[str]] = typer.Option(
-        None, help="HeLiPR: Ouster, Velodyne, Aeva, Avia (Livox) [default: all four]"
-    ),
+    preprocess: Optional[str] = typer.Option(None, help="MulRan: clpr (default) or incloud"),
+    position: Optional[str] = typer.Option(None, help="KITTI: camera (default) or velodyne"),
+    sensors: Optional[list[str]] = typer.Option(None, help="HeLiPR sensors [default: all four]"),
     train_location: Optional[str] = typer.Option(None, help="HeLiPR [default: Roundabout]"),
     test_location: Optional[str] = typer.Option(None, help="HeLiPR [default: Town]"),
     crop_radius: Optional[float] = typer.Option(None, help="Wild-Places, HeLiPR: metres kept"),
@@ -117,20 +107,13 @@ def prepare(
     ground: Optional[str] = typer.Option(None, help="Wild-Places, HeLiPR: ransac or none"),
     voxel: Optional[float] = typer.Option(None, help="Wild-Places, HeLiPR: first voxel, m"),
 ) -> None:
-    """Build training tuples and evaluation sets (docs/datasets.md).
-
-    Examples: clpr prepare synth data/synth-small;
+    """Build training tuples and evaluation sets (docs/datasets.md). Examples:
+    clpr prepare synth data/synth-small; clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08;
     clpr prepare mulran /data/MulRan --env DCC Riverside --out data/real-prepared --add;
-    clpr prepare kitti /data/kitti/dataset --seq 00 02 07 08 --out data/real-prepared --add;
-    clpr prepare wildplaces /data/Wild-Places; clpr prepare helipr /data/HeLiPR --sensors Ouster
-    """
+    clpr prepare wildplaces /data/Wild-Places; clpr prepare helipr /data/HeLiPR --sensors Ouster"""
     from clpr.data.prepare import PrepareRequest, prepare_dataset
 
-    env, seq = list(env or []) + list(sensors or []), list(seq or [])
-    if values:  # "--seq 00 02 07 08": click gives --seq the first value, the rest arrive here
-        if not (seq or env):
-            raise ClprError(f"unexpected argument '{values[0]}' (after ROOT come options only)")
-        (seq if seq else env).extend(values)
+    env, seq = _listed(list(env or []) + list(sensors or []), list(seq or []), values)
     given = dict(preprocess=preprocess, position=position, train_location=train_location,
                  test_location=test_location, crop_radius=crop_radius, max_range=max_range,
                  ground=ground, voxel=voxel)  # fmt: skip
@@ -139,19 +122,27 @@ def prepare(
     out = out or root.with_name(root.name + "-prepared")
     index, names, reused = prepare_dataset(dataset, request, out, add, force, reuse)
     if reused:
-        console.print(f"{out}: artifacts are up to date with {root}; reusing them")
-        return
-    table = Table(title=f"clpr prepare {dataset} {root} -> {out}")
+        return console.print(f"{out}: artifacts are up to date with {root}; reusing them")
+    _print_prepared(f"clpr prepare {dataset} {root} -> {out}", index, names)
+
+
+def _listed(env: list[str], seq: list[str], values) -> tuple[list[str], list[str]]:
+    """``--seq 00 02 07 08``: click gives --seq the first value, the rest arrive as ``values``."""
+    if values:
+        _refuse(not (seq or env),
+                f"unexpected argument '{values[0]}' (after ROOT come options only)")  # fmt: skip
+        (seq if seq else env).extend(values)
+    return env, seq
+
+
+def _print_prepared(title: str, index: dict, names: list[str]) -> None:
+    table = Table(title=title)
     for col in ("environment", "train scans", "eval style", "eval queries"):
         table.add_column(col)
     for name in names:
         entry = index["environments"][name]
-        table.add_row(
-            name,
-            str(entry.get("train_scans", 0)),
-            entry.get("eval_style", "-"),
-            str(entry.get("eval_queries", 0)),
-        )
+        table.add_row(name, str(entry.get("train_scans", 0)), entry.get("eval_style", "-"),
+                      str(entry.get("eval_queries", 0)))  # fmt: skip
     console.print(table)
 
 
@@ -234,53 +225,49 @@ def train(
     prepared: Optional[Path] = typer.Option(None, help="artifact folder [default: protocol's]"),
     out: Optional[Path] = typer.Option(None, help="run folder to create"),
     force: bool = typer.Option(False, help="replace an existing run folder"),
-    resume: Optional[Path] = typer.Option(
-        None, help="continue this interrupted run folder from its last checkpoint"
-    ),
-    extend: Optional[Path] = typer.Option(
-        None, help="a finished run to extend with one more step training --env (into --out)"
-    ),
+    resume: Optional[Path] = typer.Option(None, help="continue this interrupted run folder"),
+    extend: Optional[Path] = typer.Option(None, help="a finished run to extend (into --out)"),
     env: Optional[str] = typer.Option(None, help="with --extend: the new environment"),
-    until_step: Optional[int] = typer.Option(
-        None, min=1, help="stop after this step (1-based); --resume continues with the next"
-    ),
-    store: Optional[Path] = typer.Option(
-        None, help="store of trained steps: take the steps found there, keep those trained"
-    ),
-    plan: bool = typer.Option(
-        False, help="print per step the data, memory, batch, updates and minutes; train nothing"
-    ),
+    until_step: Optional[int] = typer.Option(None, min=1, help="stop after this step (1-based)"),
+    store: Optional[Path] = typer.Option(None, help="store of trained steps to take and keep"),
+    plan: bool = typer.Option(False, help="print the per-step plan and minutes; train nothing"),
     json_output: bool = typer.Option(False, "--json", help="with --plan: the plan as JSON"),
 ) -> None:
-    """Train a continual protocol and record the recall matrix.
-
-    Example: clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
+    """Train a continual protocol and record the recall matrix. Example:
+    clpr train --protocol synth-4step --out runs/ft backbone.name=minkloc3d optim.epochs=8
     Extend a finished run: clpr train --extend runs/ft --env suburb --out runs/ft+suburb
-    Check a protocol against the paper's regime first: clpr train --config C --plan
-    Share trained steps between runs: clpr train ... --store runs/steps
-    """
-    from clpr.engine.train import stops_early
-    from clpr.eval.continual import summary_metrics
-
+    Plan first: clpr train --config C --plan; share trained steps: --store runs/steps"""
     if plan or json_output:
-        if extend or resume or not plan:
-            raise ClprError("--plan plans a new run (a config and overrides); --json needs --plan")
+        _refuse(extend or resume or not plan, "--plan plans a new run (a config and overrides); "
+                "--json needs --plan")  # fmt: skip
         return _print_plan(config, list(overrides or []), protocol, prepared, json_output)
     if extend is not None:
-        if overrides or config or protocol or resume or until_step or store:
-            raise ClprError("--extend continues a run with its own config: give the run, "
-                            "--env, --out and optionally --prepared")  # fmt: skip
+        _refuse(overrides or config or protocol or resume or until_step or store,
+                "--extend continues a run with its own config: give the run, --env, --out and "
+                "optionally --prepared")  # fmt: skip
         matrix, cfg, proto, out = _train_extension(extend, env, out, prepared, force)
     elif env is not None:
         raise ClprError("--env names the new environment of --extend; give --extend RUN too")
     elif resume is not None:
-        if overrides or config or protocol or out or force:
-            raise ClprError("--resume continues a run with its own config: give only the folder")
+        _refuse(overrides or config or protocol or out or force,
+                "--resume continues a run with its own config: give only the folder")
         matrix, cfg, proto, out = _train_resumed(resume, prepared, until_step, store)
     else:
         overrides = list(overrides or []) + ([f"protocol={protocol}"] if protocol else [])
         matrix, cfg, proto = _train_new(config, overrides, prepared, out, force,
                                         until_step=until_step, store=store)  # fmt: skip
+    _print_trained(matrix, cfg, proto, out, until_step)
+
+
+def _refuse(condition, message: str) -> None:
+    if condition:
+        raise ClprError(message)
+
+
+def _print_trained(matrix, cfg, proto, out: Path, until_step) -> None:
+    from clpr.engine.train import stops_early
+    from clpr.eval.continual import summary_metrics
+
     if stops_early(proto, until_step):
         console.print(f"stopped after step {until_step} of {len(proto.steps)}: "
                       f"clpr train --resume {out} continues")  # fmt: skip
@@ -334,7 +321,7 @@ def _print_plan(config, overrides, protocol, prepared, as_json: bool) -> None:
     from clpr.methods.base import build_method
     from clpr.protocol import load_protocol, prepared_folder
 
-    cfg = load_config(config, overrides)
+    cfg = load_config(config, overrides + ([f"protocol={protocol}"] if protocol else []))
     proto = load_protocol(cfg.protocol)
     folder = prepared_folder(proto, prepared, cfg.prepared)
     replays = build_method(cfg.method.name, cfg.method.params).uses_memory()
@@ -396,8 +383,7 @@ def eval_run(
 ) -> None:
     """Recall@1 / @1 % of a finished run's model (fused where the method fuses) on any
     prepared environment. Example: clpr eval runs/kdf --prepared data/kitti-prepared"""
-    from clpr.io.atomic import write_text
-    from clpr.place.trained import evaluate_trained, results_csv, results_json
+    from clpr.place.trained import evaluate_trained
 
     files = []
     if out is not None:
@@ -416,17 +402,26 @@ def eval_run(
     if extra:
         console.print(_benchmark_table(extra))
     if files:
-        from clpr.io.atomic import atomic_write
-        from clpr.report.maps import trajectory_png
+        _write_eval_results(out, meta, (results, extra, records))
 
-        write_text(files[0], results_json(meta, results, extra))
-        write_text(files[1], results_csv(results))
-        label = f"{meta['method']}/{meta['backbone']}"
-        for record in records:  # where the model is right and wrong, from the same descriptors
-            picture = out.with_name(f"{out.stem}.map-{record.meta['set']}.png")
-            with atomic_write(picture, "wb") as handle:
-                handle.write(trajectory_png([(label, record)]))
-        console.print(f"results -> {files[0]}, {files[1]} and {len(records)} retrieval map(s)")
+
+def _write_eval_results(out: Path, meta: dict, found: tuple) -> None:
+    """FILE.json, FILE.csv and one retrieval map per evaluation set (``found``: results,
+    benchmark metrics, retrieval records)."""
+    from clpr.io.atomic import atomic_write, write_text
+    from clpr.place.trained import results_csv, results_json
+    from clpr.report.maps import trajectory_png
+
+    results, extra, records = found
+    files = [out.with_suffix(".json"), out.with_suffix(".csv")]
+    write_text(files[0], results_json(meta, results, extra))
+    write_text(files[1], results_csv(results))
+    label = f"{meta['method']}/{meta['backbone']}"
+    for record in records:  # where the model is right and wrong, from the same descriptors
+        picture = out.with_name(f"{out.stem}.map-{record.meta['set']}.png")
+        with atomic_write(picture, "wb") as handle:
+            handle.write(trajectory_png([(label, record)]))
+    console.print(f"results -> {files[0]}, {files[1]} and {len(records)} retrieval map(s)")
 
 
 @app.command()
@@ -628,10 +623,29 @@ def locate(
     console.print(table)
 
 
+# Options clpr sweep no longer takes: what a sweep is told lives in its sweep file.
+RETIRED = {
+    "--ledger": "write `ledger: FOLDER` in the sweep file",
+    "--no-ledger": "write `ledger: null` in the sweep file",
+    "--no-report": "write `report: false` in the sweep file",
+    "--threads": "write `resources: {threads: N}` in the sweep file (or use --background)",
+}
+
+
+def _refuse_retired(argv: list[str]) -> None:
+    if argv[:1] != ["sweep"]:
+        return
+    for arg in argv[1:]:
+        name = arg.split("=", 1)[0]
+        if name in RETIRED:
+            raise ClprError(f"clpr sweep {name}: no longer an option; {RETIRED[name]}")
+
+
 def main() -> None:
     allocator.tune()  # before the first large tensor
     print_warnings_as_lines()
     try:
+        _refuse_retired(sys.argv[1:])
         app()
     except ClprError as exc:
         print(f"error: {exc}", file=sys.stderr)

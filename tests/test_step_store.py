@@ -10,7 +10,7 @@ import torch
 from conftest import TINY_2STEP, tiny_config
 
 from clpr.engine.environments import load_environments
-from clpr.engine.step_keys import step_keys
+from clpr.engine.step_keys import data_of, step_keys
 from clpr.engine.train import run_protocol
 from clpr.errors import ClprError
 from clpr.protocol import load_protocol
@@ -45,7 +45,7 @@ def _keys(tiny_prepared, *overrides, place_kind="triplet"):
     cfg = tiny_config(*overrides)
     protocol = load_protocol(TINY_2STEP)
     envs = load_environments(protocol, tiny_prepared)
-    return [key for key, _ in step_keys(cfg, place_kind, protocol, envs)]
+    return [key for key, _ in step_keys(cfg, place_kind, protocol, data_of(protocol, envs))]
 
 
 def test_a_run_takes_every_stored_step_and_ends_as_the_run_that_trained_them(
@@ -146,7 +146,7 @@ def test_keys_follow_the_data_content_not_its_path(tiny_prepared, tmp_path):
     first = protocol.steps[0].train[0]
     envs[first].clouds = envs[first].clouds + np.float32(1e-3)  # other scans, same shape
     cfg = tiny_config("method.name=kdf")
-    moved = [k for k, _ in step_keys(cfg, "triplet", protocol, envs)]
+    moved = [k for k, _ in step_keys(cfg, "triplet", protocol, data_of(protocol, envs))]
     assert moved[0] != _keys(tiny_prepared, "method.name=kdf")[0]
 
 

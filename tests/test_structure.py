@@ -110,3 +110,11 @@ def test_no_import_cycle_between_clpr_modules_or_packages():
 def test_the_cycle_finder_finds_a_cycle():
     assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _cycle({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_command_function_is_over_40_lines():
+    """The CLI stays thin: a command parses, calls the core and prints (helpers do the rest)."""
+    tree = ast.parse((Path(clpr.__file__).parent / "cli.py").read_text())
+    long = [f"{n.name} ({n.end_lineno - n.lineno + 1})" for n in tree.body
+            if isinstance(n, ast.FunctionDef) and n.end_lineno - n.lineno + 1 > 40]  # fmt: skip
+    assert not long, long

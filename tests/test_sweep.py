@@ -4,6 +4,7 @@ after the process was killed."""
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -427,7 +428,8 @@ def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_pa
     assert cells["KDF"].reused and cells["KDF"].folder == theirs["kdf"].folder
     assert state(cells["KDF"]) == "done"
     assert not cells["KL"].reused and cells["KL"].folder.parent.parent.parent.name == "out"
-    assert cells["KL"].config.initial_from in {str(theirs[m].folder) for m in theirs}
+    assert cells["KL"].leader is cells["KDF"]  # their step 1, taken from the store
+    assert cells["KL"].config.initial_from is None
     lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
     assert len(lines) == 1 and "# after" in lines[0]  # only KL trains, from their step 1
     # another seed: nothing to reuse, its own step 1
@@ -702,7 +704,8 @@ def test_a_worker_stops_when_its_sweep_process_is_killed(tmp_path):
 
 def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_prepared):
     """Table V's rows with and without fusion train the same model: the second row's cell
-    evaluates the first's steps (``steps_from``) instead of training, and is recorded."""
+    takes the first's steps from the store and evaluates them instead of training, and is
+    recorded with the first's training."""
     from clpr.results.ledger import Ledger
 
     rows = [
@@ -712,7 +715,7 @@ def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
     plain, fused, other = build_cells(spec, tmp_path / "out")
-    assert fused.twin is plain and fused.config.steps_from == str(plain.folder)
+    assert fused.twin is plain and fused.config.steps_from is None
     assert fused.leader is None and fused.config.initial_from is None
     assert other.twin is None and other.leader is plain
     assert commands(spec, tmp_path / "out", tmp_path / "s.yaml")[1].endswith(
@@ -722,12 +725,15 @@ def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_
               report=False)  # fmt: skip
     assert not RunFolder(fused.folder).train_seconds_per_step()  # no epoch trained
     assert RunFolder(plain.folder).train_seconds_per_step()
-    assert RunFolder(fused.folder).config_data()["steps_from"] == str(plain.folder)
+    taken = [e["taken_from"] for e in RunFolder(fused.folder).step_log().values()]
+    assert len(taken) == 2 and all(t.startswith("store ") for t in taken)
     records = Ledger(tmp_path / "results")
     twin, trained = (records.get("t", "minkloc3d", row, 0) for row in ("KDF", "RKD + DKD"))
     assert twin.step_one["sha256"] == trained.step_one["sha256"]
     assert twin.definition["method"]["params"]["fusion"]
     assert not trained.definition["method"]["params"]["fusion"]
+    assert twin.produced["steps_of"]["definition_sha256"] == trained.definition_sha256
+    assert not twin.step_one["trained_here"] and trained.step_one["trained_here"]
 
 
 def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
@@ -815,7 +821,7 @@ def test_kdf_without_its_losses_takes_the_steps_of_base(tmp_path, tiny_prepared)
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
     base, rkd, fused, plain = build_cells(spec, tmp_path / "out")
-    assert fused.twin is base and fused.config.steps_from == str(base.folder)
+    assert fused.twin is base and fused.config.steps_from is None
     assert rkd.twin is None and plain.twin is None and plain.leader is base
     # the variants built on KDF keep terms (or a place loss) of their own: not Base
     from clpr.methods.base import build_method
@@ -862,7 +868,9 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
     assert cells[1].twin is cells[0] and cells[2].twin is cells[0]
     ledger = Ledger(tmp_path / "results")
     run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, report=False)
-    # another machine: no folders; one evaluation not recorded, the twin's record from other bits
+    # another machine: no folders, no store of trained steps; one evaluation not recorded, the
+    # twin's record from other bits
+    shutil.rmtree(tmp_path / "steps")
     ledger.path("t", "minkloc3d", "KDF again", 0).unlink()
     twin = ledger.get("t", "minkloc3d", "RKD + DKD", 0)
     other = {**twin.produced, "mean_recall_at_1": twin.produced["mean_recall_at_1"] + 1.0}
@@ -873,7 +881,8 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
            "its steps, which are not on this machine" in messages  # fmt: skip
     assert any(m.startswith("[sweep] minkloc3d/kdf/seed0: runs again: its twin") for m in messages)
     assert ledger.get("t", "minkloc3d", "RKD + DKD", 0).produced == twin.produced
-    # the same bits again: nothing recorded needs its evaluation redone
+    # the same bits again (a third machine): nothing recorded needs its evaluation redone
+    shutil.rmtree(tmp_path / "steps")
     ledger.path("t", "minkloc3d", "KDF again", 0).unlink()
     messages.clear()
     run_sweep(spec, tmp_path / "third", echo=messages.append, ledger=ledger.root, report=False)
@@ -892,3 +901,41 @@ def test_a_recorded_leader_training_its_step_1_again_counts_as_running_not_done(
     cells = [cell("base"), cell("kdf"), cell("lwf")]
     line = progress_line(cells, running={"base"}, recorded=frozenset({"base", "kdf"}))
     assert line.startswith("[sweep] 1 done, 1 running or queued, 1 left")
+
+
+def test_a_sweep_takes_the_step_1_of_a_folder_it_reuses_from_the_store(tmp_path, tiny_prepared):
+    """The steps of the folders a sweep reuses go into its store before it runs: its KDF takes
+    fine-tuning's step 1 trained by another sweep (on another disk, with another store) and
+    trains only step 2, to the weights of KDF trained whole; the entry names that trainer."""
+    import torch
+
+    first = tmp_path / "x" / "first"
+    theirs = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}]))
+    run_sweep(theirs, first, echo=lambda m: None, report=False)
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "kdf", "label": "KDF"}]))
+    spec.reuse_from = [str(first)]
+    messages = []
+    run_sweep(spec, tmp_path / "y" / "second", echo=messages.append, report=False)
+    assert any("trained steps of existing run folders kept in" in m for m in messages)
+    kdf = build_cells(spec, tmp_path / "y" / "second")[0]
+    taken = RunFolder(kdf.folder).step_log()
+    assert taken[1]["taken_from"].startswith("store ") and "taken_from" not in taken[2]
+    entry = json.loads((Path(taken[1]["taken_from"].removeprefix("store ")) / "entry.json")
+                       .read_text())  # fmt: skip
+    assert entry["trained_by"]["folder"] == str((first / "minkloc3d/finetune/seed0").resolve())
+    whole = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "kdf", "label": "KDF"}]))
+    whole.share_initial = False  # no store: trains both steps
+    run_sweep(whole, tmp_path / "z" / "whole", echo=lambda m: None, report=False)
+    mine = RunFolder(kdf.folder).load_step(2).model
+    trained = RunFolder(tmp_path / "z/whole/minkloc3d/kdf/seed0").load_step(2).model
+    assert all(torch.equal(mine[k], trained[k]) for k in mine)
+    assert not (tmp_path / "z" / "steps").exists()
+
+
+def test_retired_sweep_options_say_what_to_write_instead(monkeypatch, capsys, tmp_path):
+    from conftest import cli_refused
+
+    err = cli_refused(monkeypatch, capsys, ["sweep", "s.yaml", "--no-ledger"])
+    assert "write `ledger: null` in the sweep file" in err
+    err = cli_refused(monkeypatch, capsys, ["sweep", "s.yaml", "--threads=2"])
+    assert "resources: {threads: N}" in err

@@ -340,8 +340,8 @@ class ContinualRun:
         )  # fmt: skip
         state = run_state.checkpoint_of(self, t + 1)
         closed = dataclasses.replace(state, teacher=run_state.teacher_state(self))
-        self.folder.save_step(t + 1, closed)
-        if trained and self.world.main:
+        if trained and self.world.main:  # in the store before the folder shows the step done
             self.source.keep(t, closed, self.folder.path)
+        self.folder.save_step(t + 1, closed)
         if t + 1 < len(self.protocol.steps):
             self.folder.save_last(state)

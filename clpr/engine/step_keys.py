@@ -81,9 +81,14 @@ def later_inputs(cfg: RunConfig, protocol: Protocol, t: int, previous: str, data
             "data": {name: data[name] for name in train}}  # fmt: skip
 
 
-def step_keys(cfg: RunConfig, place_kind: str, protocol: Protocol, envs: dict) -> list[tuple]:
-    """(key, inputs) of every step of ``protocol`` for the run ``cfg``."""
-    data = {name: data_sha256(envs[name]) for name in protocol.trained_environments()}
+def data_of(protocol: Protocol, envs: dict[str, Environment]) -> dict[str, str]:
+    """``data_sha256`` of every environment ``protocol`` trains."""
+    return {name: data_sha256(envs[name]) for name in protocol.trained_environments()}
+
+
+def step_keys(cfg: RunConfig, place_kind: str, protocol: Protocol, data: dict) -> list[tuple]:
+    """(key, inputs) of every step of ``protocol`` for the run ``cfg``; ``data``: each trained
+    environment's ``data_sha256`` (``data_of``)."""
     inputs = step_one_inputs(cfg, place_kind, protocol, data, memory_choice(cfg))
     out = [(_sha(inputs), inputs)]
     for t in range(1, len(protocol.steps)):

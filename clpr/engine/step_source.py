@@ -3,9 +3,9 @@
 In this order: the finished run of ``steps_from`` (every step; it trained what this run would),
 ``initial_from``'s step 1 (a run at its start), and the store of trained steps (any step entered
 at its start, by key: ``clpr.engine.step_keys``). A step found nowhere is trained, then kept in
-the store. A taken step 1 keeps the recall row it was evaluated with (no teacher yet, so no
-evaluation-only parameter acts) unless it comes from ``steps_from``; a later one is evaluated
-with this run's method.
+the store. A taken step is evaluated with this run's method, but a step 1 taken alone (a shared
+step 1, not a twin's every step) keeps the recall row it was evaluated with: no teacher yet, so
+no evaluation-only parameter acts, and its curve and cost stay its trainer's.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from clpr import machine
 from clpr.engine.initial import load_initial
-from clpr.engine.step_keys import random_step_one, step_keys
+from clpr.engine.step_keys import data_of, random_step_one, step_keys
 from clpr.engine.twin import twin_source
 from clpr.run import Checkpoint
 from clpr.run.step_store import StepStore
@@ -44,7 +44,8 @@ class StepSource:
     def keys(self) -> list[tuple[str, dict]]:
         if self._keys is None:
             run = self.run
-            self._keys = step_keys(run.cfg, run.method.place_kind, run.protocol, run.envs)
+            data = data_of(run.protocol, run.envs)
+            self._keys = step_keys(run.cfg, run.method.place_kind, run.protocol, data)
         return self._keys
 
     def find(self, t: int, at_step_start: bool) -> TakenStep | None:
@@ -61,7 +62,8 @@ class StepSource:
             return None
         key, inputs = self.keys[t]
         if self.store.has(key):
-            return TakenStep(self.store.load(key), self._origin(key), t > 0, False)
+            evaluate = t > 0 or all(self.store.has(k) for k, _ in self.keys)  # a twin's steps
+            return TakenStep(self.store.load(key), self._origin(key), evaluate, False)
         if t == 0 and choose:  # a random draw of the same step 1, chosen from again
             drawn, _ = random_step_one(inputs)
             if self.store.has(drawn):

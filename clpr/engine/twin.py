@@ -6,7 +6,6 @@ as the other's (``Method.trains_as``: KDF without its losses as Base), train the
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 
 from clpr.config import RunConfig, without_observing
@@ -36,11 +35,6 @@ def twin_source(cfg: RunConfig, total_steps: int) -> RunFolder:
                 f"it did not train what this run would"
             )
     return source
-
-
-def training_key(cfg: RunConfig) -> str:
-    """Equal for two configs exactly when one run can take the other's steps."""
-    return json.dumps(training_config(cfg), sort_keys=True, default=str)
 
 
 def training_config(cfg: RunConfig) -> dict:

@@ -48,6 +48,7 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
                         f"{len(protocol['steps'])} steps recorded)")  # fmt: skip
     unseen = [e for e in matrix["environments"] if e not in matrix["trained"]]
     final = metrics.get("final_recall_at_1", {})
+    definition = definition_of(config, protocol, Path(config["prepared"]))
     trainer = trainer_of_step(run, len(protocol["steps"]))  # the twin's, for a twin
     produced = {
         "environments": matrix["environments"],
@@ -67,14 +68,16 @@ def record_of_run(folder: Path, cell: rec.Cell) -> rec.ResultRecord:
     data = data_of(run, len(protocol["steps"]))
     if data:
         produced["data"] = data
-    if trainer is not run:
-        produced["steps_of"] = twin_of(trainer)
+    if trainer is not run:  # the training it evaluated, when not its own definition's
+        trained = twin_of(trainer)
+        if trained["definition_sha256"] != definition["sha256"]:
+            produced["steps_of"] = trained
     curve = learning_curve(run)
     if curve:
         produced["learning_curve"] = curve
     return rec.ResultRecord(
         cell=cell,
-        definition=definition_of(config, protocol, Path(config["prepared"])),
+        definition=definition,
         produced=produced,
         step_one=step_one_of(run.path, config),
         steps=steps_of(run.path, len(protocol["steps"])),

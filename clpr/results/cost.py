@@ -83,7 +83,7 @@ def cost_table(records: list[ResultRecord], order: list[str]) -> tuple[str, str]
     note = (
         "\ncost per cell: means over the recorded seeds; step 1's Recall@1 on its own "
         "environments after step 1 (%); minutes of training and evaluation, a shared step 1 "
-        "counted at what its training took; a row that took its twin's steps (`steps_from`: "
-        "fusion) trained no later step (–)\n"
+        "counted at what its training took; a row that took every step of its twin (fusion) "
+        "trained no later step (–)\n"
     )
     return "\n".join(md) + "\n" + note, buf.getvalue()

@@ -14,7 +14,9 @@ so deleting the store loses time, never a result.
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
 from pathlib import Path
 
 from clpr.errors import ClprError
@@ -66,12 +68,28 @@ class StepStore:
 
     def put(self, key: str, inputs: dict, state: Checkpoint, trained_by: dict) -> bool:
         """Keep a trained step; False when the key was there already (nothing is replaced)."""
+        return self._put(key, inputs, trained_by, lambda path: ckpt.write_step(path, state))
+
+    def put_file(self, key: str, inputs: dict, step_file: Path, trained_by: dict) -> bool:
+        """Keep a step checkpoint already on disk (a run folder's ``step_N.pt``), linked where
+        the file system allows, else copied; checked to be a readable checkpoint first."""
+        ckpt.read_step(step_file)
+
+        def write(path: Path) -> None:
+            try:
+                os.link(step_file, path)
+            except OSError:
+                shutil.copyfile(step_file, path)
+
+        return self._put(key, inputs, trained_by, write)
+
+    def _put(self, key: str, inputs: dict, trained_by: dict, write) -> bool:
         final = self.path(key)
         if final.exists():
             return False
         try:
             with staging_dir(final) as tmp:
-                ckpt.write_step(tmp / self.STEP, state)
+                write(tmp / self.STEP)
                 entry = {"key": key, "inputs": inputs, "trained_by": trained_by}
                 text = json.dumps(entry, indent=1, sort_keys=True, default=str) + "\n"
                 (tmp / self.ENTRY).write_text(text)

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Optional
 
 from clpr import allocator
-from clpr.config import ComponentConfig, RunConfig, load_config, step_one_config
-from clpr.engine.twin import training_key
+from clpr.config import ComponentConfig, RunConfig, load_config
+from clpr.engine.step_keys import random_step_one, step_keys
 from clpr.errors import ClprError, print_warnings_as_lines
 from clpr.methods.base import build_method
 from clpr.protocol import load_protocol, prepared_folder
@@ -30,10 +30,12 @@ class Cell:
     seed: int
     folder: Path
     config: RunConfig
-    leader: Optional["Cell"] = None  # the cell whose step 1 this one starts from
-    reused: bool = False  # a finished run of another folder (``--reuse-from``), not trained here
-    # the cell (or a finished run elsewhere) that trains what this one would and whose steps
-    # it takes, evaluating them with its own method (``steps_from``: a row with KDF's fusion)
+    # the earlier cell with this one's step-1 key: it trains the step 1 this one takes from the
+    # store of trained steps (clpr.engine.step_keys)
+    leader: Optional["Cell"] = None
+    reused: bool = False  # a finished run of another folder (``reuse_from``), not trained here
+    # the earlier cell with every step key of this one (a row with KDF's fusion and the row
+    # without it): this one takes all its steps and evaluates them with its own method
     twin: Optional["Cell"] = None
     # a recorded leader whose folder is not on this machine: it trains its step 1 again, for
     # the cells that start from it, and nothing more (its record stands)
@@ -63,21 +65,26 @@ def _comparable(cfg: RunConfig) -> RunConfig:
     return cfg.model_copy(update={"prepared": str(folder.resolve())})
 
 
-def _reusable(spec: SweepSpec):
-    """(finished runs by whole config, by what they trained, and by step-1 config and loss
-    kind) of ``reuse_from``."""
-    whole, trained, first = {}, {}, {}
+def _finished_elsewhere(spec: SweepSpec) -> dict:
+    """The complete runs of ``reuse_from`` by whole config (``run_key``)."""
+    whole = {}
     runs = finished_runs([Path(r) for r in spec.reuse_from])
-    # a run that trained its step 1 itself first: its step_1.pt holds its own method's state
-    for run in sorted(runs, key=lambda r: r.config.initial_from is not None):
-        cfg = _comparable(run.config)
-        if run.complete:
-            whole.setdefault(run_key(cfg), run)
-            if run.config.steps_from is None:  # a run that trained its later steps itself
-                trained.setdefault(training_key(cfg), run)
-        if cfg.memory.policy == "random":  # a random draw every policy can redo
-            first.setdefault((step_one_config(cfg), run.place_kind), run)
-    return whole, trained, first
+    # a run that trained its steps itself first: its record counts what they cost
+    for run in sorted(runs, key=lambda r: bool(r.config.initial_from or r.config.steps_from)):
+        whole.setdefault(run_key(_comparable(run.config)), run)
+    return whole
+
+
+def step_keys_of(cfg: RunConfig) -> list[str]:
+    """A cell's step keys with the sweep's data standing for itself: every cell of a sweep
+    reads one prepared folder, so two cells share a key here exactly where their runs do."""
+    protocol = load_protocol(cfg.protocol)
+    data = {name: "the sweep's data" for name in protocol.trained_environments()}
+    kind = build_method(cfg.method.name, cfg.method.params).place_kind
+    keys = step_keys(cfg, kind, protocol, data)
+    if cfg.memory.policy != "random":  # it can also take a random draw's step 1
+        keys.append(random_step_one(keys[0][1]))
+    return [key for key, _ in keys]
 
 
 def _row_configs(spec: SweepSpec) -> dict[int, RunConfig]:
@@ -108,15 +115,13 @@ def _seed_and_row(spec: SweepSpec) -> list[tuple[int, MethodEntry]]:
 
 
 def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
-    """Cells in the sweep file's order (backbone, then seed and row as ``spec.order`` says); a
-    leader (the cell that trains a step 1) is the first cell of its step 1, so it comes before
-    the cells that share it. With
-    ``spec.reuse_from``, a cell equal to a finished run there is that run, and a step 1 trained
-    there is not trained again. A cell that trains what an earlier cell (or a finished run
-    there) trains, differing only in evaluation-only parameters, takes that twin's steps."""
+    """Cells in the sweep file's order (backbone, then seed and row as ``spec.order`` says).
+    A cell whose step keys an earlier cell has waits for it: for its step 1 (``leader``), or for
+    every step (``twin``); it takes them from the store. With ``spec.reuse_from``, a cell equal
+    to a finished run there is that run."""
     bases = _row_configs(spec)
-    whole, trained, first = _reusable(spec) if spec.reuse_from else ({}, {}, {})
-    cells, leaders, trainers = [], {}, {}
+    whole = _finished_elsewhere(spec) if spec.reuse_from else {}
+    cells, producers = [], {}
     for backbone in spec.backbones:
         for seed, method in _seed_and_row(spec):
             cfg = bases[id(method)].model_copy(deep=True)
@@ -127,38 +132,26 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
                 cfg.prepared = spec.prepared
             folder = out / backbone.name / method.slug() / f"seed{seed}"
             cell = Cell(method, backbone, seed, folder, cfg)
-            kind = build_method(method.name, method.params).place_kind
-            key = (step_one_config(cfg), kind)
-            if cfg.memory.policy != "random" and key not in leaders:
-                # its step 1 ends with its own memory choice: a leader only for its policy
-                # (a random-policy step 1 serves every policy, see load_initial)
-                key += (cfg.memory.policy, json.dumps(cfg.memory.policy_params, sort_keys=True))
-            if whole or first:
-                same = _comparable(cfg)
-                found = whole.get(run_key(same)) if not folder.exists() else None
-                if found is not None:  # the same run, finished elsewhere
-                    cell.folder, cell.reused = found.folder, True
-                    cells.append(cell)
-                    leaders.setdefault(key, cell)
-                    if found.config.steps_from is None:
-                        trainers.setdefault(training_key(cfg), cell)
-                    continue
-                source = first.get((step_one_config(same), kind))
-                if spec.share_initial and key not in leaders and source is not None:
-                    # a step 1 trained by another sweep
-                    leaders[key] = Cell(method, backbone, seed, source.folder, source.config)
-            twin = _twin(cell, trainers, trained)
-            if twin is not None:  # evaluates the twin's steps: trains no step 1 of its own
-                cell.twin, cell.config.steps_from = twin, str(twin.folder)
-            elif spec.share_initial and key in leaders:
-                cell.leader = leaders[key]
-                cell.config.initial_from = str(cell.leader.folder)
-            else:
-                leaders[key] = cell
-            if twin is None:
-                trainers.setdefault(training_key(cfg), cell)
+            found = whole.get(run_key(_comparable(cfg))) if whole and not folder.exists() else None
+            if found is not None:  # the same run, finished elsewhere
+                cell.folder, cell.reused = found.folder, True
+            if spec.share_initial:
+                _wait_for_shared_steps(cell, producers)
             cells.append(cell)
-    return cells  # the file's order: a leader is the first cell of its step 1, so it comes first
+    return cells  # the file's order: a cell comes after the cells it waits for
+
+
+def _wait_for_shared_steps(cell: Cell, producers: dict[str, Cell]) -> None:
+    """``cell``'s leader or twin among the earlier cells (``producers``: the first cell with
+    each key), and its own keys added."""
+    keys = step_keys_of(cell.config)
+    steps, drawn = (keys[:-1], keys[-1]) if len(keys) > cell.total_steps else (keys, None)
+    if not cell.reused and all(k in producers for k in steps):
+        cell.twin = producers[steps[-1]]
+    elif not cell.reused:
+        cell.leader = producers.get(steps[0]) or (producers.get(drawn) if drawn else None)
+    for key in steps:
+        producers.setdefault(key, cell)
 
 
 def refuse_changed_cells(spec: SweepSpec, cells: list[Cell]) -> None:
@@ -194,18 +187,6 @@ def _first_difference(a, b, prefix: str = ""):
     return None
 
 
-def _twin(cell: Cell, trainers: dict, trained: dict) -> Optional[Cell]:
-    """The earlier cell of this sweep, else the finished run of ``reuse_from``, that trains
-    what ``cell`` would."""
-    key = training_key(cell.config)
-    if key in trainers:
-        return trainers[key]
-    run = trained.get(key)
-    if run is None:
-        return None
-    return Cell(cell.method, cell.backbone, cell.seed, run.folder, run.config, reused=True)
-
-
 def state(cell: Cell) -> str:
     """``done`` (every step of its protocol recorded and checkpointed), ``partial`` or
     ``todo``."""
@@ -234,8 +215,10 @@ def is_run_folder(folder: Path) -> bool:
 def run_cell(
     config: dict, protocol: str, prepared: str, folder: str, threads: int, progress: bool,
     *, parent: int | None = None, processes: int = 1, until_step: int | None = None,
+    store: str | None = None,
 ):  # fmt: skip
-    """One cell, from plain data (picklable for a worker process). An interrupted cell continues
+    """One cell, from plain data (picklable for a worker process); ``store``: the store of
+    trained steps it takes from and keeps in. An interrupted cell continues
     from its last checkpoint (same result as uninterrupted); one killed before its first
     checkpoint starts again. ``parent``: the sweep process of a worker, which stops when that
     process is gone. ``processes`` > 1: data parallel, ``torchrun`` with that many processes
@@ -251,16 +234,20 @@ def run_cell(
     if threads > 0:
         torch.set_num_threads(threads)
     print_warnings_as_lines()  # a worker process did not go through the CLI's main
+    from clpr.run.step_store import StepStore
+
     run = RunFolder(folder)
     if processes > 1:
         return run_data_parallel(config, protocol, prepared, run, threads, processes,
-                                 until_step=until_step)  # fmt: skip
+                                 until_step=until_step, store=store)  # fmt: skip
+    steps = StepStore(store) if store else None
     if run.is_run() and run.last_path.is_file():
-        resume_protocol(run.path, Path(prepared), progress=progress, until_step=until_step)
+        resume_protocol(run.path, Path(prepared), progress=progress, until_step=until_step,
+                        store=steps)  # fmt: skip
         return str(run.path)
     cfg = RunConfig.model_validate(config)
     run_protocol(cfg, load_protocol(protocol), Path(prepared), run.path, force=True,
-                 progress=progress, until_step=until_step)  # fmt: skip
+                 progress=progress, until_step=until_step, store=steps)  # fmt: skip
     return str(run.path)
 
 
@@ -279,7 +266,7 @@ def exit_with_parent(parent: int, poll_s: float = 2.0) -> None:
 
 def run_data_parallel(
     config, protocol, prepared, run: RunFolder, threads: int, processes: int, *,
-    until_step: int | None = None,
+    until_step: int | None = None, store: str | None = None,
 ):  # fmt: skip
     """One cell trained by ``processes`` data-parallel processes (``torchrun``, as
     docs/scale-out.md starts them by hand), resumed when its folder has a checkpoint."""
@@ -302,6 +289,8 @@ def run_data_parallel(
                    str(prepared), "--out", str(run.path), "--force"]  # fmt: skip
         if until_step is not None:
             cmd += ["--until-step", str(until_step)]
+        if store is not None:
+            cmd += ["--store", str(store)]
         done = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]

@@ -45,17 +45,20 @@ def log_path(out: Path, cell: Cell) -> Path:
     return Path(out) / "logs" / f"{cell.name.replace('/', '__')}.log"
 
 
-def _cell_task(config, protocol, prepared, folder, threads, log, *, processes=1, until_step=None):
+def _cell_task(config, protocol, prepared, folder, threads, log, *, processes=1, until_step=None,
+               store=None):  # fmt: skip
     """One cell in a Ray worker, its output in its log."""
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as handle, contextlib.redirect_stdout(handle):
         with contextlib.redirect_stderr(handle):
             return run_cell(config, protocol, prepared, folder, threads, False,
-                            processes=processes, until_step=until_step)  # fmt: skip
+                            processes=processes, until_step=until_step,
+                            store=store)  # fmt: skip
 
 
 def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finished,
-               starting=None, address: str | None = None) -> None:  # fmt: skip
+               starting=None, address: str | None = None,
+               store: str | None = None) -> None:  # fmt: skip
     """Submit every cell of ``batch`` (a follower once its leader's step 1 is on disk, after
     ``starting(cell)``) and record each as it finishes (``finished(cell)``)."""
     if not batch:
@@ -65,7 +68,7 @@ def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finis
     if started:
         ray.init(address=address, log_to_driver=False, include_dashboard=False)
     try:
-        _Submitter(ray, spec, prepared, out, echo, starting).run(batch, finished)
+        _Submitter(ray, spec, prepared, out, echo, starting, store=store).run(batch, finished)
     finally:
         if started:
             ray.shutdown()
@@ -74,8 +77,9 @@ def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finis
 class _Submitter:
     """Submits cells as they become ready and collects them as they end."""
 
-    def __init__(self, ray, spec, prepared, out, echo, starting) -> None:
+    def __init__(self, ray, spec, prepared, out, echo, starting, *, store=None) -> None:
         self.ray, self.spec, self.prepared, self.out, self.echo = ray, spec, prepared, out, echo
+        self.store = store  # the store of trained steps every cell uses
         self.starting = starting or (lambda cell: None)
         res = spec.resources
         options = {"num_cpus": res.cpus, "num_gpus": res.gpus, "max_retries": 0}
@@ -114,7 +118,7 @@ class _Submitter:
         args = (cell.config.model_dump(), cell.protocol, self.prepared, str(cell.folder),
                 self.threads, str(log_path(self.out, cell)))  # fmt: skip
         ref = self.task.remote(*args, processes=self.spec.resources.processes,
-                               until_step=cell.until_step)  # fmt: skip
+                               until_step=cell.until_step, store=self.store)  # fmt: skip
         self.running[ref] = cell
         after = ""
         if after_leader:

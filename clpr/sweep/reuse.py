@@ -1,9 +1,10 @@
 """Finished runs of other sweep folders that a sweep can reuse instead of training again.
 
-A cell whose whole config equals a finished run's (``initial_from`` aside: a shared step 1 gives
-the same result as one trained in place) is that run; a cell that would train its own step 1
-starts from a run whose step 1 is the same. Seeds then pair across sweeps (Table IV's and V's
-cells share Table II's step 1) and no cell is paid twice.
+A cell whose whole config equals a finished run's (``initial_from`` and ``steps_from`` aside:
+steps taken from elsewhere give the same result as steps trained in place) is that run. The
+steps of those folders also go into the store of trained steps (``clpr.sweep.store_seeding``),
+so that a cell sharing a step 1 with them takes it: seeds pair across sweeps (Table IV's and V's
+cells share Table II's step 1) and no step is paid twice.
 """
 
 from __future__ import annotations
@@ -23,8 +24,6 @@ from clpr.run import RunFolder
 class FinishedRun:
     folder: Path
     config: RunConfig
-    place_kind: str
-    complete: bool  # every protocol step recorded (otherwise step 1 at least)
 
 
 def run_key(cfg: RunConfig) -> str:
@@ -43,8 +42,7 @@ def is_complete(folder: Path, total_steps: int) -> bool:
 
 
 def finished_runs(roots: list[Path]) -> list[FinishedRun]:
-    """Run folders under ``roots`` that finished step 1 at least (checkpoint on disk); complete:
-    every step of the protocol the run recorded."""
+    """Run folders under ``roots`` with every step of their protocol recorded."""
     runs = []
     for root in roots:
         if not Path(root).is_dir():
@@ -53,9 +51,8 @@ def finished_runs(roots: list[Path]) -> list[FinishedRun]:
             folder = config_file.parent
             if not RunFolder(folder).has_step(1):
                 continue
-            cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
             total_steps = len(RunFolder(folder).protocol_data()["steps"])
-            complete = is_complete(folder, total_steps)
-            kind = build_method(cfg.method.name, cfg.method.params).place_kind
-            runs.append(FinishedRun(folder, cfg, kind, complete))
+            if is_complete(folder, total_steps):
+                cfg = RunConfig.model_validate(read_yaml_mapping(config_file, "run config"))
+                runs.append(FinishedRun(folder, cfg))
     return runs

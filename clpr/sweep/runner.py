@@ -23,6 +23,7 @@ from clpr.results import seeds
 from clpr.results.ledger import Ledger
 from clpr.results.spec import SweepSpec
 from clpr.run import RunFolder
+from clpr.run.step_store import StepStore
 from clpr.sweep.cells import (
     Cell,
     build_cells,
@@ -134,11 +135,11 @@ def _own_device(queue) -> None:
 
 def _run_all(
     batch: list[Cell], spec, prepared, jobs: int, echo, progress=None, *, threads: int = 0,
-    finished=None, devices: list[str] | None = None, starting=None,
+    finished=None, devices: list[str] | None = None, starting=None, store: str | None = None,
 ) -> None:  # fmt: skip
     """``finished(cell)``: called as each cell ends (its record goes to the ledger at once).
     ``devices``: one GPU per worker (``worker_devices``). ``starting(cell)``: called before a
-    cell starts (it may refuse)."""
+    cell starts (it may refuse). ``store``: the store of trained steps every cell uses."""
     if not batch:
         return
     progress = progress or (lambda running: None)
@@ -155,7 +156,8 @@ def _run_all(
             progress({cell.name})
             echo(f"[sweep] {cell.name}: running")
             run_cell(cell.config.model_dump(), cell.protocol, prepared, str(cell.folder), threads,
-                     True, processes=processes, until_step=cell.until_step)  # fmt: skip
+                     True, processes=processes, until_step=cell.until_step,
+                     store=store)  # fmt: skip
             echo(f"[sweep] {cell.name}: done")
             finished(cell)
         return
@@ -183,7 +185,7 @@ def _run_all(
                 config = cell.config.model_dump()
                 args = (config, cell.protocol, prepared, str(cell.folder), threads, False)
                 own = {"parent": os.getpid(), "processes": processes,
-                       "until_step": cell.until_step}  # fmt: skip
+                       "until_step": cell.until_step, "store": store}  # fmt: skip
                 running[pool.submit(run_cell, *args, **own)] = cell
                 pending.remove(cell)
                 echo(f"[sweep] {cell.name}: running in a worker")
@@ -219,14 +221,28 @@ def _after(cell: Cell) -> str:
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
     """One ``clpr train`` command per cell for a cluster scheduler; leaders first (the others
-    start from their step 1)."""
+    take their step 1 from the store)."""
     lines = []
+    store = step_store_of(spec, out)
+    with_store = f" --store {store.root}" if store is not None else ""
     for cell in build_cells(spec, out):
         if cell.reused:
             continue
         cfg = out / ".configs" / f"{cell.name.replace('/', '__')}.yaml"
-        lines.append(f"clpr train --config {cfg} --out {cell.folder}" + _after(cell))
+        lines.append(f"clpr train --config {cfg} --out {cell.folder}{with_store}" + _after(cell))
     return lines
+
+
+def step_store_of(spec: SweepSpec, out: Path) -> StepStore | None:
+    """The store of trained steps a sweep in ``out`` uses: ``steps`` beside the sweep folders
+    (one store for every sweep there, so that Tables IV and V take Table II's steps); none for
+    a sweep that shares no steps (``share_initial: false``)."""
+    if not spec.share_initial:
+        return None
+    root = Path(out).parent / "steps"
+    if root.resolve() == Path(out).resolve():
+        raise ClprError(f"{out}: a sweep folder cannot be the store of trained steps; rename it")
+    return StepStore(root)
 
 
 def write_cell_configs(spec: SweepSpec, out: Path) -> None:
@@ -276,7 +292,9 @@ def run_sweep(
         if book is not None and not render_only:
             book.write_spec()
         if not render_only:
-            run = _pool(jobs, threads, devices) if executor == "local" else _ray(out, ray_address)
+            store = _seeded_store(spec, cells, out, echo)
+            run = (_pool(jobs, threads, devices, store) if executor == "local"
+                   else _ray(out, ray_address, store))  # fmt: skip
             _run_cells(spec, cells, prepared, echo, run=run, jobs=jobs, book=book, rerun=rerun)
         return render(spec, cells, out, book, report)
 
@@ -297,17 +315,32 @@ def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
     return out
 
 
-def _pool(jobs: int, threads: int, devices):
+def _seeded_store(spec: SweepSpec, cells: list[Cell], out: Path, echo) -> str | None:
+    """The sweep's store of trained steps (its path), with the steps of this sweep's folders and
+    of the folders it reuses that it lacked (``clpr.sweep.store_seeding``)."""
+    from clpr.sweep.store_seeding import keep_steps_of, run_folders
+
+    store = step_store_of(spec, out)
+    if store is None:
+        return None
+    folders = [c.folder for c in cells if c.folder.is_dir()]
+    added = keep_steps_of(store, run_folders([*folders, *map(Path, spec.reuse_from)]))
+    if added:
+        echo(f"[sweep] {added} trained steps of existing run folders kept in {store.root}")
+    return str(store.root)
+
+
+def _pool(jobs: int, threads: int, devices, store: str | None):
     """Cells run by this process's worker pool (``jobs`` workers)."""
 
     def run(batch, spec, prepared, echo, progress, finished, *, starting=None) -> None:
         _run_all(batch, spec, prepared, jobs, echo, progress, threads=threads, finished=finished,
-                 devices=devices, starting=starting)  # fmt: skip
+                 devices=devices, starting=starting, store=store)  # fmt: skip
 
     return run
 
 
-def _ray(out: Path, address: str | None):
+def _ray(out: Path, address: str | None, store: str | None):
     """Cells run as tasks of a Ray cluster."""
 
     def run(batch, spec, prepared, echo, progress, finished, *, starting=None) -> None:
@@ -315,7 +348,7 @@ def _ray(out: Path, address: str | None):
 
         refuse_foreign_folders(batch)
         run_on_ray(batch, spec, prepared, out, echo=echo, finished=finished, starting=starting,
-                   address=address)  # fmt: skip
+                   address=address, store=store)  # fmt: skip
 
     return run
 

@@ -1,0 +1,61 @@
+"""The steps run folders hold already, kept in the store of trained steps before a sweep runs:
+its own cells' folders (a sweep begun before it had a store, or interrupted) and the folders it
+reuses (``reuse_from``, ``reuse_sweeps``). A cell then takes them by key instead of training
+them again; each entry names the folder that trained the step (a shared step 1's trainer, a
+twin's)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from clpr.engine.environments import load_environments
+from clpr.engine.step_keys import data_of, step_keys
+from clpr.errors import ClprError
+from clpr.methods.base import build_method
+from clpr.results.collect import trainer_of_step
+from clpr.run import RunFolder
+from clpr.run.step_store import StepStore
+
+
+def run_folders(roots: list[Path]) -> list[Path]:
+    """Every run folder under ``roots`` (a root may be one)."""
+    out = []
+    for root in roots:
+        if (Path(root) / RunFolder.CONFIG).is_file():
+            out.append(Path(root))
+        elif Path(root).is_dir():
+            out += sorted(p.parent for p in Path(root).rglob(RunFolder.CONFIG))
+    return out
+
+
+def keep_steps_of(store: StepStore, folders: list[Path]) -> int:
+    """Keep in ``store`` every step checkpoint of ``folders`` it lacks; returns how many were
+    added. A folder whose data is not on this machine is passed over (its steps cannot be
+    keyed)."""
+    hashes: dict[tuple, dict] = {}  # per (prepared folder, protocol): the data hashes, once
+    added = 0
+    for folder in folders:
+        run = RunFolder(folder)
+        if not run.has_step(1) or not run.path.joinpath(RunFolder.PROTOCOL).is_file():
+            continue
+        cfg, protocol = run.definition()
+        prepared = Path(cfg.prepared) if cfg.prepared else None
+        if prepared is None or not prepared.is_dir():
+            continue
+        where = (str(prepared.resolve()), tuple(protocol.trained_environments()))
+        if where not in hashes:
+            hashes[where] = data_of(protocol, load_environments(protocol, prepared))
+        kind = build_method(cfg.method.name, cfg.method.params).place_kind
+        for t, (key, inputs) in enumerate(step_keys(cfg, kind, protocol, hashes[where])):
+            if not run.has_step(t + 1):
+                break
+            if store.has(key):
+                continue
+            trainer = trainer_of_step(run, t + 1)
+            trained_by = {"folder": str(trainer.path.resolve()), "step": t + 1,
+                          "kept_from": str(run.path.resolve())}  # fmt: skip
+            try:
+                added += store.put_file(key, inputs, run.step_path(t + 1), trained_by)
+            except ClprError:  # a corrupt checkpoint is not a step to share: train it again
+                break
+    return added
