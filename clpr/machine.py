@@ -61,3 +61,14 @@ def describe(device: str) -> dict:
         "torch": torch.__version__,
         "allocator": allocator.state(),  # changes speed, not numbers (clpr/allocator.py)
     }
+
+
+# What of a machine decides a run's numbers (the same seed gives other weights where one of
+# these differs): threads, the allocator and the torch build's speed do not enter.
+NUMERICS = ("cpu", "cpu_flags", "kernels", "gpu", "precision")
+
+
+def numerics_of(entry: dict) -> dict:
+    """The ``NUMERICS`` fields of a step-log entry (``describe`` plus ``precision``)."""
+    return {key: entry.get(key) for key in NUMERICS}
+

@@ -17,6 +17,9 @@ from clpr.protocol import load_protocol
 from clpr.run import RunFolder
 from clpr.run.step_store import StepStore
 
+HERE = {"cpu": "a CPU", "cpu_flags": ["avx2"], "kernels": "AVX2", "gpu": None,
+        "precision": "fp32"}
+
 
 def _run(tiny_prepared, folder, *overrides, store=None):
     cfg = tiny_config(*overrides)
@@ -45,7 +48,8 @@ def _keys(tiny_prepared, *overrides, place_kind="triplet"):
     cfg = tiny_config(*overrides)
     protocol = load_protocol(TINY_2STEP)
     envs = load_environments(protocol, tiny_prepared)
-    return [key for key, _ in step_keys(cfg, place_kind, protocol, data_of(protocol, envs))]
+    data = data_of(protocol, envs)
+    return [key for key, _ in step_keys(cfg, place_kind, protocol, data, HERE)]
 
 
 def test_a_run_takes_every_stored_step_and_ends_as_the_run_that_trained_them(
@@ -133,6 +137,12 @@ def test_keys_hash_what_fixes_the_weights_and_nothing_else(tiny_prepared):
     assert _keys(tiny_prepared, "method.name=kdf", "optim.lr=0.01")[0] != base[0]
     # step 2's key chains step 1's: a later step never pairs with another step 1
     assert len(set(base)) == 2
+    # another CPU's kernels or precision trains other weights: other keys
+    cfg = tiny_config("method.name=kdf")
+    protocol = load_protocol(TINY_2STEP)
+    data = data_of(protocol, load_environments(protocol, tiny_prepared))
+    for other in ({**HERE, "kernels": "AVX512"}, {**HERE, "precision": "bf16"}):
+        assert step_keys(cfg, "triplet", protocol, data, other)[0][0] != base[0]
 
 
 def test_keys_follow_the_data_content_not_its_path(tiny_prepared, tmp_path):
@@ -146,7 +156,7 @@ def test_keys_follow_the_data_content_not_its_path(tiny_prepared, tmp_path):
     first = protocol.steps[0].train[0]
     envs[first].clouds = envs[first].clouds + np.float32(1e-3)  # other scans, same shape
     cfg = tiny_config("method.name=kdf")
-    moved = [k for k, _ in step_keys(cfg, "triplet", protocol, data_of(protocol, envs))]
+    moved = [k for k, _ in step_keys(cfg, "triplet", protocol, data_of(protocol, envs), HERE)]
     assert moved[0] != _keys(tiny_prepared, "method.name=kdf")[0]
 
 
@@ -182,4 +192,19 @@ def test_train_takes_a_store_on_the_command_line(tiny_prepared, tmp_path, monkey
         with pytest.raises(SystemExit) as done:
             main()
         assert done.value.code in (0, None)
+    assert all(o.startswith("store ") for o in _taken(tmp_path / "b").values())
+
+
+def test_a_resumed_run_chains_its_next_key_on_the_key_it_logged(tiny_prepared, tmp_path):
+    from clpr.engine.train import resume_protocol
+
+    store = StepStore(tmp_path / "steps")
+    cfg, protocol = tiny_config("method.name=finetune"), load_protocol(TINY_2STEP)
+    run_protocol(cfg, protocol, tiny_prepared, tmp_path / "a", progress=False, store=store,
+                 until_step=1)  # fmt: skip
+    resume_protocol(tmp_path / "a", progress=False, store=store)
+    log = RunFolder(tmp_path / "a").step_log()
+    assert store.entry(log[2]["step_key"])["inputs"]["previous"] == log[1]["step_key"]
+    assert store.entry(log[1]["step_key"])["inputs"]["machine"]["cpu"]  # this machine's
+    _run(tiny_prepared, tmp_path / "b", "method.name=finetune", store=store)
     assert all(o.startswith("store ") for o in _taken(tmp_path / "b").values())

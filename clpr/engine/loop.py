@@ -332,6 +332,8 @@ class ContinualRun:
                      **(self.step_sizes or {}), **code}  # fmt: skip
             if self.taken_from:
                 entry["taken_from"] = self.taken_from
+            if self.source.step_key():  # what the next step's key chains on
+                entry["step_key"] = self.source.step_key()
             self.folder.write_step_log(t + 1, entry)
         trained = [n for n in self.names if n in self.protocol.trained_environments()]
         self.folder.write_recall(

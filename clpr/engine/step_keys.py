@@ -1,6 +1,8 @@
 """The key of a trained step: a hash of everything that fixes the weights and the memory after
 step t, and nothing else, so that two runs with one key can share the step (``StepStore``).
 
+* Every step: the machine's numerics (CPU model, flags, kernels, GPU, resolved precision:
+  ``clpr.machine.NUMERICS``), since another CPU gives other weights from the same seed.
 * Step 1: the config as far as step 1 reads it (``step_one_config``: backbone, seed, batches,
   loss, augmentation, step-1 schedule, precision, memory size; not the method, whose step 1 is
   the place loss alone), the place-loss kind (triplet or contrastive), the environments it trains
@@ -60,17 +62,20 @@ def memory_choice(cfg: RunConfig) -> str | dict:
     return {"policy": cfg.memory.policy, "params": cfg.memory.policy_params}
 
 
-def step_one_inputs(cfg: RunConfig, place_kind: str, protocol: Protocol, data: dict, choice):
+def step_one_inputs(cfg: RunConfig, place_kind: str, protocol: Protocol, data: dict, choice,
+                    machine: dict):  # fmt: skip
     """What step 1's key hashes (``choice``: ``memory_choice`` of the run that chose it)."""
     config = json.loads(step_one_config(cfg))
     for key in _NOT_WEIGHTS:
         config.pop(key, None)
     train = protocol.steps[0].train
     return {"step": 1, "config": config, "place_kind": place_kind, "train": list(train),
-            "data": {name: data[name] for name in train}, "memory": choice}  # fmt: skip
+            "data": {name: data[name] for name in train}, "memory": choice,
+            "machine": machine}  # fmt: skip
 
 
-def later_inputs(cfg: RunConfig, protocol: Protocol, t: int, previous: str, data: dict) -> dict:
+def later_inputs(cfg: RunConfig, protocol: Protocol, t: int, previous: str, data: dict,
+                 machine: dict) -> dict:  # fmt: skip
     """What step ``t``'s key (0-based, t > 0) hashes; ``previous``: step t - 1's key."""
     config = training_config(cfg)
     for key in _NOT_WEIGHTS:
@@ -78,7 +83,7 @@ def later_inputs(cfg: RunConfig, protocol: Protocol, t: int, previous: str, data
     train = protocol.steps[t].train
     return {"step": t + 1, "previous": previous, "config": config,
             "steps": len(protocol.steps), "train": list(train),
-            "data": {name: data[name] for name in train}}  # fmt: skip
+            "data": {name: data[name] for name in train}, "machine": machine}  # fmt: skip
 
 
 def data_of(protocol: Protocol, envs: dict[str, Environment]) -> dict[str, str]:
@@ -86,14 +91,27 @@ def data_of(protocol: Protocol, envs: dict[str, Environment]) -> dict[str, str]:
     return {name: data_sha256(envs[name]) for name in protocol.trained_environments()}
 
 
-def step_keys(cfg: RunConfig, place_kind: str, protocol: Protocol, data: dict) -> list[tuple]:
-    """(key, inputs) of every step of ``protocol`` for the run ``cfg``; ``data``: each trained
-    environment's ``data_sha256`` (``data_of``)."""
-    inputs = step_one_inputs(cfg, place_kind, protocol, data, memory_choice(cfg))
-    out = [(_sha(inputs), inputs)]
-    for t in range(1, len(protocol.steps)):
-        inputs = later_inputs(cfg, protocol, t, out[-1][0], data)
-        out.append((_sha(inputs), inputs))
+def step_key(cfg: RunConfig, place_kind: str, protocol: Protocol, t: int, data: dict,
+             machine: dict, *, previous: str | None = None) -> tuple[str, dict]:  # fmt: skip
+    """(key, inputs) of step ``t`` (0-based) for the run ``cfg``; ``data``: each trained
+    environment's ``data_sha256`` (``data_of``); ``machine``: ``clpr.machine.numerics_of`` of
+    where the step trains; ``previous``: the key of the state the step starts from (t > 0)."""
+    if t == 0:
+        inputs = step_one_inputs(cfg, place_kind, protocol, data, memory_choice(cfg), machine)
+    else:
+        inputs = later_inputs(cfg, protocol, t, previous, data, machine)
+    return _sha(inputs), inputs
+
+
+def step_keys(cfg: RunConfig, place_kind: str, protocol: Protocol, data: dict,
+              machines: dict | list[dict]) -> list[tuple]:  # fmt: skip
+    """(key, inputs) of every step, each chained on the one before; ``machines``: where each
+    step trains (one dict: every step on that machine)."""
+    per_step = machines if isinstance(machines, list) else [machines] * len(protocol.steps)
+    out = []
+    for t in range(len(protocol.steps)):
+        previous = out[-1][0] if out else None
+        out.append(step_key(cfg, place_kind, protocol, t, data, per_step[t], previous=previous))
     return out
 
 

@@ -15,8 +15,10 @@ from pathlib import Path
 
 from clpr import machine
 from clpr.engine.initial import load_initial
-from clpr.engine.step_keys import data_of, random_step_one, step_keys
+from clpr.engine.step_keys import data_of, random_step_one, step_key
 from clpr.engine.twin import twin_source
+from clpr.machine import numerics_of
+from clpr.models.precision import precision_name
 from clpr.run import Checkpoint
 from clpr.run.step_store import StepStore
 
@@ -30,6 +32,10 @@ class TakenStep:
 
 
 class StepSource:
+    """``find(t)`` before step t, ``finished(t)`` after it (taken or trained): each step's key
+    chains on the key of the state the run holds (the step log's ``step_key`` of the step before,
+    for a resumed run), with this machine's numerics."""
+
     def __init__(self, run, store: StepStore | None, at_start: bool) -> None:
         cfg = run.cfg
         self.run, self.store = run, store
@@ -38,15 +44,24 @@ class StepSource:
         self.initial = None
         if cfg.initial_from and at_start and self.twin is None:
             self.initial = load_initial(cfg, run.method.place_kind)
-        self._keys = None
+        self._data = self._here = None
+        self.current: tuple[str, dict] | None = None  # the key of the step being entered
 
-    @property
-    def keys(self) -> list[tuple[str, dict]]:
-        if self._keys is None:
-            run = self.run
-            data = data_of(run.protocol, run.envs)
-            self._keys = step_keys(run.cfg, run.method.place_kind, run.protocol, data)
-        return self._keys
+    def _key(self, t: int, previous: str | None) -> tuple[str, dict]:
+        run = self.run
+        if self._data is None:
+            self._data = data_of(run.protocol, run.envs)
+            here = {**machine.describe(run.device), "precision": precision_name(run.model)}
+            self._here = numerics_of(here)
+        return step_key(run.cfg, run.method.place_kind, run.protocol, t, self._data, self._here,
+                        previous=previous)  # fmt: skip
+
+    def _previous(self, t: int) -> str | None:
+        """The key of the state after step t - 1 (as this run logged it; else as computed)."""
+        if t == 0:
+            return None
+        logged = self.run.folder.step_log().get(t, {}).get("step_key")
+        return logged or self._key(t - 1, self._previous(t - 1))[0]
 
     def find(self, t: int, at_step_start: bool) -> TakenStep | None:
         """Step ``t`` (0-based) trained elsewhere; None: train it (``at_step_start`` False: a
@@ -58,26 +73,41 @@ class StepSource:
         if t == 0 and self.initial is not None:
             origin = f"initial_from {self.run.cfg.initial_from}"
             return TakenStep(self.initial, origin, False, choose)
-        if self.store is None or not at_step_start:
+        if self.store is None:
             return None
-        key, inputs = self.keys[t]
+        self.current = key, inputs = self._key(t, self._previous(t))
+        if not at_step_start:
+            return None
         if self.store.has(key):
-            evaluate = t > 0 or all(self.store.has(k) for k, _ in self.keys)  # a twin's steps
-            return TakenStep(self.store.load(key), self._origin(key), evaluate, False)
+            return TakenStep(self.store.load(key), self._origin(key), t > 0 or self._all_kept(),
+                             False)  # fmt: skip
         if t == 0 and choose:  # a random draw of the same step 1, chosen from again
             drawn, _ = random_step_one(inputs)
             if self.store.has(drawn):
                 return TakenStep(self.store.load(drawn), self._origin(drawn), False, True)
         return None
 
+    def _all_kept(self) -> bool:
+        """Every step of the run is in the store: it is a twin's, evaluating each step."""
+        previous = None
+        for t in range(len(self.run.protocol.steps)):
+            previous, _ = self._key(t, previous)
+            if not self.store.has(previous):
+                return False
+        return True
+
     def _origin(self, key: str) -> str:
         return f"store {self.store.path(key).resolve()}"
 
+    def step_key(self) -> str | None:
+        """The key of the step just finished (for the step log), None without a store."""
+        return self.current[0] if self.current is not None else None
+
     def keep(self, t: int, state: Checkpoint, folder: Path) -> None:
         """A step this run trained, for the runs after it (the main rank's, once)."""
-        if self.store is None or self.twin is not None:
+        if self.store is None or self.twin is not None or self.current is None:
             return
-        key, inputs = self.keys[t]
+        key, inputs = self.current
         trained_by = {"folder": str(Path(folder).resolve()), "step": t + 1,
                       **machine.describe(self.run.device)}  # fmt: skip
         self.store.put(key, inputs, state, trained_by)

@@ -76,12 +76,13 @@ def _finished_elsewhere(spec: SweepSpec) -> dict:
 
 
 def step_keys_of(cfg: RunConfig) -> list[str]:
-    """A cell's step keys with the sweep's data standing for itself: every cell of a sweep
-    reads one prepared folder, so two cells share a key here exactly where their runs do."""
+    """A cell's step keys with the sweep's data and machine standing for themselves: every cell
+    of a sweep reads one prepared folder on one machine, so two cells share a key here exactly
+    where their runs do."""
     protocol = load_protocol(cfg.protocol)
     data = {name: "the sweep's data" for name in protocol.trained_environments()}
     kind = build_method(cfg.method.name, cfg.method.params).place_kind
-    keys = step_keys(cfg, kind, protocol, data)
+    keys = step_keys(cfg, kind, protocol, data, {"machine": "the sweep's"})
     if cfg.memory.policy != "random":  # it can also take a random draw's step 1
         keys.append(random_step_one(keys[0][1]))
     return [key for key, _ in keys]

@@ -1,4 +1,5 @@
-"""The steps run folders hold already, kept in the store of trained steps before a sweep runs:
+"""The steps run folders hold already, kept in the store of trained steps before a sweep runs
+(keyed with the machine each step trained on, so that only that machine's runs take it):
 its own cells' folders (a sweep begun before it had a store, or interrupted) and the folders it
 reuses (``reuse_from``, ``reuse_sweeps``). A cell then takes them by key instead of training
 them again; each entry names the folder that trained the step (a shared step 1's trainer, a
@@ -9,8 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from clpr.engine.environments import load_environments
-from clpr.engine.step_keys import data_of, step_keys
+from clpr.engine.step_keys import data_of, step_key
 from clpr.errors import ClprError
+from clpr.machine import numerics_of
 from clpr.methods.base import build_method
 from clpr.results.collect import trainer_of_step
 from clpr.run import RunFolder
@@ -46,12 +48,16 @@ def keep_steps_of(store: StepStore, folders: list[Path]) -> int:
         if where not in hashes:
             hashes[where] = data_of(protocol, load_environments(protocol, prepared))
         kind = build_method(cfg.method.name, cfg.method.params).place_kind
-        for t, (key, inputs) in enumerate(step_keys(cfg, kind, protocol, hashes[where])):
-            if not run.has_step(t + 1):
-                break
+        key = None
+        for t in range(len(protocol.steps)):
+            trainer = trainer_of_step(run, t + 1)
+            trained_on = trainer.step_log().get(t + 1, {})
+            if not run.has_step(t + 1) or not trained_on.get("cpu"):
+                break  # a step not there, or of an unrecorded machine: not keyed
+            machine = numerics_of(trained_on)  # where the step trained (its key's machine)
+            key, inputs = step_key(cfg, kind, protocol, t, hashes[where], machine, previous=key)
             if store.has(key):
                 continue
-            trainer = trainer_of_step(run, t + 1)
             trained_by = {"folder": str(trainer.path.resolve()), "step": t + 1,
                           "kept_from": str(run.path.resolve())}  # fmt: skip
             try:
