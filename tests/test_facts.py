@@ -95,3 +95,11 @@ def test_a_sweeps_own_block_opens_the_page_with_its_table_claims_and_cost(tmp_pa
     assert check_docs(found, page, tmp_path / "img") == []
     page.write_text(text.replace("**52.00 ± 2.65**", "**52.10 ± 2.65**", 1))
     assert any("52.10" in line for line in check_docs(found, page, tmp_path / "img"))
+
+
+def test_a_strict_line_checks_its_part_of_the_page_up_to_the_next_top_level_heading():
+    text = (f"# Results\n\n{STRICT}\n\nKDF ends at 12.5 here.\n\n## A section\n\nAnd 3.25 there."
+            "\n\n# Another part\n\nFree: 7.75.\n")  # fmt: skip
+    problems = render_facts(text, RECORDS, strict=False)[1]
+    assert [p.split(":")[0] for p in problems] == ["line 5", "line 9"]
+    assert all("has no source" in p for p in problems)

@@ -8,7 +8,8 @@ that the rendered page does not show::
 ``clpr results --docs`` rewrites each such number from the records, with the decimals it is
 written with; ``--check`` fails when one differs from its source, or when the source names no
 sweep, row, environment, step or seed. A page whose first line is ``STRICT`` also fails the check
-for every decimal number of its prose without a source.
+for every decimal number of its prose without a source; a ``STRICT`` line further down does so
+for its part of the page, up to the next top-level (``# ``) heading.
 Numbers in code spans, tables, headings and the generated block are not prose. A paragraph that
 quotes numbers of other origins (benchmarks, the paper) begins with ``<!--numbers: cited-->``
 and is left alone.
@@ -219,13 +220,18 @@ def render_facts(
     text: str, records: dict[str, list[ResultRecord]], strict: bool = True, first_line: int = 1
 ) -> tuple[str, list[str]]:
     """(``text`` with every sourced number rewritten, problems: one line each for a number that
-    differed and, ``strict``, for a decimal number of the prose without a source)."""
+    differed and, ``strict`` or in a part of the page that begins with a ``STRICT`` line (up to
+    its next top-level heading), for a decimal number of the prose without a source)."""
     problems, out = [], []
     prose = {n + first_line - 1 for n, _ in _prose_lines(text)}
+    part = False  # inside a part of the page that begins with STRICT (until its next "# ")
     for number, line in enumerate(text.splitlines(keepends=True), start=first_line):
+        if line.startswith("# "):
+            part = False
+        part = part or line.strip() == STRICT
         if number in prose:
             line = _sourced(line, number, records, problems)
-            if strict:
+            if strict or part:
                 bare = _DECIMAL.findall(re.sub(r"`[^`]*`", "", FACT.sub("", line)))
                 problems += [f"line {number}: {n} has no source (<!--= SWEEP: METRIC[ROW] -->)"
                              for n in bare]  # fmt: skip
