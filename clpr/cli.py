@@ -513,6 +513,27 @@ def _run_sweep_command(spec, folder: Path, only, render_only: bool, how: dict) -
 
 
 @app.command()
+def steps(
+    store: Path = typer.Argument(..., help="a store of trained steps (e.g. runs/sweeps/steps)"),
+) -> None:
+    """What a store of trained steps holds: per entry its step, what it trained, the run that
+    trained it and the machine (docs/training.md)."""
+    from clpr.run.step_store import StepStore
+
+    if not store.is_dir():
+        raise ClprError(f"{store}: not a store of trained steps (no such folder)")
+    rows = StepStore(store).summary()
+    table = Table(title=f"{store}: {len(rows)} trained steps")
+    for col in ("key", "step", "trains", "method", "trained by", "machine", "MB"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(r["key"][:12], str(r["step"]), "+".join(r["train"] or []), r["method"],
+                      str(r["trained_by"]), f"{r['cpu']}, {r['kernels']}",
+                      f"{r['bytes'] / 2**20:.1f}")  # fmt: skip
+    console.print(table)
+
+
+@app.command()
 def results(
     sources: Optional[list[Path]] = typer.Argument(
         None, help="ledgers (folders of <sweep>/sweep.yaml) or sweep folders [default: results]"

@@ -208,3 +208,22 @@ def test_a_resumed_run_chains_its_next_key_on_the_key_it_logged(tiny_prepared, t
     assert store.entry(log[1]["step_key"])["inputs"]["machine"]["cpu"]  # this machine's
     _run(tiny_prepared, tmp_path / "b", "method.name=finetune", store=store)
     assert all(o.startswith("store ") for o in _taken(tmp_path / "b").values())
+
+
+def test_clpr_steps_lists_what_a_store_holds(tiny_prepared, tmp_path, monkeypatch, capsys):
+    from conftest import cli_refused
+
+    from clpr.cli import main
+
+    store = StepStore(tmp_path / "steps")
+    _run(tiny_prepared, tmp_path / "a", "method.name=kdf", store=store)
+    rows = store.summary()
+    assert [(r["step"], r["method"]) for r in rows] == [(1, "place loss (triplet)"), (2, "kdf")]
+    assert rows[0]["trained_by"] == str((tmp_path / "a").resolve()) and rows[0]["bytes"] > 0
+    monkeypatch.setattr("sys.argv", ["clpr", "steps", str(tmp_path / "steps")])
+    with pytest.raises(SystemExit) as done:
+        main()
+    assert done.value.code in (0, None)
+    out = capsys.readouterr().out
+    assert "2 trained steps" in out and rows[1]["key"][:12] in out
+    assert "not a store" in cli_refused(monkeypatch, capsys, ["steps", tmp_path / "none"])

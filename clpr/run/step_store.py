@@ -99,6 +99,21 @@ class StepStore:
             raise
         return True
 
+    def summary(self) -> list[dict]:
+        """One row per entry, oldest trainer step first: the key, the step, what it trained (its
+        environments, the method of a later step), the run that trained it and its machine."""
+        rows = []
+        for key in self.keys():
+            entry = self.entry(key)
+            inputs, by = entry["inputs"], entry["trained_by"]
+            method = (inputs.get("config") or {}).get("method", {}).get("name", "")
+            rows.append({"key": key, "step": inputs.get("step"), "train": inputs.get("train"),
+                         "method": method or f"place loss ({inputs.get('place_kind')})",
+                         "trained_by": by.get("folder"), "cpu": by.get("cpu"),
+                         "kernels": by.get("kernels"),
+                         "bytes": (self.path(key) / self.STEP).stat().st_size})  # fmt: skip
+        return sorted(rows, key=lambda r: (str(r["trained_by"]), r["step"] or 0))
+
     def keys(self) -> list[str]:
         if not self.root.is_dir():
             return []
