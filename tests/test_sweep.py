@@ -939,3 +939,22 @@ def test_retired_sweep_options_say_what_to_write_instead(monkeypatch, capsys, tm
     assert "write `ledger: null` in the sweep file" in err
     err = cli_refused(monkeypatch, capsys, ["sweep", "s.yaml", "--threads=2"])
     assert "resources: {threads: N}" in err
+
+
+def test_seeding_the_store_skips_folders_whose_logged_keys_are_kept(tmp_path, tiny_prepared,
+                                                                     monkeypatch):  # fmt: skip
+    """A run with a store logs each step's key: seeding then hashes no data for its folder."""
+    from clpr.run.step_store import StepStore
+    from clpr.sweep import store_seeding
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=[{"name": "finetune"}]))
+    run_sweep(spec, tmp_path / "out", echo=lambda m: None, report=False)
+    store = StepStore(tmp_path / "steps")
+    folder = build_cells(spec, tmp_path / "out")[0].folder
+    assert all(e.get("step_key") for e in RunFolder(folder).step_log().values())
+    monkeypatch.setattr(store_seeding, "load_environments", lambda *a: 1 / 0)  # never called
+    assert store_seeding.keep_steps_of(store, [folder]) == 0
+    # a store lacking those keys: the folder is keyed from its data, and its steps kept
+    other = StepStore(tmp_path / "other")
+    monkeypatch.undo()
+    assert store_seeding.keep_steps_of(other, [folder]) == 2

@@ -40,6 +40,8 @@ def keep_steps_of(store: StepStore, folders: list[Path]) -> int:
         run = RunFolder(folder)
         if not run.has_step(1) or not run.path.joinpath(RunFolder.PROTOCOL).is_file():
             continue
+        if _kept_already(store, run):  # its logged keys are all there: no data to hash
+            continue
         cfg, protocol = run.definition()
         prepared = Path(cfg.prepared) if cfg.prepared else None
         if prepared is None or not prepared.is_dir():
@@ -65,3 +67,12 @@ def keep_steps_of(store: StepStore, folders: list[Path]) -> int:
             except ClprError:  # a corrupt checkpoint is not a step to share: train it again
                 break
     return added
+
+
+def _kept_already(store: StepStore, run: RunFolder) -> bool:
+    """Every step checkpoint of ``run`` logged its key (a run with a store) and the store has
+    each."""
+    logged = run.step_log()
+    keys = [logged[n].get("step_key") for n in logged if run.has_step(n)]
+    return bool(keys) and all(key and store.has(key) for key in keys)
+
