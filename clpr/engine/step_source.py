@@ -15,7 +15,7 @@ from pathlib import Path
 
 from clpr import machine
 from clpr.engine.initial import load_initial
-from clpr.engine.step_keys import data_of, random_step_one, step_key
+from clpr.engine.step_keys import data_of, random_step_one, step_key, step_keys
 from clpr.engine.twin import twin_source
 from clpr.machine import numerics_of
 from clpr.models.precision import precision_name
@@ -32,7 +32,7 @@ class TakenStep:
 
 
 class StepSource:
-    """``find(t)`` before step t, ``finished(t)`` after it (taken or trained): each step's key
+    """``find(t)`` before step t, ``keep(t, ...)`` after a step trained here: each step's key
     chains on the key of the state the run holds (the step log's ``step_key`` of the step before,
     for a resumed run), with this machine's numerics."""
 
@@ -47,13 +47,18 @@ class StepSource:
         self._data = self._here = None
         self.current: tuple[str, dict] | None = None  # the key of the step being entered
 
-    def _key(self, t: int, previous: str | None) -> tuple[str, dict]:
+    def _measured(self) -> tuple[dict, dict]:
+        """(the data's hashes, this machine's numerics), computed once."""
         run = self.run
         if self._data is None:
             self._data = data_of(run.protocol, run.envs)
             here = {**machine.describe(run.device), "precision": precision_name(run.model)}
             self._here = numerics_of(here)
-        return step_key(run.cfg, run.method.place_kind, run.protocol, t, self._data, self._here,
+        return self._data, self._here
+
+    def _key(self, t: int, previous: str | None) -> tuple[str, dict]:
+        run = self.run
+        return step_key(run.cfg, run.method.place_kind, run.protocol, t, *self._measured(),
                         previous=previous)  # fmt: skip
 
     def _previous(self, t: int) -> str | None:
@@ -89,12 +94,9 @@ class StepSource:
 
     def _all_kept(self) -> bool:
         """Every step of the run is in the store: it is a twin's, evaluating each step."""
-        previous = None
-        for t in range(len(self.run.protocol.steps)):
-            previous, _ = self._key(t, previous)
-            if not self.store.has(previous):
-                return False
-        return True
+        run = self.run
+        keys = step_keys(run.cfg, run.method.place_kind, run.protocol, *self._measured())
+        return all(self.store.has(key) for key, _ in keys)
 
     def _origin(self, key: str) -> str:
         return f"store {self.store.path(key).resolve()}"
