@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 from test_results import _ledger_of_hand_made, hand_made
 
@@ -22,6 +24,20 @@ def test_a_fact_is_the_mean_over_seeds_or_one_seed_and_terms_add():
     assert evaluate(Fact.parse("t: sd(mR@1[KDF] - mR@1[Fine-tuning])"), RECORDS) == pytest.approx(1)
     # R@1 on one environment after step 1: env a = mR@1 - F/2 + F (matrix_with)
     assert evaluate(Fact.parse("t: R@1[KDF; a; step 1], seed 0"), RECORDS) == pytest.approx(51)
+
+
+def test_a_loss_term_is_its_mean_over_a_step_and_an_unknown_term_is_named():
+    record = RECORDS["t"][0]
+    terms = {"2": {"epochs": 3, "mean": {"ewc": 0.25, "place": 0.5}}}
+    with_terms = dataclasses.replace(record, produced={**record.produced, "loss_terms": terms})
+    records = {"t": [with_terms]}
+    row, seed = with_terms.cell.row, with_terms.cell.seed
+    fact = Fact.parse(f"t: loss[{row}; ewc; step 2] - loss[{row}; place; step 2], seed {seed}")
+    assert evaluate(fact, records) == pytest.approx(-0.25)
+    with pytest.raises(ClprError, match=r"loss\[.*name a step and a term of \['ewc', 'place'\]"):
+        evaluate(Fact.parse(f"t: loss[{row}; lwf; step 2], seed {seed}"), records)
+    with pytest.raises(ClprError, match="steps with loss terms: \\['2'\\]"):
+        evaluate(Fact.parse(f"t: loss[{row}; ewc; step 3], seed {seed}"), records)
 
 
 @pytest.mark.parametrize("source, message", [

@@ -24,6 +24,7 @@ over the seeds all their rows have, then averaged (or their sample standard devi
 * ``step1[ROW]``: step 1's Recall@1 on its own environments;
 * ``final[ROW; step N]``, ``gain[ROW; step N]``: a step's own-environment Recall@1 at its last
   curve point and its gain over its last third (``clpr.results.plateau``);
+* ``loss[ROW; TERM; step N]``: a loss term's mean over step N's training (``loss_terms``);
 * ``minutes[ROW; step 1 | later | eval]``: training minutes of step 1 or of the later steps,
   evaluation minutes (a shared step 1 counted at what it took).
 """
@@ -46,7 +47,7 @@ FACT = re.compile(rf"(?P<value>{NUMBER})<!--=\s*(?P<source>.*?)\s*-->")
 CITED = "<!--numbers: cited-->"
 STRICT = "<!--facts: every decimal number of the prose has a source-->"
 _TERM = re.compile(
-    r"^\s*(?:(?P<factor>\d+(?:\.\d+)?)\s*\*\s*)?(?P<metric>mR@1|F|R@1|step1|final|gain|minutes)"
+    r"^\s*(?:(?P<factor>\d+(?:\.\d+)?)\s*\*\s*)?(?P<metric>mR@1|F|R@1|step1|final|gain|loss|minutes)"
     r"\[(?P<args>[^\]]+)\]\s*$"
 )
 _DECIMAL = re.compile(r"(?<![\w.])[−+-]?\d+\.\d+(?![\w.])")
@@ -119,6 +120,8 @@ def _metric(metric: str, args: tuple[str, ...], record: ResultRecord, trainers: 
         if step not in found:
             raise ClprError(f"{metric}[{'; '.join(args)}]: no learning curve of step {step}")
         return getattr(found[step], metric)
+    if metric == "loss":
+        return _loss(args, p.get("loss_terms") or {})
     which = args[1] if len(args) > 1 else ""
     if which == "step 1":
         return cost.step_one_minutes(record, trainers)
@@ -127,6 +130,15 @@ def _metric(metric: str, args: tuple[str, ...], record: ResultRecord, trainers: 
     if which == "eval":
         return cost.minutes([s.get("eval_s") for s in record.steps])
     raise ClprError(f"minutes[{'; '.join(args)}]: say 'step 1', 'later' or 'eval'")
+
+
+def _loss(args: tuple[str, ...], terms: dict) -> float:
+    step = str(_step(args, 0))
+    means = (terms.get(step) or {}).get("mean") or {}
+    if len(args) < 2 or args[1] not in means:
+        raise ClprError(f"loss[{'; '.join(args)}]: name a step and a term of {sorted(means)} "
+                        f"(steps with loss terms: {sorted(terms)})")  # fmt: skip
+    return float(means[args[1]])
 
 
 def evaluate(fact: Fact, records: dict[str, list[ResultRecord]]) -> float:
