@@ -82,10 +82,12 @@ def _recall_difference(a: Path, b: Path) -> str:
     return f" (max |Recall@1 difference| {gap:.2f})"
 
 
-def sweep(code: Path, out: Path, prepared: Path, protocol: str, new: bool) -> None:
-    """The sweep of ``SWEEP_ROWS`` with ``code``, no ledger, no report (``new``: this tree's
-    sweep file keys; the base's took them as options)."""
+def sweep(code: Path, out: Path, prepared: Path, protocol: str) -> None:
+    """The sweep of ``SWEEP_ROWS`` with ``code``, no ledger, no report: as sweep file keys where
+    that code refuses the options (``RETIRED`` in its cli), else as the options it took."""
     import yaml
+
+    new = "RETIRED" in (code / "clpr" / "cli.py").read_text()
 
     spec = {"name": "identity", "protocol": protocol, "prepared": str(prepared),
             "overrides": [o for o in SHORT if not o.startswith("device")],
@@ -133,10 +135,14 @@ def main() -> None:
                 found = differences(Path(tmp) / f"{name}-base", Path(tmp) / f"{name}-new")
                 print(f"{name}: " + ("identical" if not found else "differs: " + ", ".join(found)))
             if args.sweep or args.only_sweep:
-                sweep(base, Path(tmp) / "sweep-base", args.prepared, args.protocol, False)
-                sweep(ROOT, Path(tmp) / "sweep-new", args.prepared, args.protocol, True)
-                for cell in sorted((Path(tmp) / "sweep-base").glob("minkloc3d/*/seed0")):
-                    other = Path(tmp) / "sweep-new" / cell.relative_to(Path(tmp) / "sweep-base")
+                # each code's sweep in its own parent folder: the store of trained steps beside
+                # a sweep folder would otherwise hand the base's steps to the new code
+                ours, theirs = Path(tmp) / "new" / "identity", Path(tmp) / "old" / "identity"
+                for code, out in ((base, theirs), (ROOT, ours)):
+                    out.parent.mkdir()
+                    sweep(code, out, args.prepared, args.protocol)
+                for cell in sorted(theirs.glob("minkloc3d/*/seed0")):
+                    other = ours / cell.relative_to(theirs)
                     found = differences(cell, other)
                     print(f"sweep {cell.parent.name}: "
                           + ("identical" if not found else "differs: " + ", ".join(found)))

@@ -170,7 +170,7 @@ def test_a_row_that_takes_its_twins_steps_is_submitted_once_the_twin_has_finishe
     run_sweep(spec, out, echo=messages.append, report=False, executor="ray",
               ray_address=ray_cluster)  # fmt: skip
     _, trained, fused = build_cells(spec, out)
-    assert fused.twin is trained
+    assert fused.source is trained and fused.takes_every_step
     assert f"[sweep] {fused.name}: submitted to Ray (after {trained.name} finished)" in messages
     assert state(fused) == "done"
     last = RunFolder(trained.folder).step_path(2).stat().st_mtime

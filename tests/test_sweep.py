@@ -95,8 +95,8 @@ def test_cells_share_step_1_within_a_loss_kind(tmp_path, tiny_prepared):
     spec.methods.append(spec.methods[0].model_copy(update={"name": "ccl", "group": "contrastive"}))
     cells = build_cells(spec, tmp_path / "out")
     by = {c.method.name: c for c in cells}
-    assert by["finetune"].leader is None and by["kdf"].leader is by["finetune"]
-    assert by["ccl"].leader is None  # another place-recognition loss: its own step 1
+    assert by["finetune"].source is None and by["kdf"].source is by["finetune"]
+    assert by["ccl"].source is None  # another place-recognition loss: its own step 1
     lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
     # the file's order: each leader before the cells that share its step 1
     assert len(lines) == 3 and "# after" in lines[1] and "# after" not in lines[2]
@@ -108,7 +108,7 @@ def test_row_order_runs_a_rows_seeds_first_and_keeps_each_seeds_step_1(tmp_path,
     assert [(c.method.name, c.seed) for c in cells] == [
         ("finetune", 0), ("finetune", 1), ("kdf", 0), ("kdf", 1)
     ]  # fmt: skip
-    assert [c.leader.seed if c.leader else None for c in cells] == [None, None, 0, 1]
+    assert [c.source.seed if c.source else None for c in cells] == [None, None, 0, 1]
     by_seed = build_cells(load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1])), tmp_path / "o")
     assert [(c.method.name, c.seed) for c in by_seed] == [
         ("finetune", 0), ("kdf", 0), ("finetune", 1), ("kdf", 1)
@@ -177,7 +177,7 @@ def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared
     assert cells["eval"].config.teacher.mode == "eval"
     assert cells["train"].config.teacher.mode == "train"
     assert cells["train"].config.optim.epochs == 1  # the sweep's overrides still apply
-    assert cells["train"].leader is cells["eval"]  # the teacher mode does not change step 1
+    assert cells["train"].source is cells["eval"]  # the teacher mode does not change step 1
 
 
 def test_a_row_override_that_changes_step_1_gets_its_own_step_1(tmp_path, tiny_prepared):
@@ -189,9 +189,9 @@ def test_a_row_override_that_changes_step_1_gets_its_own_step_1(tmp_path, tiny_p
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods))
     cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
-    assert cells["fp32"].leader is None and cells["bf16"].leader is None
-    assert cells["lr"].leader is None  # the step-1 learning rate differs
-    assert cells["kdf bf16"].leader is cells["bf16"]
+    assert cells["fp32"].source is None and cells["bf16"].source is None
+    assert cells["lr"].source is None  # the step-1 learning rate differs
+    assert cells["kdf bf16"].source is cells["bf16"]
 
 
 def test_later_steps_schedule_and_curves_do_not_change_step_1(tmp_path, tiny_prepared):
@@ -212,8 +212,8 @@ def test_later_steps_schedule_and_curves_do_not_change_step_1(tmp_path, tiny_pre
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods))
     cells = {c.method.label: c for c in build_cells(spec, tmp_path / "out")}
-    assert cells["long"].leader is cells["short"] and cells["curves"].leader is cells["short"]
-    assert cells["own"].leader is None  # step 1's own epochs differ
+    assert cells["long"].source is cells["short"] and cells["curves"].source is cells["short"]
+    assert cells["own"].source is None  # step 1's own epochs differ
 
 
 @pytest.mark.two_cores
@@ -225,7 +225,7 @@ def test_workers_start_a_shared_step_1s_cells_before_its_leader_is_done(
     monkeypatch.setattr(runner, "STEP_ONE_POLL_S", 0.2)
     overrides = [*SPEC["overrides"], "optim.initial_epochs=1", "optim.epochs=2"]
     spec = load_sweep(_file(tmp_path, tiny_prepared, overrides=overrides))
-    assert [c.leader is None for c in build_cells(spec, tmp_path / "out")] == [True, False]
+    assert [c.source is None for c in build_cells(spec, tmp_path / "out")] == [True, False]
     messages = []
     run_sweep(spec, tmp_path / "out", jobs=2, echo=messages.append, threads=1, report=False,
               devices=["5", "7"])  # fmt: skip
@@ -428,14 +428,14 @@ def test_reuse_from_takes_equal_finished_runs_and_step_1_of_another_sweep(tmp_pa
     assert cells["KDF"].reused and cells["KDF"].folder == theirs["kdf"].folder
     assert state(cells["KDF"]) == "done"
     assert not cells["KL"].reused and cells["KL"].folder.parent.parent.parent.name == "out"
-    assert cells["KL"].leader is cells["KDF"]  # their step 1, taken from the store
+    assert cells["KL"].source is cells["KDF"]  # their step 1, taken from the store
     assert cells["KL"].config.initial_from is None
     lines = commands(spec, tmp_path / "out", tmp_path / "sweep.yaml")
     assert len(lines) == 1 and "# after" in lines[0]  # only KL trains, from their step 1
     # another seed: nothing to reuse, its own step 1
     spec.seeds = [1]
     cells = build_cells(spec, tmp_path / "out")
-    assert not any(c.reused for c in cells) and cells[0].leader is None
+    assert not any(c.reused for c in cells) and cells[0].source is None
     # a folder of ours that exists is ours, never replaced by theirs
     spec.seeds = [0]
     ours = tmp_path / "out" / "minkloc3d" / "kdf" / "seed0"
@@ -486,12 +486,14 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
         "sha256"]  # fmt: skip
     assert "| KDF | " in rendered["methods"] and "(seeds [0, 1])" not in rendered["methods"]
     # a cell left to run whose leader is recorded but has no step 1 here: the leader runs again
-    from clpr.sweep.recorded import needs_step_one
+    from clpr.sweep.recorded import steps_missing
 
     other = {c.name: c for c in build_cells(spec, tmp_path / "elsewhere")}
     follower = other["minkloc3d/kdf/seed0"]
-    assert needs_step_one(follower, {"minkloc3d/finetune/seed0"})
-    assert not needs_step_one(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"})
+    assert steps_missing(follower, {"minkloc3d/finetune/seed0"}) == 1
+    assert steps_missing(cells["minkloc3d/kdf/seed0"], {"minkloc3d/finetune/seed0"}) == 0
+    other["minkloc3d/finetune/seed0"].until_step = 1  # it trains its step 1 again now
+    assert steps_missing(follower, {"minkloc3d/finetune/seed0"}) == 0
 
 
 def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
@@ -645,7 +647,7 @@ def test_a_row_on_its_own_protocol_is_the_joint_bound_of_the_table(tmp_path, tin
                             claims=["mR@1[KDF] >= mR@1[Joint] - 100"]))  # fmt: skip
     kdf, joint = build_cells(spec, tmp_path / "out")
     assert joint.protocol == TINY_JOINT and joint.total_steps == 1 and kdf.total_steps == 2
-    assert joint.leader is None and kdf.leader is None  # joint's one step is not KDF's step 1
+    assert joint.source is None and kdf.source is None  # joint's one step is not KDF's step 1
     rendered = run_sweep(spec, tmp_path / "out", echo=lambda line: None,
                          ledger=tmp_path / "results", report=False)  # fmt: skip
     record = Ledger(tmp_path / "results").get("t", "minkloc3d", "Joint", 0)
@@ -715,9 +717,9 @@ def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
     plain, fused, other = build_cells(spec, tmp_path / "out")
-    assert fused.twin is plain and fused.config.steps_from is None
-    assert fused.leader is None and fused.config.initial_from is None
-    assert other.twin is None and other.leader is plain
+    assert fused.source is plain and fused.takes_every_step and fused.shared_steps == 2
+    assert fused.config.steps_from is None and fused.config.initial_from is None
+    assert other.source is plain and other.shared_steps == 1 and not other.takes_every_step
     assert commands(spec, tmp_path / "out", tmp_path / "s.yaml")[1].endswith(
         f"# after {plain.folder} has finished"
     )
@@ -736,7 +738,7 @@ def test_a_row_that_differs_only_in_fusion_takes_its_twins_steps(tmp_path, tiny_
     assert not twin.step_one["trained_here"] and trained.step_one["trained_here"]
 
 
-def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
+def test_a_recorded_source_lost_with_its_machine_trains_only_the_steps_others_take_again(
     tmp_path, tiny_prepared
 ):
     from clpr.results.ledger import Ledger
@@ -756,6 +758,8 @@ def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
     assert "[sweep] minkloc3d/finetune/seed0: trains its step 1 again: minkloc3d/kdf/seed0 " \
            "needs it, and it is not on this machine" in messages  # fmt: skip
     assert folder.has_step(1) and not folder.has_step(2)  # step 1 only, its record stands
+    # the store beside both sweep folders still held it: taken, not trained
+    assert folder.step_log()[1]["taken_from"].startswith("store ")
     assert state(cells["minkloc3d/finetune/seed0"]) == "partial"
     assert ledger.get("t", "minkloc3d", "finetune", 0) == leader
     assert not any("runs again" in m for m in messages)  # the same step-1 weights
@@ -773,6 +777,37 @@ def test_a_recorded_leader_lost_with_its_machine_trains_only_its_step_1_again(
     assert not (tmp_path / "third" / "minkloc3d" / "kdf").exists()  # not started
 
 
+def test_a_source_run_again_for_others_has_its_own_source_train_the_step_it_takes(
+    tmp_path, tiny_prepared
+):
+    """Another machine, nothing on disk: the fused row is not recorded, so the row whose every
+    step it takes runs again; that row takes fine-tuning's step 1, so fine-tuning (recorded)
+    trains its step 1 again, and the new records pair with fine-tuning's."""
+    from clpr.results.ledger import Ledger
+
+    rows = [
+        {"name": "finetune", "label": "Fine-tuning"},
+        {"name": "kdf", "params": {"fusion": False}, "label": "RKD + DKD"},
+        {"name": "kdf", "label": "KDF"},
+    ]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
+    ft, plain, fused = build_cells(spec, tmp_path / "first")
+    assert (plain.source, plain.shared_steps, fused.source) == (ft, 1, plain)
+    ledger = Ledger(tmp_path / "results")
+    run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, report=False)
+    shutil.rmtree(tmp_path / "steps")
+    ledger.path("t", "minkloc3d", "KDF", 0).unlink()
+    messages = []
+    run_sweep(spec, tmp_path / "second", echo=messages.append, ledger=ledger.root, report=False)
+    assert "[sweep] minkloc3d/rkd---dkd/seed0: runs again: minkloc3d/kdf/seed0 takes its " \
+           "steps, which are not on this machine" in messages  # fmt: skip
+    assert "[sweep] minkloc3d/fine-tuning/seed0: trains its step 1 again: " \
+           "minkloc3d/rkd---dkd/seed0 needs it, and it is not on this machine" in messages
+    step_one = {ledger.get("t", "minkloc3d", row, 0).step_one["sha256"] for row in
+                ("Fine-tuning", "RKD + DKD", "KDF")}  # fmt: skip
+    assert len(step_one) == 1
+
+
 def test_a_pool_refusing_a_cell_says_so_at_once_and_records_the_running_cells_first(
     tmp_path, tiny_prepared, monkeypatch
 ):
@@ -781,8 +816,8 @@ def test_a_pool_refusing_a_cell_says_so_at_once_and_records_the_running_cells_fi
     monkeypatch.setattr(runner, "STEP_ONE_POLL_S", 0.5)
     spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1], order="row"))
     cells = build_cells(spec, tmp_path / "out")
-    leaders = [c for c in cells if c.leader is None]
-    refused = next(c for c in cells if c.leader is leaders[0])
+    leaders = [c for c in cells if c.source is None]
+    refused = next(c for c in cells if c.source is leaders[0])
     events = []
 
     def starting(cell):
@@ -821,8 +856,9 @@ def test_kdf_without_its_losses_takes_the_steps_of_base(tmp_path, tiny_prepared)
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
     base, rkd, fused, plain = build_cells(spec, tmp_path / "out")
-    assert fused.twin is base and fused.config.steps_from is None
-    assert rkd.twin is None and plain.twin is None and plain.leader is base
+    assert fused.source is base and fused.takes_every_step and fused.config.steps_from is None
+    assert rkd.source is base and not rkd.takes_every_step
+    assert plain.source is base and plain.shared_steps == 1
     # the variants built on KDF keep terms (or a place loss) of their own: not Base
     from clpr.methods.base import build_method
 
@@ -832,20 +868,20 @@ def test_kdf_without_its_losses_takes_the_steps_of_base(tmp_path, tiny_prepared)
     assert build_method("kdf", off).trains_as() == ("finetune", {"replay": True})
 
 
-def test_a_twin_run_again_only_for_its_steps_runs_just_before_the_cell_that_takes_them():
+def test_a_source_run_again_only_for_its_steps_runs_just_before_the_cell_that_takes_them():
     from types import SimpleNamespace
 
     from clpr.sweep.runner import when_needed
 
-    def cell(name, twin=None, leader=None):
-        return SimpleNamespace(name=name, twin=twin, leader=leader)
+    def cell(name, source=None):
+        return SimpleNamespace(name=name, source=source)
 
     base = cell("base")
-    kdf = cell("kdf", leader=base)  # recorded: runs again for kdf-no-fusion's sake
-    rkd = cell("rkd", leader=base)
-    dkd = cell("dkd", leader=base)
-    no_fusion = cell("kdf-no-fusion", twin=kdf, leader=base)
-    follower = cell("after-kdf", leader=kdf)
+    kdf = cell("kdf", base)  # recorded: runs again for kdf-no-fusion's sake
+    rkd = cell("rkd", base)
+    dkd = cell("dkd", base)
+    no_fusion = cell("kdf-no-fusion", kdf)  # every step of kdf
+    follower = cell("after-kdf", kdf)
     order = when_needed([base, kdf, rkd, dkd, no_fusion], {"kdf"})
     assert [c.name for c in order] == ["base", "rkd", "dkd", "kdf", "kdf-no-fusion"]
     order = when_needed([kdf, rkd, follower, no_fusion], {"kdf"})  # its step 1 is needed first
@@ -865,7 +901,7 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
     ]
     spec = load_sweep(_file(tmp_path, tiny_prepared, methods=rows))
     cells = build_cells(spec, tmp_path / "first")
-    assert cells[1].twin is cells[0] and cells[2].twin is cells[0]
+    assert all(c.source is cells[0] and c.takes_every_step for c in cells[1:])
     ledger = Ledger(tmp_path / "results")
     run_sweep(spec, tmp_path / "first", echo=lambda m: None, ledger=ledger.root, report=False)
     # another machine: no folders, no store of trained steps; one evaluation not recorded, the
@@ -879,7 +915,8 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
     run_sweep(spec, tmp_path / "second", echo=messages.append, ledger=ledger.root, report=False)
     assert "[sweep] minkloc3d/rkd---dkd/seed0: runs again: minkloc3d/kdf-again/seed0 takes " \
            "its steps, which are not on this machine" in messages  # fmt: skip
-    assert any(m.startswith("[sweep] minkloc3d/kdf/seed0: runs again: its twin") for m in messages)
+    assert "[sweep] minkloc3d/kdf/seed0: runs again: minkloc3d/rkd---dkd/seed0, whose every step " \
+           "it takes, trained here to other results than the record it took them from" in messages
     assert ledger.get("t", "minkloc3d", "RKD + DKD", 0).produced == twin.produced
     # the same bits again (a third machine): nothing recorded needs its evaluation redone
     shutil.rmtree(tmp_path / "steps")
@@ -889,14 +926,14 @@ def test_recorded_cells_on_a_twins_steps_run_again_when_the_twin_retrains_to_oth
     assert not any("runs again: its twin" in m for m in messages)
 
 
-def test_a_recorded_leader_training_its_step_1_again_counts_as_running_not_done(tmp_path):
+def test_a_recorded_cell_training_its_step_1_again_counts_as_running_not_done(tmp_path):
     from types import SimpleNamespace
 
     from clpr.sweep.runner import progress_line
 
     def cell(name):
-        return SimpleNamespace(name=name, twin=None, leader=None, folder=tmp_path / name,
-                               total_steps=4)  # fmt: skip
+        return SimpleNamespace(name=name, source=None, takes_every_step=False,
+                               folder=tmp_path / name, total_steps=4)  # fmt: skip
 
     cells = [cell("base"), cell("kdf"), cell("lwf")]
     line = progress_line(cells, running={"base"}, recorded=frozenset({"base", "kdf"}))

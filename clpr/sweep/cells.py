@@ -30,20 +30,21 @@ class Cell:
     seed: int
     folder: Path
     config: RunConfig
-    # the earlier cell with this one's step-1 key: it trains the step 1 this one takes from the
-    # store of trained steps (clpr.engine.step_keys)
-    leader: Optional["Cell"] = None
     reused: bool = False  # a finished run of another folder (``reuse_from``), not trained here
-    # the earlier cell with every step key of this one (a row with KDF's fusion and the row
-    # without it): this one takes all its steps and evaluates them with its own method
-    twin: Optional["Cell"] = None
-    # a recorded leader whose folder is not on this machine: it trains its step 1 again, for
-    # the cells that start from it, and nothing more (its record stands)
-    only_step_one: bool = False
+    # the earlier cell that trains this one's first ``shared_steps`` steps: they have this
+    # one's step keys (clpr.engine.step_keys), and this cell takes them from the store of
+    # trained steps
+    source: Optional["Cell"] = None
+    shared_steps: int = 0
+    # a recorded cell trained again only as far as a later cell needs its steps, here where
+    # they are missing (its record stands); None: the whole protocol
+    until_step: Optional[int] = None
 
     @property
-    def until_step(self) -> int | None:
-        return 1 if self.only_step_one else None
+    def takes_every_step(self) -> bool:
+        """It trains nothing and evaluates its source's steps (a row with KDF's fusion takes
+        every step of the row without it)."""
+        return self.source is not None and self.shared_steps >= self.total_steps
 
     @property
     def name(self) -> str:
@@ -117,9 +118,9 @@ def _seed_and_row(spec: SweepSpec) -> list[tuple[int, MethodEntry]]:
 
 def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
     """Cells in the sweep file's order (backbone, then seed and row as ``spec.order`` says).
-    A cell whose step keys an earlier cell has waits for it: for its step 1 (``leader``), or for
-    every step (``twin``); it takes them from the store. With ``spec.reuse_from``, a cell equal
-    to a finished run there is that run."""
+    A cell whose first step keys an earlier cell has takes those steps from the store once
+    that cell trained them (``source``, ``shared_steps``). With ``spec.reuse_from``, a cell
+    equal to a finished run there is that run."""
     bases = _row_configs(spec)
     whole = _finished_elsewhere(spec) if spec.reuse_from else {}
     cells, producers = [], {}
@@ -137,22 +138,37 @@ def build_cells(spec: SweepSpec, out: Path) -> list[Cell]:
             if found is not None:  # the same run, finished elsewhere
                 cell.folder, cell.reused = found.folder, True
             if spec.share_initial:
-                _wait_for_shared_steps(cell, producers)
+                _find_source(cell, producers)
             cells.append(cell)
-    return cells  # the file's order: a cell comes after the cells it waits for
+    return cells  # the file's order: a cell comes after the cells it takes steps from
 
 
-def _wait_for_shared_steps(cell: Cell, producers: dict[str, Cell]) -> None:
-    """``cell``'s leader or twin among the earlier cells (``producers``: the first cell with
-    each key), and its own keys added."""
+def _find_source(cell: Cell, producers: dict[str, Cell]) -> None:
+    """``cell``'s source among the earlier cells (``producers``: the first cell with each
+    key): the one with the most of its first steps; then its own keys added. Keys chain on the
+    step before, so the steps two cells share are always their first ones."""
     keys = step_keys_of(cell.config)
     steps, drawn = (keys[:-1], keys[-1]) if len(keys) > cell.total_steps else (keys, None)
-    if not cell.reused and all(k in producers for k in steps):
-        cell.twin = producers[steps[-1]]
-    elif not cell.reused:
-        cell.leader = producers.get(steps[0]) or (producers.get(drawn) if drawn else None)
+    if not cell.reused:
+        shared = 0
+        while shared < len(steps) and steps[shared] in producers:
+            shared += 1
+        if shared:
+            cell.source, cell.shared_steps = producers[steps[shared - 1]], shared
+        elif drawn in producers:  # a random draw's step 1, which its policy chooses again from
+            cell.source, cell.shared_steps = producers[drawn], 1
     for key in steps:
         producers.setdefault(key, cell)
+
+
+def steps_text(n: int) -> str:
+    """``step 1`` or ``steps 1-3``."""
+    return "step 1" if n == 1 else f"steps 1-{n}"
+
+
+def what_it_takes(cell: Cell) -> str:
+    """What a cell takes from its source, in words."""
+    return "every step" if cell.takes_every_step else steps_text(cell.shared_steps)
 
 
 def refuse_changed_cells(spec: SweepSpec, cells: list[Cell]) -> None:
@@ -197,15 +213,14 @@ def state(cell: Cell) -> str:
 
 
 def can_start(cell: Cell) -> bool:
-    """A leader, or a cell whose leader has checkpointed step 1; a twin's once it finished."""
-    if cell.twin is not None:
-        return is_complete(cell.twin.folder, cell.twin.total_steps)
-    return cell.leader is None or RunFolder(cell.leader.folder).has_step(1)
-
-
-def waits_for(cell: Cell) -> Optional[Cell]:
-    """The cell whose output ``cell`` starts from: its twin (every step) or its leader (step 1)."""
-    return cell.twin or cell.leader
+    """A cell that takes no steps, or one whose source has them on disk (every step: its
+    source finished, evaluations included)."""
+    source = cell.source
+    if source is None:
+        return True
+    if cell.takes_every_step:
+        return is_complete(source.folder, source.total_steps)
+    return RunFolder(source.folder).has_step(cell.shared_steps)
 
 
 def is_run_folder(folder: Path) -> bool:

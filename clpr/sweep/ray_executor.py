@@ -4,9 +4,9 @@ The same cells, resume rule and tables as the local worker pool; Ray schedules t
 the cluster holds (``ray start --head`` on one machine, ``ray start --address …`` on more, or
 a cluster's address with ``--ray-address``). What it keeps from the local pool:
 
-* leaders first: a cell that shares a step 1 is submitted once its leader's step-1 checkpoint
-  is on disk, so it starts as soon as step 1 exists, not when its leader's whole cell is done,
-  and the sweep fails at once if the leader ended before step 1;
+* sources first: a cell that takes a step 1 is submitted once its source's step-1 checkpoint
+  is on disk, so it starts as soon as step 1 exists, not when its source's whole cell is done,
+  and the sweep fails at once if the source ended before step 1;
 * the ledger's step-1 guard: ``starting(cell)`` runs in this process before each cell is
   submitted, as before each cell of the local pool (it refuses a step 1 whose weights are not
   the ones the recorded cells of it continued from);
@@ -25,7 +25,7 @@ import contextlib
 from pathlib import Path
 
 from clpr.errors import ClprError
-from clpr.sweep.cells import Cell, can_start, run_cell, waits_for
+from clpr.sweep.cells import Cell, can_start, run_cell, what_it_takes
 from clpr.sweep.recorded import refused_start
 
 POLL_S = 2.0
@@ -59,7 +59,7 @@ def _cell_task(config, protocol, prepared, folder, threads, log, *, processes=1,
 def run_on_ray(batch: list[Cell], spec, prepared: str, out: Path, *, echo, finished,
                starting=None, address: str | None = None,
                store: str | None = None) -> None:  # fmt: skip
-    """Submit every cell of ``batch`` (a follower once its leader's step 1 is on disk, after
+    """Submit every cell of ``batch`` (one that takes steps once its source has them, after
     ``starting(cell)``) and record each as it finishes (``finished(cell)``)."""
     if not batch:
         return
@@ -92,7 +92,7 @@ class _Submitter:
         self.running: dict = {}  # task -> cell
 
     def run(self, batch: list[Cell], finished) -> None:
-        waiting = list(batch)  # the file's order: a leader comes before the cells of its step 1
+        waiting = list(batch)  # the file's order: a source comes before the cells it serves
         waited = {c.name for c in batch if not can_start(c)}  # named when submitted
         refused = None
         while waiting or self.running:
@@ -101,7 +101,7 @@ class _Submitter:
                 if refused is not None:
                     waiting = []
                     break
-                self._submit(cell, after_leader=cell.name in waited)
+                self._submit(cell, waited=cell.name in waited)
                 waiting.remove(cell)
             self._refuse_orphans(waiting)
             timeout = POLL_S if waiting else None
@@ -114,30 +114,29 @@ class _Submitter:
         if refused is not None:
             raise refused
 
-    def _submit(self, cell: Cell, after_leader: bool) -> None:
+    def _submit(self, cell: Cell, waited: bool) -> None:
         args = (cell.config.model_dump(), cell.protocol, self.prepared, str(cell.folder),
                 self.threads, str(log_path(self.out, cell)))  # fmt: skip
         ref = self.task.remote(*args, processes=self.spec.resources.processes,
                                until_step=cell.until_step, store=self.store)  # fmt: skip
         self.running[ref] = cell
         after = ""
-        if after_leader:
-            done = " finished" if cell.twin is not None else "'s step 1"
-            after = f" (after {waits_for(cell).name}{done})"
+        if waited:
+            done = " finished" if cell.takes_every_step else f"'s {what_it_takes(cell)}"
+            after = f" (after {cell.source.name}{done})"
         self.echo(f"[sweep] {cell.name}: submitted to Ray{after}")
 
     def _refuse_orphans(self, waiting: list[Cell]) -> None:
-        """A waiting cell whose source (twin or leader) is neither running nor waiting, or any
-        when nothing runs, will never be ready (every ready cell is submitted before this)."""
+        """A waiting cell whose source is neither running nor waiting, or any when nothing
+        runs, will never be ready (every ready cell is submitted before this)."""
         alive = {c.name for c in self.running.values()}
         if alive:
             alive |= {c.name for c in waiting}
         for cell in waiting:
-            source = waits_for(cell)
+            source = cell.source
             if source.name not in alive:
-                what = "all its steps" if cell.twin is not None else "a step 1"
-                raise ClprError(f"{source.folder}: ended without {what}, which {cell.name} "
-                                f"starts from; run the sweep again")  # fmt: skip
+                raise ClprError(f"{source.folder}: ended without {what_it_takes(cell)}, which "
+                                f"{cell.name} starts from; run the sweep again")  # fmt: skip
 
     def _result(self, ref, cell: Cell) -> None:
         try:

@@ -2,14 +2,17 @@
 
 * A cell whose record in the ledger has the cell's definition is *recorded*: it is not trained
   again, on this machine or another.
-* Pairing stays honest when a machine change loses a seed's step-1 checkpoint halfway: a cell
-  that still has to run needs its leader's step 1 on this machine; when the leader is recorded
-  but its folder is gone, the leader trains its step 1 again. A cell starts from it only if it
-  has the weights the recorded cells of that step 1 continued from (``step_one.sha256``):
-  otherwise (other code, another CPU) the new cell would pair with none of them and each of them
-  would train again after it, so the sweep stops, naming both hashes and the ways on
-  (``other_step_one``). Recorded cells left on other step-1 weights than their leader's here
-  run again at the end (``stale``). ``clpr results`` refuses records that do not pair.
+* Pairing stays honest when a machine change loses a seed's steps halfway: a cell that still
+  has to run needs the steps it takes from its source (``Cell.source``) on this machine; when
+  the source is recorded but its folder is gone, the source trains those steps again (all of
+  them: it runs again and is recorded again), taking what the store of trained steps still
+  holds. A cell starts from a step 1 trained here only if it has the weights the recorded cells
+  of that step 1 continued from (``step_one.sha256``): otherwise (other code, another CPU) the
+  new cell would pair with none of them and each of them would train again after it, so the
+  sweep stops, naming both hashes and the ways on (``other_step_one``). Recorded cells left on
+  other step-1 weights than their trainer's here run again at the end (``stale``), as do those
+  that took every step of a cell that ran again here to other results. ``clpr results``
+  refuses records that do not pair.
 * A cell whose definition another sweep's record has (Table V's KDF row is Table II's) is that
   record, copied to this sweep's place with ``notes.copied_from`` naming it (``adopt``): a cell
   two sweeps share trains once, and a machine that lost its run folder does not train it again.
@@ -165,33 +168,30 @@ def machine_here(like: ResultRecord) -> str:
     return machine_of(dataclasses.replace(like, steps=[here]))
 
 
-def step_one_source(cell):
-    """The cell whose folder holds the step 1 that ``cell`` continues from."""
-    while cell.twin is not None:
-        cell = cell.twin
-    return cell.leader or cell
+def step_one_trainer(cell):
+    """The cell whose step 1 ``cell`` continues from: its own, or its sources'."""
+    while cell.source is not None:
+        cell = cell.source
+    return cell
 
 
-def needs_step_one(cell, skipped: set[str]) -> bool:
-    """A cell to run whose leader is skipped as recorded but has no step 1 on this machine."""
-    leader = cell.leader
-    return (
-        cell.name not in skipped
-        and leader is not None
-        and leader.name in skipped
-        and not RunFolder(leader.folder).has_step(1)
-    )
+def runs_now(cell, skipped: set[str]) -> bool:
+    """A cell this sweep run trains: not skipped as recorded, or trained again for others."""
+    return cell.name not in skipped or cell.until_step is not None
 
 
-def needs_twin(cell, skipped: set[str]) -> bool:
-    """A cell to run whose twin is skipped as recorded but did not finish on this machine."""
-    twin = cell.twin
-    return (
-        cell.name not in skipped
-        and twin is not None
-        and twin.name in skipped
-        and not RunFolder(twin.folder).is_complete(twin.total_steps)
-    )
+def steps_missing(cell, skipped: set[str]) -> int:
+    """How many steps a cell that runs now takes from a source that is skipped as recorded and
+    neither has them on this machine nor trains them again now (0: none missing)."""
+    source = cell.source
+    if source is None or not runs_now(cell, skipped) or source.name not in skipped:
+        return 0
+    if (source.until_step or 0) >= cell.shared_steps:
+        return 0
+    run = RunFolder(source.folder)
+    here = (run.is_complete(source.total_steps) if cell.takes_every_step
+            else run.has_step(cell.shared_steps))  # fmt: skip
+    return 0 if here else cell.shared_steps
 
 
 def step_one_hash(folder: Path, hashes: dict[str, str]) -> str:
@@ -203,25 +203,23 @@ def step_one_hash(folder: Path, hashes: dict[str, str]) -> str:
     return hashes[key]
 
 
+def _step_one_here(cell, skipped: set[str]):
+    """The step-1 trainer of a cell if this sweep run trained that step 1 and it is on disk."""
+    first = step_one_trainer(cell)
+    if not runs_now(first, skipped) or not RunFolder(first.folder).has_step(1):
+        return None
+    return first
+
+
 def stale(cells, skipped: set[str], records: dict[str, ResultRecord], hashes: dict) -> list:
-    """Recorded cells that continued from other step-1 weights than their leader's step 1 on
-    this machine now (the leader ran again, or trained only its step 1 again, on another CPU);
-    a recorded leader whose own record has other step-1 weights is one of them."""
+    """Recorded cells that continued from other step-1 weights than those their step-1 trainer
+    has on this machine now (it ran again, or trained its first steps again, on another CPU);
+    a recorded trainer whose own record has other step-1 weights is one of them."""
     out = []
     for cell in cells:
-        if cell.name not in skipped:
+        if cell.name not in skipped or (first := _step_one_here(cell, skipped)) is None:
             continue
-        if cell.leader is not None:
-            source = cell.leader
-            if source.name in skipped and not source.only_step_one:
-                continue  # that step 1 was not trained here now
-        elif cell.only_step_one:
-            source = cell
-        else:
-            continue
-        if not RunFolder(source.folder).has_step(1):
-            continue
-        if step_one_hash(source.folder, hashes) != records[cell.name].step_one["sha256"]:
+        if step_one_hash(first.folder, hashes) != records[cell.name].step_one["sha256"]:
             out.append(cell)
     return out
 
@@ -229,23 +227,21 @@ def stale(cells, skipped: set[str], records: dict[str, ResultRecord], hashes: di
 def other_step_one(
     cell, cells, skipped: set[str], records: dict[str, ResultRecord], hashes: dict
 ) -> None:
-    """Before ``cell`` starts from its leader's step 1, trained here: refuse when recorded cells
-    of that step 1 (the leader's own record included) continued from other weights."""
-    leader = cell.leader
-    if leader is None or (leader.name in skipped and not leader.only_step_one):
-        return  # a leader itself, or a step 1 this sweep did not train now
-    if not RunFolder(leader.folder).has_step(1):
+    """Before ``cell`` starts from a step 1 trained here by another cell: refuse when recorded
+    cells of that step 1 (its trainer's own record included) continued from other weights."""
+    first = _step_one_here(cell, skipped)
+    if first is None or first is cell:
         return
     shared = [c for c in cells if c.name in skipped and c.name in records
-              and (c is leader or c.leader is leader)]  # fmt: skip
+              and step_one_trainer(c) is first]  # fmt: skip
     if not shared:
         return
-    here = step_one_hash(leader.folder, hashes)
+    here = step_one_hash(first.folder, hashes)
     other = [c for c in shared if records[c.name].step_one["sha256"] != here]
     if other:
         theirs = records[other[0].name].step_one["sha256"]
         raise ClprError(
-            f"{leader.name}: its step 1 trained here ({here[:12]}) is not the one "
+            f"{first.name}: its step 1 trained here ({here[:12]}) is not the one "
             f"{len(other)} recorded cells continued from ({theirs[:12]}: "
             f"{', '.join(c.name for c in other)}), so {cell.name} would not pair with them; "
             f"restore those weights (a run folder holding them, in reuse_from) or train those "

@@ -32,17 +32,18 @@ from clpr.sweep.cells import (
     refuse_changed_cells,
     run_cell,
     state,
+    steps_text,
+    what_it_takes,
 )
 from clpr.sweep.recorded import (
     SweepLedger,
     ledger_cell,
-    needs_step_one,
-    needs_twin,
     other_step_one,
     refused_start,
     stale,
     step_one_hash,
-    step_one_source,
+    step_one_trainer,
+    steps_missing,
 )
 from clpr.sweep.selection import CellSelection
 
@@ -62,10 +63,10 @@ def progress_line(
     cells: list[Cell], running: set[str], jobs: int = 1, recorded: frozenset[str] = frozenset()
 ) -> str:
     """``done / running / left`` and the time left, estimated from finished cells' training
-    times (cells that train their own step 1 and cells that share one apart; cells that take
-    a twin's steps train nothing). ``recorded``: cells skipped as recorded in the ledger,
+    times (cells that train their own step 1 and cells that take one apart; cells that take
+    every step train nothing). ``recorded``: cells skipped as recorded in the ledger,
     done though their folders are not on this machine."""
-    # a recorded leader training its step 1 again for others is running, not done
+    # a recorded cell training its first steps again for others is running, not done
     states = {c.name: "done" if c.name in recorded and c.name not in running else state(c)
               for c in cells}  # fmt: skip
     finished: dict[bool, list[float]] = {True: [], False: []}
@@ -73,15 +74,15 @@ def progress_line(
     for c in cells:
         if states[c.name] == "done":
             seconds = None if c.name in recorded else _training_seconds(c.folder)
-            if seconds is not None and c.twin is None:
-                finished[c.leader is None].append(seconds)
+            if seconds is not None and not c.takes_every_step:
+                finished[c.source is None].append(seconds)
             continue
         if c.name not in running:
-            left.append(c.leader is None)
-        if c.twin is not None:  # evaluations only: not training time
+            left.append(c.source is None)
+        if c.takes_every_step:  # evaluations only: not training time
             continue
         # a running or interrupted cell: what it trained already is off its estimate
-        unfinished.append(c.leader is None)
+        unfinished.append(c.source is None)
         partial = states[c.name] == "partial"
         spent.append((_training_seconds(c.folder) or 0.0) if partial else 0.0)
     estimate = seeds.estimate_left_s(finished, unfinished, spent)
@@ -175,8 +176,8 @@ def _run_all(
     refused = None  # a cell starting refused: no cell starts after it, the running ones end
     with ProcessPoolExecutor(jobs, mp_context=context, **owned) as pool:
         while pending or running:
-            # a cell that shares a step 1 starts once that step's checkpoint is on disk, not
-            # when its leader's whole cell is done: the workers stay busy
+            # a cell that takes a step 1 starts once that step's checkpoint is on disk, not
+            # when its source's whole cell is done: the workers stay busy
             for cell in [c for c in pending if can_start(c)][: jobs - len(running)]:
                 refused = refused_start(starting, cell, len(running), echo)
                 if refused is not None:
@@ -193,11 +194,10 @@ def _run_all(
             if not running:
                 if refused is not None:
                     raise refused
-                waits = pending[0].twin or pending[0].leader
-                what = "twin" if pending[0].twin is not None else "step 1"
+                cell = pending[0]
                 raise ClprError(
-                    f"[sweep] {pending[0].name}: its {what} ({waits.folder}) was not trained; "
-                    f"run the sweep again"
+                    f"[sweep] {cell.name}: {what_it_takes(cell)} of {cell.source.folder}, which "
+                    f"it takes, was not trained; run the sweep again"
                 )
             ended, _ = wait(list(running), timeout=STEP_ONE_POLL_S, return_when=FIRST_COMPLETED)
             for future in ended:
@@ -214,14 +214,16 @@ STEP_ONE_POLL_S = 15.0
 
 
 def _after(cell: Cell) -> str:
-    if cell.twin is not None:
-        return f"   # after {cell.twin.folder} has finished"
-    return "" if cell.leader is None else f"   # after {cell.leader.folder}"
+    if cell.source is None:
+        return ""
+    if cell.takes_every_step:
+        return f"   # after {cell.source.folder} has finished"
+    return f"   # after {cell.source.folder} has {steps_text(cell.shared_steps)}"
 
 
 def commands(spec: SweepSpec, out: Path, sweep_file: Path) -> list[str]:
-    """One ``clpr train`` command per cell for a cluster scheduler; leaders first (the others
-    take their step 1 from the store)."""
+    """One ``clpr train`` command per cell for a cluster scheduler, each after the cell it takes
+    steps from (from the store)."""
     lines = []
     store = step_store_of(spec, out)
     with_store = f" --store {store.root}" if store is not None else ""
@@ -300,18 +302,13 @@ def run_sweep(
 
 
 def when_needed(todo: list[Cell], forced: set[str]) -> list[Cell]:
-    """``todo`` with each of the ``forced`` cells (recorded cells that run again only for
-    others: twins whose steps another cell takes, leaders training their step 1 again) moved to
-    just before the first cell that needs it: a sweep ordered by rows keeps its first rows
-    first."""
-
-    def takes_from(cell: Cell) -> set[str]:
-        return {other.name for other in (cell.twin, cell.leader) if other is not None}
-
+    """``todo`` with each of the ``forced`` cells (recorded cells that run again only for others,
+    whose steps the others take) moved to just before the first cell that takes them: a sweep
+    ordered by rows keeps its first rows first."""
     out = [c for c in todo if c.name not in forced]
-    for twin in (c for c in todo if c.name in forced):
-        needs = [i for i, c in enumerate(out) if twin.name in takes_from(c)]
-        out.insert(min(needs, default=len(out)), twin)
+    for source in (c for c in todo if c.name in forced):
+        needs = [i for i, c in enumerate(out) if c.source is source]
+        out.insert(min(needs, default=len(out)), source)
     return out
 
 
@@ -361,7 +358,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     hashes: dict[str, str] = {}  # step-1 weights by folder: each checkpoint read once
 
     def step_one_here(cell: Cell):
-        folder = step_one_source(cell).folder
+        folder = step_one_trainer(cell).folder
         return lambda: step_one_hash(folder, hashes) if RunFolder(folder).has_step(1) else None
 
     for cell in cells:
@@ -380,21 +377,9 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
                  f"({copy.notes['copied_from']}), copied to {book.path(cell)}, skipped")
         elif book is not None and cell.name in book.unpaired:
             echo(f"[sweep] {cell.name}: {book.unpaired[cell.name]}: not copied, runs here")
-    forced_twins: set[str] = set()
-    for cell in cells:  # cells of a seed pair on one step 1, which must be on this machine
-        if needs_step_one(cell, skipped) and not cell.leader.only_step_one:
-            cell.leader.only_step_one = True  # its record stands: step 1 only
-            echo(f"[sweep] {cell.leader.name}: trains its step 1 again: {cell.name} needs it, "
-                 f"and it is not on this machine")  # fmt: skip
-        if needs_twin(cell, skipped):
-            skipped.discard(cell.twin.name)
-            forced_twins.add(cell.twin.name)
-            cell.twin.only_step_one = False
-            echo(f"[sweep] {cell.twin.name}: runs again: {cell.name} takes its steps, "
-                 f"which are not on this machine")  # fmt: skip
-
+    retrained = _train_missing_steps(cells, skipped, echo)
     def finished(cell: Cell) -> None:
-        if cell.only_step_one:  # recorded already; its step 1 is compared below (stale)
+        if cell.until_step is not None:  # recorded already; its step 1 is compared below (stale)
             return
         if book is not None:
             echo(f"[sweep] {cell.name}: recorded -> {book.put(cell)}")
@@ -406,10 +391,10 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         for cell in cells:  # finished here before the ledger knew it, or reused from elsewhere
             if states[cell.name] == "done" and book.recorded(cell) is None:
                 finished(cell)
-    todo = [c for c in cells if c.only_step_one or
+    todo = [c for c in cells if c.until_step is not None or
             (states[c.name] != "done" and c.name not in skipped)]  # fmt: skip
-    todo = when_needed(todo, forced_twins | {c.name for c in todo if c.only_step_one})
-    replaced = {c.name: book.recorded(c) for c in cells if c.name in forced_twins}
+    todo = when_needed(todo, retrained | {c.name for c in todo if c.until_step is not None})
+    replaced = {c.name: book.recorded(c) for c in cells if c.name in retrained}
     recorded = {c.name: book.recorded(c) for c in cells if c.name in skipped} if book else {}
 
     def starting(cell: Cell) -> None:
@@ -420,27 +405,51 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         return
     again = stale(cells, skipped, recorded, hashes)
     for cell in again:
-        cell.only_step_one = False  # a leader whose record continued from other weights
+        cell.until_step = None  # a step-1 trainer whose own record continued from other weights
         echo(f"[sweep] {cell.name}: runs again: its record continued from other step-1 weights "
-             f"than {(cell.leader or cell).name} trained here")  # fmt: skip
-    for cell in retrained_twins(cells, skipped, replaced, book):
+             f"than {step_one_trainer(cell).name} trained here")  # fmt: skip
+    for cell in retaken(cells, skipped, replaced, book):
         if cell.name not in {c.name for c in again}:
             again.append(cell)
-            echo(f"[sweep] {cell.name}: runs again: its twin {cell.twin.name} trained here "
-                 f"to other results than the record it took its steps from")  # fmt: skip
+            echo(f"[sweep] {cell.name}: runs again: {cell.source.name}, whose every step it "
+                 f"takes, trained here to other results than the record it took them from")
     run(again, spec, prepared, echo, progress, finished)
 
 
-def retrained_twins(cells, skipped: set[str], replaced: dict, book) -> list[Cell]:
-    """Recorded cells that took the steps of a twin which ran again here (``replaced``: the
-    twin's record before) and now has another record: their evaluations were of weights
-    that are gone (another CPU gives other bits)."""
+def _train_missing_steps(cells: list[Cell], skipped: set[str], echo) -> set[str]:
+    """A recorded source whose steps a cell to run takes, and which are not on this machine,
+    trains them again: the first steps only (``until_step``; its record stands), or every step
+    (it runs again, recorded again; its name leaves ``skipped``). Until nothing changes: a
+    source that trains again may need its own source's steps. The names run again in full."""
+    retrained: set[str] = set()
+    changed = True
+    while changed:
+        changed = False
+        for cell in cells:
+            n, source = steps_missing(cell, skipped), cell.source
+            if n and n >= source.total_steps:
+                skipped.discard(source.name)
+                retrained.add(source.name)
+                source.until_step, changed = None, True
+                echo(f"[sweep] {source.name}: runs again: {cell.name} takes its steps, "
+                     f"which are not on this machine")  # fmt: skip
+            elif n and (source.until_step or 0) < n:
+                source.until_step, changed = n, True
+                echo(f"[sweep] {source.name}: trains its {steps_text(n)} again: {cell.name} "
+                     f"needs it, and it is not on this machine")  # fmt: skip
+    return retrained
+
+
+def retaken(cells, skipped: set[str], replaced: dict, book) -> list[Cell]:
+    """Recorded cells that took every step of a cell which ran again here (``replaced``: its
+    record before) and now has another record: their evaluations were of weights that are gone
+    (another CPU gives other bits)."""
     out = []
     for cell in cells:
-        twin = cell.twin
-        if cell.name not in skipped or twin is None or twin.name not in replaced:
+        source = cell.source
+        if cell.name not in skipped or not cell.takes_every_step or source.name not in replaced:
             continue
-        before, now = replaced[twin.name], book.recorded(twin)
+        before, now = replaced[source.name], book.recorded(source)
         if before is None or now is None or before.produced != now.produced:
             out.append(cell)
     return out

@@ -2,8 +2,8 @@
 (keyed with the machine each step trained on, so that only that machine's runs take it):
 its own cells' folders (a sweep begun before it had a store, or interrupted) and the folders it
 reuses (``reuse_from``, ``reuse_sweeps``). A cell then takes them by key instead of training
-them again; each entry names the folder that trained the step (a shared step 1's trainer, a
-twin's)."""
+them again; each entry names the folder that trained the step (the cell that
+others take it from)."""
 
 from __future__ import annotations
 
