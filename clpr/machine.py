@@ -36,9 +36,10 @@ def _cpuinfo() -> str:
         return ""
 
 
-def describe(device: str) -> dict:
+def describe(device: str, *, precision: str | None = None) -> dict:
     """The machine as a record field: CPU model, kernel flags and the kernels torch uses, torch
-    threads, device."""
+    threads, device; with ``precision``, the resolved precision too (``precision: auto`` is bf16
+    on one machine, fp32 on another, so a step's entry names it)."""
     import os
 
     import torch
@@ -60,6 +61,7 @@ def describe(device: str) -> dict:
         "visible_devices": os.environ.get("CUDA_VISIBLE_DEVICES"),
         "torch": torch.__version__,
         "allocator": allocator.state(),  # changes speed, not numbers (clpr/allocator.py)
+        **({"precision": precision} if precision is not None else {}),
     }
 
 

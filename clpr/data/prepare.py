@@ -42,6 +42,15 @@ from clpr.io.atomic import staging_dir, write_json
 SCANS_DIR = "scans"  # converted clouds of raw-sensor datasets, inside the prepared folder
 
 
+def chosen_environments(given: list[str], known, what: str, valid: str) -> list[str]:
+    """The environments ``--env`` names, each once (every ``known`` one when none is named); the
+    first unknown one refused in one line naming ``what`` it is and the ``valid`` names."""
+    unknown = [e for e in given if e not in known]
+    if unknown:
+        raise ClprError(f"unknown {what} '{unknown[0]}'; valid: {valid}")
+    return list(dict.fromkeys(given)) if given else list(known)
+
+
 @dataclass(frozen=True)
 class PrepareRequest:
     """What ``clpr prepare DATASET ROOT`` was asked for."""

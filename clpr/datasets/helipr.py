@@ -46,6 +46,7 @@ from clpr.data.prepare import (
     PreparedEnvironment,
     PrepareRequest,
     Text,
+    chosen_environments,
     prepare_environment,
     resolve_options,
 )
@@ -199,13 +200,9 @@ def _layout(env: str, train: list[Sequence], test: list[Sequence]) -> Environmen
 @register("datasets", "helipr")
 class HeLiPRDataset:
     def environments(self, req: PrepareRequest) -> list[str]:
-        given = [ALIASES.get(e.lower(), e.lower()) for e in (req.envs or [])] or list(SENSORS)
-        unknown = [e for e in given if e not in SENSORS]
-        if unknown:
-            raise ClprError(
-                f"unknown HeLiPR sensor '{unknown[0]}'; valid: Ouster, Velodyne, Aeva, Avia (Livox)"
-            )
-        return [f"helipr_{s}" for s in dict.fromkeys(given)]
+        given = [ALIASES.get(e.lower(), e.lower()) for e in (req.envs or [])]
+        valid = "Ouster, Velodyne, Aeva, Avia (Livox)"
+        return [f"helipr_{s}" for s in chosen_environments(given, SENSORS, "HeLiPR sensor", valid)]
 
     def options(self, req: PrepareRequest) -> dict:
         valid = {

@@ -20,7 +20,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from clpr.data.layout import OXFORD_THRESHOLDS, EnvironmentLayout
-from clpr.data.prepare import PreparedEnvironment, PrepareRequest, prepare_environment
+from clpr.data.prepare import (
+    PreparedEnvironment,
+    PrepareRequest,
+    chosen_environments,
+    prepare_environment,
+)
 from clpr.data.regions import RESIDENTIAL_CENTRES, UNIVERSITY_CENTRES, in_regions
 from clpr.datasets.oxford import run_folders, with_folder
 from clpr.errors import ClprError
@@ -47,12 +52,8 @@ def _layout(name, train_runs, test_runs) -> EnvironmentLayout:
 @register("datasets", "inhouse")
 class InhouseDataset:
     def environments(self, req: PrepareRequest) -> list[str]:
-        unknown = [e for e in req.envs or [] if e not in ENVIRONMENTS]
-        if unknown:
-            raise ClprError(
-                f"unknown In-house environment '{unknown[0]}'; valid: {', '.join(ENVIRONMENTS)}"
-            )
-        return list(req.envs) if req.envs else list(ENVIRONMENTS)
+        given, valid = list(req.envs or []), ", ".join(ENVIRONMENTS)
+        return chosen_environments(given, ENVIRONMENTS, "In-house environment", valid)
 
     def prepare(self, req: PrepareRequest, scans_dir: Path) -> dict[str, PreparedEnvironment]:
         env_dir = Path(req.root) / ENV_DIR

@@ -34,6 +34,7 @@ from clpr.data.layout import MULRAN_THRESHOLDS, EnvironmentLayout
 from clpr.data.prepare import (
     PreparedEnvironment,
     PrepareRequest,
+    chosen_environments,
     prepare_environment,
     resolve_options,
 )
@@ -174,11 +175,8 @@ def _layout(env: str) -> EnvironmentLayout:
 @register("datasets", "mulran")
 class MulRanDataset:
     def environments(self, req: PrepareRequest) -> list[str]:
-        names = [e.lower() for e in req.envs] if req.envs else list(ENVIRONMENTS)
-        unknown = [e for e in names if e not in ENVIRONMENTS]
-        if unknown:
-            raise ClprError(f"unknown MulRan environment '{unknown[0]}'; valid: DCC, Riverside")
-        return names
+        given = [e.lower() for e in req.envs or []]
+        return chosen_environments(given, ENVIRONMENTS, "MulRan environment", "DCC, Riverside")
 
     def options(self, req: PrepareRequest) -> dict:
         return resolve_options("mulran", req.options, {"preprocess": ("clpr", "incloud")})

@@ -44,6 +44,7 @@ from clpr.data.layout import EnvironmentLayout, Thresholds
 from clpr.data.prepare import (
     PreparedEnvironment,
     PrepareRequest,
+    chosen_environments,
     prepare_environment,
     resolve_options,
 )
@@ -195,11 +196,8 @@ def _xy(positions: np.ndarray) -> np.ndarray:
 @register("datasets", "wildplaces")
 class WildPlacesDataset:
     def environments(self, req: PrepareRequest) -> list[str]:
-        names = [e.lower() for e in req.envs] if req.envs else list(FORESTS)
-        unknown = [e for e in names if e not in FORESTS]
-        if unknown:
-            raise ClprError(f"unknown Wild-Places forest '{unknown[0]}'; valid: Venman, Karawatha")
-        return names
+        given = [e.lower() for e in req.envs or []]
+        return chosen_environments(given, FORESTS, "Wild-Places forest", "Venman, Karawatha")
 
     def options(self, req: PrepareRequest) -> dict:
         return resolve_options("wildplaces", req.options, geometry_options(PREPROCESS))

@@ -325,10 +325,8 @@ class ContinualRun:
         if self.world.main:  # where and how long (a taken step: where it was trained)
             # the code of this step (a run resumed on newer code is not its creation's code)
             code = {k: v for k, v in current_versions().items() if k.startswith("git_")}
-            entry = {"eval_s": self.eval_seconds, **machine.describe(self.device),
-                     "processes": self.world.size,
-                     # `precision: auto` is bf16 on one machine, fp32 on another: named per step
-                     "precision": precision_name(self.model),
+            here = machine.describe(self.device, precision=precision_name(self.model))
+            entry = {"eval_s": self.eval_seconds, **here, "processes": self.world.size,
                      **(self.step_sizes or {}), **code}  # fmt: skip
             if self.taken_from:
                 entry["taken_from"] = self.taken_from

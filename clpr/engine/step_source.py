@@ -52,7 +52,7 @@ class StepSource:
         run = self.run
         if self._data is None:
             self._data = data_of(run.protocol, run.envs)
-            here = {**machine.describe(run.device), "precision": precision_name(run.model)}
+            here = machine.describe(run.device, precision=precision_name(run.model))
             self._here = numerics_of(here)
         return self._data, self._here
 

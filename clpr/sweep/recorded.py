@@ -164,7 +164,7 @@ def machine_here(like: ResultRecord) -> str:
     from clpr.machine import describe
 
     precision = next((s.get("precision") for s in like.steps if s.get("cpu")), None)
-    here = {**describe("cpu"), "precision": precision}
+    here = describe("cpu", precision=precision)
     return machine_of(dataclasses.replace(like, steps=[here]))
 
 
