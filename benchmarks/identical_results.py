@@ -41,6 +41,38 @@ METHODS = {
 TRAIN = ("import sys, torch, clpr; code = sys.argv.pop(1); "
          "assert clpr.__file__.startswith(code), (clpr.__file__, code); "
          "torch.set_num_threads(1); from clpr.cli import main; main()")  # fmt: skip
+# Which earlier cell each cell of a sweep file takes its first steps from, and how many, in the
+# words of either code: ``source`` / ``shared_steps``, or the older ``leader`` (step 1) and
+# ``twin`` (every step). argv: the code, the sweep files' folder.
+RELATIONS = """
+import json, sys, tempfile
+from pathlib import Path
+code, folder = sys.argv[1:3]
+import clpr
+assert clpr.__file__.startswith(code), (clpr.__file__, code)
+try:
+    from clpr.results.spec import load_sweep
+except ImportError:
+    from clpr.sweep.spec import load_sweep
+from clpr.sweep.cells import build_cells
+out = {}
+for path in sorted(Path(folder).glob("*.yaml")):
+    try:
+        spec = load_sweep(path)
+    except Exception as exc:
+        out[path.stem] = f"not read: {exc}"
+        continue
+    rows = []
+    for c in build_cells(spec, Path(tempfile.mkdtemp()) / spec.name):
+        if hasattr(c, "source"):
+            source, n = c.source, c.shared_steps
+        else:
+            source = c.twin or c.leader
+            n = c.total_steps if c.twin else int(c.leader is not None)
+        rows.append([c.name, source.name if source else None, n])
+    out[spec.name] = rows
+print(json.dumps(out))
+"""
 # a sweep with a shared step 1 (KDF on fine-tuning's) and a fusion twin (KDF without fusion)
 SWEEP_ROWS = [{"name": "finetune", "label": "FT"}, {"name": "kdf", "label": "KDF"},
               {"name": "kdf", "params": {"fusion": False}, "label": "KDF no fusion"}]  # fmt: skip
@@ -113,21 +145,46 @@ def _runs_named(overrides: list[str], tmp: str, code: str) -> list[str]:
     return out
 
 
+def relations(code: Path) -> dict:
+    """Every shipped sweep file's cells and where each takes its first steps from, as ``code``
+    builds them (the files are this tree's, read by both codes)."""
+    env = {**os.environ, "PYTHONPATH": str(code)}
+    cmd = [sys.executable, "-c", RELATIONS, str(code), str(ROOT / "sweeps")]
+    done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True, cwd=code)
+    return json.loads(done.stdout)
+
+
+def compare_relations(base: Path) -> None:
+    theirs, ours = relations(base), relations(ROOT)
+    for name in sorted(ours):
+        same = theirs.get(name) == ours[name]
+        cells = ours[name] if isinstance(ours[name], list) else []
+        taking = sum(1 for _, source, _ in cells if source)
+        what = "identical" if same else f"differs (base: {str(theirs.get(name))[:120]})"
+        print(f"relations {name}: {len(cells)} cells, {taking} taking steps: {what}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", required=True, help="the commit to compare with")
-    parser.add_argument("--prepared", required=True, type=Path)
+    parser.add_argument("--prepared", type=Path, help="a prepared benchmark (not for --relations)")
     parser.add_argument("--protocol", default=str(ROOT / "tests/protocols/tiny-2step.yaml"))
     parser.add_argument("--sweep", action="store_true", help="also the sweep of SWEEP_ROWS")
     parser.add_argument("--only-sweep", action="store_true", help="the sweep alone")
+    parser.add_argument("--relations", action="store_true",
+                        help="only which cell each shipped sweep's cells take steps from")
     args = parser.parse_args()
-    args.prepared = args.prepared.resolve()
+    if args.prepared is None and not args.relations:
+        parser.error("--prepared is needed to train")
+    args.prepared = args.prepared.resolve() if args.prepared else None
     args.protocol = str(Path(args.protocol).resolve())
     with tempfile.TemporaryDirectory(prefix="clpr-identity-") as tmp:
         base = Path(tmp) / "base"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
                         args.base], check=True, capture_output=True)  # fmt: skip
         try:
+            if args.relations:
+                return compare_relations(base)
             for name, extra in ({} if args.only_sweep else METHODS).items():
                 common = ["--protocol", args.protocol, "--prepared", str(args.prepared), *SHORT]
                 train(base, Path(tmp) / f"{name}-base", common + _runs_named(extra, tmp, "base"))
