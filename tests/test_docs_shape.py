@@ -46,3 +46,30 @@ def test_no_bullet_of_the_methods_page_is_over_120_words():
     assert len(bullets) > 10
     long = [n for n, words in bullets if len(words.split()) > 120]
     assert not long, f"docs/methods.md bullets over 120 words start at lines {long}"
+
+
+def anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().lower().replace("`", ""))
+    return text.replace(" ", "-")
+
+
+def test_anchors_follow_githubs_rule():
+    assert anchor("The plateaued sweeps' step 1s") == "the-plateaued-sweeps-step-1s"
+    assert anchor("When a claim fails: hypothesis first") == "when-a-claim-fails-hypothesis-first"
+    assert anchor("Table II in the paper's regime") == "table-ii-in-the-papers-regime"
+
+
+def test_every_link_into_a_page_of_the_docs_names_one_of_its_headings():
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    headings = {}
+    for page in pages:
+        lines = page.read_text().splitlines()
+        headings[page.resolve()] = {anchor(h.lstrip("#")) for h in lines if h.startswith("#")}
+    broken = []
+    for page in pages:
+        for target, name in re.findall(r"\]\(([\w./-]*\.md)?#([\w-]+)\)", page.read_text()):
+            linked = (page.parent / target).resolve() if target else page.resolve()
+            if linked in headings and name not in headings[linked]:
+                broken.append(f"{page.name} -> {target or page.name}#{name}")
+    assert not broken, broken
