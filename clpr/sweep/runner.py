@@ -354,30 +354,10 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
     """``run(batch, spec, prepared, echo, progress, finished)``: the executor; ``jobs``: how many
     cells it runs at once, for the time-left estimate."""
     states = {c.name: state(c) for c in cells}
-    skipped: set[str] = set()
     hashes: dict[str, str] = {}  # step-1 weights by folder: each checkpoint read once
-
-    def step_one_here(cell: Cell):
-        folder = step_one_trainer(cell).folder
-        return lambda: step_one_hash(folder, hashes) if RunFolder(folder).has_step(1) else None
-
-    for cell in cells:
-        if cell.reused:
-            echo(f"[sweep] {cell.name}: reused from {cell.folder}")
-        elif states[cell.name] == "done":
-            echo(f"[sweep] {cell.name}: finished earlier, skipped")
-        elif book is not None and not rerun and book.recorded(cell) is not None:
-            skipped.add(cell.name)
-            echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
-        elif book is not None and not rerun and (
-            copy := book.adopt(cell, step_one_here(cell))
-        ) is not None:
-            skipped.add(cell.name)
-            echo(f"[sweep] {cell.name}: recorded in the ledger by another sweep "
-                 f"({copy.notes['copied_from']}), copied to {book.path(cell)}, skipped")
-        elif book is not None and cell.name in book.unpaired:
-            echo(f"[sweep] {cell.name}: {book.unpaired[cell.name]}: not copied, runs here")
+    skipped = _skipped(cells, states, book, rerun, echo, hashes)
     retrained = _train_missing_steps(cells, skipped, echo)
+
     def finished(cell: Cell) -> None:
         if cell.until_step is not None:  # recorded already; its step 1 is compared below (stale)
             return
@@ -401,8 +381,44 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
         other_step_one(cell, cells, skipped, recorded, hashes)
 
     run(todo, spec, prepared, echo, progress, finished, starting=starting)
-    if book is None:
-        return
+    if book is not None:
+        again = _to_run_again(cells, skipped, recorded, hashes, replaced=replaced, book=book,
+                              echo=echo)
+        run(again, spec, prepared, echo, progress, finished)
+
+
+def _skipped(cells, states, book, rerun: bool, echo, hashes: dict) -> set[str]:
+    """The cells not trained now: recorded in the ledger (this sweep's record, or another
+    sweep's that pairs here, copied); each said in one line, as are cells finished or reused."""
+    skipped: set[str] = set()
+
+    def step_one_here(cell: Cell):
+        folder = step_one_trainer(cell).folder
+        return lambda: step_one_hash(folder, hashes) if RunFolder(folder).has_step(1) else None
+
+    for cell in cells:
+        if cell.reused:
+            echo(f"[sweep] {cell.name}: reused from {cell.folder}")
+        elif states[cell.name] == "done":
+            echo(f"[sweep] {cell.name}: finished earlier, skipped")
+        elif book is not None and not rerun and book.recorded(cell) is not None:
+            skipped.add(cell.name)
+            echo(f"[sweep] {cell.name}: recorded in the ledger ({book.path(cell)}), skipped")
+        elif book is not None and not rerun and (
+            copy := book.adopt(cell, step_one_here(cell))
+        ) is not None:
+            skipped.add(cell.name)
+            echo(f"[sweep] {cell.name}: recorded in the ledger by another sweep "
+                 f"({copy.notes['copied_from']}), copied to {book.path(cell)}, skipped")
+        elif book is not None and cell.name in book.unpaired:
+            echo(f"[sweep] {cell.name}: {book.unpaired[cell.name]}: not copied, runs here")
+    return skipped
+
+
+def _to_run_again(cells, skipped, recorded, hashes, *, replaced, book, echo) -> list[Cell]:
+    """Recorded cells whose weights are gone now that their steps trained again here: on other
+    step-1 weights (``stale``), or having taken every step of a cell that ran again to other
+    results (``retaken``); each said in one line."""
     again = stale(cells, skipped, recorded, hashes)
     for cell in again:
         cell.until_step = None  # a step-1 trainer whose own record continued from other weights
@@ -413,7 +429,7 @@ def _run_cells(spec, cells, prepared, echo, *, run, jobs, book, rerun) -> None:
             again.append(cell)
             echo(f"[sweep] {cell.name}: runs again: {cell.source.name}, whose every step it "
                  f"takes, trained here to other results than the record it took them from")
-    run(again, spec, prepared, echo, progress, finished)
+    return again
 
 
 def _train_missing_steps(cells: list[Cell], skipped: set[str], echo) -> set[str]:
