@@ -213,11 +213,14 @@ def state(cell: Cell) -> str:
 
 
 def can_start(cell: Cell) -> bool:
-    """A cell that takes no steps, or one whose source has them on disk (every step: its
-    source finished, evaluations included)."""
+    """A cell that takes no steps, or one whose source has them on disk."""
+    return cell.source is None or source_has_them(cell)
+
+
+def source_has_them(cell: Cell) -> bool:
+    """The steps ``cell`` takes are in its source's folder (every step: its source finished,
+    evaluations included)."""
     source = cell.source
-    if source is None:
-        return True
     if cell.takes_every_step:
         return is_complete(source.folder, source.total_steps)
     return RunFolder(source.folder).has_step(cell.shared_steps)

@@ -37,6 +37,7 @@ from clpr.results.machines import machine_of
 from clpr.results.record import Cell as LedgerCell
 from clpr.results.record import ResultRecord
 from clpr.run import RunFolder
+from clpr.sweep.cells import source_has_them
 
 
 def ledger_cell(spec, cell) -> LedgerCell:
@@ -188,10 +189,7 @@ def steps_missing(cell, skipped: set[str]) -> int:
         return 0
     if (source.until_step or 0) >= cell.shared_steps:
         return 0
-    run = RunFolder(source.folder)
-    here = (run.is_complete(source.total_steps) if cell.takes_every_step
-            else run.has_step(cell.shared_steps))  # fmt: skip
-    return 0 if here else cell.shared_steps
+    return 0 if source_has_them(cell) else cell.shared_steps
 
 
 def step_one_hash(folder: Path, hashes: dict[str, str]) -> str:
