@@ -205,8 +205,13 @@ def baseline(
         help="ring_height, random or untrained:<backbone> (a randomly initialised network)",
     ),
     root: Optional[Path] = typer.Option(None, help="dataset root [default: recorded one]"),
+    record: Optional[Path] = typer.Option(
+        None, help="results folder: record the floor there (floors/), read by `clpr results`"
+    ),
 ) -> None:
-    """Recall of a training-free descriptor on every environment (the difficulty floor)."""
+    """Recall of a training-free descriptor on every environment (the difficulty floor).
+    With --record results, a step of a recorded run on this data counts as levelled off only
+    when its own environment ends above this floor."""
     from clpr.eval.baselines import evaluate_baseline
 
     extra: list = []
@@ -214,6 +219,27 @@ def baseline(
     console.print(_results_table(f"{descriptor} descriptor on {prepared}", rows))
     if extra:
         console.print(_benchmark_table(extra))
+    if record is not None:
+        console.print(f"floor recorded: {_record_floor(prepared, descriptor, rows, record)}")
+
+
+def _record_floor(prepared: Path, descriptor: str, rows, results: Path) -> Path:
+    import datetime
+
+    from clpr import machine
+    from clpr.data.artifacts import read_index
+    from clpr.results import floor
+    from clpr.results.record import prepared_identity
+    from clpr.run.folder import current_versions
+
+    produced = {
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "git_commit": current_versions()["git_commit"],
+        "cpu": machine.cpu_model(),
+    }
+    found = floor.FloorRecord(prepared_identity(read_index(prepared)), descriptor,
+                              {r.env: round(r.recall_at_1, 4) for r in rows}, produced)  # fmt: skip
+    return floor.put(found, results)
 
 
 @app.command()

@@ -79,6 +79,19 @@ def test_synth_prepare_baseline_and_reuse(tmp_path):
         assert printed[env][2] == f"{row.recall_at_1:.1f}" and printed[env][4] == str(
             row.num_queries
         )
+    # recorded, it is the floor `clpr results` holds the records of runs on this data to
+    from clpr.data.artifacts import read_index
+    from clpr.results.floor import floors_under
+    from clpr.results.record import prepared_identity
+
+    results = tmp_path / "results"
+    res = clpr("baseline", prep, "--record", results)
+    assert res.returncode == 0 and "floor recorded" in res.stdout, res.stderr
+    floors = floors_under(results)
+    assert list(floors) == [prepared_identity(read_index(prep))]
+    assert floors[prepared_identity(read_index(prep))] == pytest.approx(
+        {env: row.recall_at_1 for env, row in expected.items()}, abs=1e-4)  # fmt: skip
+    assert clpr("baseline", prep, "--record", results).returncode == 0  # the same: kept
 
 
 def test_corrupt_scan_fails_prepare_without_output(tmp_path, tiny_root):

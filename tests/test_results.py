@@ -239,6 +239,72 @@ def test_a_claim_resting_on_a_rising_cell_reads_not_levelled():
     assert verdict.outcome == "holds" and verdict.levelling == "unmeasured"
 
 
+def test_a_step_at_or_below_the_training_free_floor_has_not_levelled_off():
+    flat = {"2": [[e, "b", 50.0] for e in range(1, 13)]}  # levels off at 50 on b
+    records = hand_made()
+    for _, r in records:
+        r.produced["learning_curve"] = flat
+        r.definition["prepared_sha256"] = "data"
+    claim = "mR@1[KDF] >= mR@1[Fine-tuning] + 9"
+    above = render(spec([claim]), records, floors={"data": {"a": 70.0, "b": 49.9}})
+    assert above.verdicts[0][1].outcome == "holds" and above.verdicts[0][1].levelling == "yes"
+    at = render(spec([claim]), records, floors={"data": {"a": 70.0, "b": 50.0}})
+    verdict = at.verdicts[0][1]
+    assert verdict.outcome == "not levelled" and verdict.levelling == "no"
+    assert "KDF seed 0 step 2 50.0 at or below the floor 50.0" in verdict.text()
+    assert "| 50.0 (+0.0) @12 ≤ floor 50.0 | no: step 2 50.0 at or below the floor 50.0 |" in (
+        at.markdown)  # fmt: skip
+    other_data = render(spec([claim]), records, floors={"elsewhere": {"b": 99.0}})
+    assert other_data.verdicts[0][1].levelling == "yes"  # a floor counts for its own data only
+    assert "training-free floor" not in other_data.markdown
+
+
+def test_a_cell_that_took_its_step_1_is_judged_on_that_step_1_too():
+    from clpr.results.plateau import levelling, step_one_trends
+
+    records = hand_made()
+    for _, r in records:
+        r.produced["learning_curve"] = {"2": [[e, "b", 50.0] for e in range(1, 13)]}
+    trainer = records[0][1]  # Fine-tuning seed 0 trained the step 1 KDF seed 0 took
+    trainer.produced["learning_curve"]["1"] = [[e, "a", 30.0 + e] for e in range(1, 13)]
+    taker = records[3][1]
+    taker.step_one["trained_here"] = False
+    firsts = step_one_trends(records)
+    assert set(firsts) == {"s1-0"} and firsts["s1-0"].gain == pytest.approx(4.0)
+    assert levelling(taker) == ("yes", "")
+    assert levelling(taker, step_one=firsts["s1-0"]) == ("no", "step 1 +4.0")
+    verdict = render(spec(["mR@1[KDF] >= mR@1[Fine-tuning] + 9"]), records).verdicts[0][1]
+    assert verdict.outcome == "not levelled" and "KDF seed 0 step 1 +4.0" in verdict.text()
+
+
+def test_a_floor_record_round_trips_refuses_bad_files_and_is_not_overwritten(tmp_path):
+    from clpr.results import floor
+
+    found = floor.FloorRecord("ab" * 32, "ring_height", {"urban": 69.72, "suburb": 40.8})
+    path = floor.put(found, tmp_path)
+    assert path == tmp_path / "floors" / "ring_height-abababababab.json"
+    assert floor.read(path) == found and floor.put(found, tmp_path) == path  # same: kept
+    other = floor.FloorRecord("ab" * 32, "ring_height", {"urban": 70.0, "suburb": 40.8})
+    with pytest.raises(ClprError, match="already records other numbers"):
+        floor.put(other, tmp_path)
+    assert floor.read(path) == found  # untouched
+    more = floor.FloorRecord("ab" * 32, "untrained:minkloc3d", {"urban": 75.0, "suburb": 1.0})
+    floor.put(more, tmp_path)
+    assert floor.floors_under(tmp_path) == {"ab" * 32: {"urban": 75.0, "suburb": 40.8}}
+    for text, message in [
+        ("{", "not a floor record"),
+        ('{"format": "clpr-record"}', "not a floor record"),
+        ('{"format": "clpr-floor", "version": 1, "descriptor": "x"}', "missing or bad key"),
+        ('{"format": "clpr-floor", "version": 1, "descriptor": "x", "prepared_sha256": "s", '
+         '"recall_at_1": {"urban": NaN}}', "finite Recall@1 for urban"),
+    ]:  # fmt: skip
+        bad = tmp_path / "floors" / "bad.json"
+        bad.write_text(text)
+        with pytest.raises(ClprError, match=f"{bad}: .*{message}"):
+            floor.floors_under(tmp_path)
+        bad.unlink()
+
+
 def test_the_same_cell_on_two_machines_is_shown_with_its_difference_and_the_seed_spread():
     from clpr.results.machines import across_machines
 

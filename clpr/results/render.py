@@ -19,7 +19,7 @@ from clpr.results.cost import cost_table
 from clpr.results.data_table import data_table
 from clpr.results.environments import environment_table
 from clpr.results.pairing import pair_problem
-from clpr.results.plateau import levelling, plateau_table
+from clpr.results.plateau import floor_of, levelling, plateau_table, step_one_trends
 from clpr.results.record import ResultRecord
 from clpr.results.spec import SweepSpec
 from clpr.results.summary import summary_of
@@ -60,7 +60,11 @@ def check_pairing(records: list[tuple[str, ResultRecord]]) -> None:
         firsts.setdefault(first, (where, r))
 
 
-def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered:
+def render(
+    spec: SweepSpec, records: list[tuple[str, ResultRecord]], floors: dict | None = None
+) -> Rendered:
+    """``floors``: the training-free floors recorded for the records' data, by prepared sha256
+    (``clpr.results.floor.floors_under``); a step at or below its floor has not levelled off."""
     check_pairing(records)
     titles = {m.title() for m in spec.methods}
     done: dict[tuple[str, str], list[RunSummary]] = {}
@@ -71,7 +75,11 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
     shown = spec.model_copy(update={"seeds": sorted({r.cell.seed for _, r in records})})
     if not shown.seeds:
         shown = spec
-    levels = {id(r): levelling(r) for _, r in records}  # each record's curves read once
+    firsts = step_one_trends(records)  # a cell that took its step 1 is judged on it too
+    levels = {  # each record's curves read once
+        id(r): levelling(r, floor_of(r, floors), firsts.get(r.step_one.get("sha256")))
+        for _, r in records
+    }
     rising = frozenset(r.cell.row for _, r in records if levels[id(r)][0] == "no")
     md, csv_text = tables.methods_table(shown, done, rising)
     built = {"methods": (md, csv_text)}
@@ -96,7 +104,7 @@ def render(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> Rendered
         built["data"] = data_table(records)
         if built["data"][0]:
             parts.append(built["data"][0])
-    levelled = plateau_table(records)
+    levelled = plateau_table(records, floors)
     if levelled:
         parts.append(levelled)
     row_at = {m.title(): i for i, m in enumerate(spec.methods)}  # the sweep file's order

@@ -11,6 +11,7 @@ from clpr.errors import ClprError
 from clpr.io.atomic import write_bytes, write_text
 from clpr.results import facts
 from clpr.results.claims_across import claims_across_sweeps
+from clpr.results.floor import floors_under
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
 from clpr.results.machines import across_machines
 from clpr.results.record import ResultRecord
@@ -30,11 +31,12 @@ class SweepResults:
 
 
 def load_sweep_results(
-    folder: Path, relative_to: Path | None = None, records_of_runs=None
+    folder: Path, relative_to: Path | None = None, records_of_runs=None, floors=None
 ) -> SweepResults:
     """A ledger's sweep folder, or a sweep's own folder of run folders: then
     ``records_of_runs(spec, folder)`` (``clpr.sweep.folder_records``, passed in by the caller:
-    results never imports the sweep) gives the records of its finished runs."""
+    results never imports the sweep) gives the records of its finished runs. ``floors``: the
+    ledger's training-free floors (``clpr.results.floor.floors_under``)."""
     spec = load_sweep(folder / SPEC_FILE)
     records = []
     for path in sorted(folder.rglob("seed*.json")):
@@ -42,7 +44,7 @@ def load_sweep_results(
         records.append((where, read_record(path)))
     if not records and records_of_runs is not None:
         records = records_of_runs(spec, folder)
-    return SweepResults(folder, spec, records, render(spec, records))
+    return SweepResults(folder, spec, records, render(spec, records, floors))
 
 
 def collect(sources: list[Path], records_of_runs=None) -> list[SweepResults]:
@@ -53,7 +55,9 @@ def collect(sources: list[Path], records_of_runs=None) -> list[SweepResults]:
         if (source / SPEC_FILE).is_file():
             out.append(load_sweep_results(source, records_of_runs=records_of_runs))
             continue
-        out += [load_sweep_results(f, source.parent) for f in Ledger(source).sweeps()]
+        floors = floors_under(source)
+        for folder in Ledger(source).sweeps():
+            out.append(load_sweep_results(folder, source.parent, floors=floors))
     return out
 
 

@@ -477,6 +477,7 @@ def render(
     """The tables from the cells' records (the ledger's, or made from the finished run folders
     here), the mean heat-maps, and the report of the run folders on this machine."""
     from clpr.results.collect import record_of_run
+    from clpr.results.floor import floors_under
     from clpr.results.render import render as render_records
 
     records, finished, titles = [], [], []
@@ -491,7 +492,8 @@ def render(
         if local:
             finished.append(cell.folder)
             titles.append(cell.method.title())  # rows with overrides share a method name
-    result = render_records(spec, records)
+    floors = floors_under(book.ledger.root) if book is not None else None
+    result = render_records(spec, records, floors)
     if result.means:  # with several seeds: the per-seed mean recall matrix of every cell
         write_bytes(out / "heatmaps-mean.png", heatmaps_png(result.means))
     rendered = {}
