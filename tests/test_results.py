@@ -18,6 +18,7 @@ from clpr.results.ledger import Ledger, read_record
 from clpr.results.record import Cell, ResultRecord, weights_sha256
 from clpr.results.render import render
 from clpr.results.spec import SweepSpec
+from clpr.results.summary import summary_of
 
 
 def test_a_record_of_a_tiny_run_round_trips_with_a_stable_definition(trained_run, tmp_path):
@@ -477,3 +478,35 @@ def test_the_data_table_gives_each_steps_shares_from_the_records():
     assert "| KDF / 0 | 2 | 760 | 64 | 7.8% | 9.1% | 32 | 4.2% | 700 |" in md
     assert text.splitlines()[2] == "KDF,0,2,760,64,0.0777,0.0914,32,0.0421,700"
     assert data_table(hand_made()) == ("", "")  # records without data: no table
+
+
+def test_a_cell_run_again_on_another_machine_keeps_the_earlier_record_and_shows_it(tmp_path):
+    from clpr.results.runner import collect, markdown
+
+    ledger = Ledger(tmp_path / "results")
+    ledger.write_spec("t", spec(["mR@1[KDF] >= mR@1[Fine-tuning]"]).model_dump(
+        mode="json", exclude={"base_dir"}))  # fmt: skip
+    for _, r in hand_made():
+        ledger.put(_on("EPYC 9004", r, kernels="AVX512"))
+    again = _on("EPYC 7003", record("KDF", 0, 30.0, 9.0))  # the new machine, from its step 1
+    place = ledger.put(again)
+    assert read_record(place).cell.seed == 0 and summary_of(read_record(place)).mean_recall == 30
+    (kept,) = ledger.earlier()
+    old = kept.get("t", "minkloc3d", "KDF", 0)
+    assert old is not None and summary_of(old).mean_recall == 50  # the earlier machine's, kept
+    assert (kept.root / "t" / "sweep.yaml").is_file()  # with its sweep file, a ledger of its own
+    assert len(list(ledger.records())) == 6  # the current ledger holds one record per cell
+    ledger.put(_on("EPYC 7003", record("KDF", 0, 31.0, 9.0)))  # the same machine: replaced
+    assert len(list(kept.records())) == 1
+    assert summary_of(ledger.get("t", "minkloc3d", "KDF", 0)).mean_recall == 31
+    found = collect([ledger.root])
+    assert [r.earlier for r in found] == [None, "EPYC 9004 [avx2], AVX512 kernels"]
+    page = markdown(found, "img")
+    assert "### t, on an earlier machine" in page and "EPYC 9004 [avx2], AVX512 kernels" in page
+    earlier_part = page.split("### t, on an earlier machine")[1]
+    # that machine's whole table: the kept cell, and the cells not run again on the new one
+    assert "| KDF | **52.00 ± 2.65** / **2.00 ± 1.00** |" in earlier_part
+    assert "holds (3/3 seeds)" in earlier_part and "6 of its 6 cells" in earlier_part
+    # the current table pairs seed 0's KDF (new machine) with no Fine-tuning: other machine
+    current_part = page.split("### t, on an earlier machine")[0]
+    assert "seed 0 other machine" in current_part

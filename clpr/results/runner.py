@@ -13,7 +13,7 @@ from clpr.results import facts
 from clpr.results.claims_across import claims_across_sweeps
 from clpr.results.floor import floors_under
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
-from clpr.results.machines import across_machines
+from clpr.results.machines import across_machines, machine_of
 from clpr.results.record import ResultRecord
 from clpr.results.render import Rendered, render
 from clpr.results.spec import load_sweep
@@ -28,6 +28,14 @@ class SweepResults:
     spec: object  # SweepSpec
     records: list[tuple[str, ResultRecord]]
     rendered: Rendered
+    earlier: str | None = None  # the machine, for records kept from an earlier machine
+
+    @property
+    def key(self) -> str:
+        """The sweep's name in file names: an earlier machine's records get their own."""
+        if self.earlier is None:
+            return self.spec.name
+        return f"{self.spec.name}-{self.folder.parent.name}"
 
 
 def load_sweep_results(
@@ -56,20 +64,50 @@ def collect(sources: list[Path], records_of_runs=None) -> list[SweepResults]:
             out.append(load_sweep_results(source, records_of_runs=records_of_runs))
             continue
         floors = floors_under(source)
-        for folder in Ledger(source).sweeps():
+        ledger = Ledger(source)
+        for folder in ledger.sweeps():
             out.append(load_sweep_results(folder, source.parent, floors=floors))
+        now = {r.spec.name: r for r in out}
+        for kept in ledger.earlier():  # after the current ones: the page shows them as such
+            for folder in kept.sweeps():
+                out += _earlier_table(folder, source.parent, floors, now)
     return out
+
+
+def _earlier_table(folder: Path, relative_to: Path, floors, now: dict) -> list[SweepResults]:
+    """An earlier machine's table of a sweep: the records kept from it, with those of its
+    cells that the current ledger still holds from that machine (none run again yet)."""
+    kept = load_sweep_results(folder, relative_to, floors=floors)
+    if not kept.records:
+        return []
+    machine = machine_of(kept.records[0][1])
+    places = {where for where, _ in kept.records}
+    still = [(where, rec) for where, rec in now[kept.spec.name].records
+             if machine_of(rec) == machine] if kept.spec.name in now else []  # fmt: skip
+    records = kept.records + [(w, rec) for w, rec in still if w not in places]
+    return [SweepResults(folder, kept.spec, records, render(kept.spec, records, floors), machine)]
+
+
+def current(results: list[SweepResults]) -> list[SweepResults]:
+    """The sweeps' current records, without those kept from earlier machines."""
+    return [r for r in results if r.earlier is None]
 
 
 def sweep_section(r: SweepResults, image_dir: str, heading: str = "###") -> str:
     """One sweep's part of the page: its description, tables, claims, heat-map, provenance."""
     name = r.spec.name
-    parts = [f"{heading} {name}\n"]
-    if r.spec.description:
-        parts.append(r.spec.description.strip() + "\n")
+    if r.earlier is not None:
+        parts = [f"{heading} {name}, on an earlier machine\n",
+                 f"Records of {name} measured on {r.earlier}, kept when their cells ran again "
+                 f"on another machine (`{Path(r.records[0][0]).parents[3]}`); the section "
+                 f"{name} above is the table's current state.\n"]  # fmt: skip
+    else:
+        parts = [f"{heading} {name}\n"]
+        if r.spec.description:
+            parts.append(r.spec.description.strip() + "\n")
     parts.append(r.rendered.markdown)
     if r.rendered.means:
-        parts.append(f"![mean recall matrices, {name}]({image_dir}/results-{name}.png)\n")
+        parts.append(f"![mean recall matrices, {name}]({image_dir}/results-{r.key}.png)\n")
     parts.append(_provenance(r))
     return "\n".join(parts)
 
@@ -82,11 +120,12 @@ def markdown(results: list[SweepResults], image_dir: str) -> str:
     for r in results:
         if r.records:  # a sweep started but with no cell finished: nothing to show yet
             parts.append(sweep_section(r, image_dir))
-    stated = [(r.spec.name, r.rendered.verdicts) for r in results if r.records]
+    stated = [(r.spec.name, r.rendered.verdicts) for r in current(results) if r.records]
     side_by_side = claims_across_sweeps(stated)
     if side_by_side:
         parts.append(side_by_side)
-    elsewhere = across_machines([rec for r in results for _, rec in r.records])
+    seen = {where: rec for r in results for where, rec in r.records}  # a record once
+    elsewhere = across_machines(list(seen.values()))
     if elsewhere:
         parts.append(elsewhere)
     parts.append(END)
@@ -112,7 +151,7 @@ def lead_block(r: SweepResults | None, name: str, image_dir: str) -> str:
 
 def _with_leads(text: str, results: list[SweepResults], image_dir: str) -> str:
     """``text`` with each sweep block rewritten from the records."""
-    by_name = {r.spec.name: r for r in results}
+    by_name = {r.spec.name: r for r in current(results)}
     return LEAD.sub(lambda m: lead_block(by_name.get(m["name"]), m["name"], image_dir), text)
 
 
@@ -145,9 +184,9 @@ def write(results: list[SweepResults], out: Path) -> list[Path]:
 
     written = []
     for r in results:
-        write_text(out / f"results-{r.spec.name}.csv", r.rendered.csv)
+        write_text(out / f"results-{r.key}.csv", r.rendered.csv)
         if r.rendered.means:
-            write_bytes(out / f"results-{r.spec.name}.png", heatmaps_png(r.rendered.means))
+            write_bytes(out / f"results-{r.key}.png", heatmaps_png(r.rendered.means))
     write_text(out / "results.md", markdown(results, "."))
     written.append(out / "results.md")
     return written
@@ -162,7 +201,7 @@ def update_docs(results: list[SweepResults], page: Path, image_dir: Path) -> Non
     relative = _relative(image_dir, page)
     for r in results:
         if r.rendered.means:
-            write_bytes(image_dir / f"results-{r.spec.name}.png", heatmaps_png(r.rendered.means))
+            write_bytes(image_dir / f"results-{r.key}.png", heatmaps_png(r.rendered.means))
     text = _with_leads(text, results, str(relative))
     text = _replace_block(text, markdown(results, str(relative)), page)
     write_text(page, _prose_facts(text, results, page)[0])
@@ -187,7 +226,7 @@ def _prose_facts(text: str, results: list[SweepResults], page: Path) -> tuple[st
     """The page with its prose's sourced numbers rewritten, and the problems; the generated
     block is left as it is. A page that begins with ``facts.STRICT`` also has every decimal
     number of its prose checked for a source."""
-    records = {r.spec.name: [rec for _, rec in r.records] for r in results}
+    records = {r.spec.name: [rec for _, rec in r.records] for r in current(results)}
     block = _block(text, page)
     start = text.index(BEGIN)
     before, after = text[:start], text[start + len(block) :]
