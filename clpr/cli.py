@@ -486,6 +486,7 @@ def sweep(
     reuse_from: Optional[list[Path]] = typer.Option(None, help="sweep folders to reuse runs of"),
     backbone: Optional[list[str]] = typer.Option(None, help="run only these backbones"),
     seed: Optional[list[int]] = typer.Option(None, help="run only these seeds (repeatable)"),
+    row: Optional[list[str]] = typer.Option(None, help="run only these rows (titles, repeatable)"),
     rerun: bool = typer.Option(False, help="train cells recorded in the ledger again"),
     render_only: bool = typer.Option(False, help="only render the tables of finished cells"),
     print_commands: bool = typer.Option(False, help="print a `clpr train` per cell and exit"),
@@ -500,7 +501,7 @@ def sweep(
     from clpr.sweep.selection import CellSelection
 
     spec = load_sweep(sweep_file)
-    only = CellSelection(backbones=backbone or None, seeds=seed or None)
+    only = CellSelection(backbones=backbone or None, seeds=seed or None, rows=row or None)
     only.check(spec)
     folder = out or Path("runs") / "sweeps" / spec.name
     given = [*map(Path, spec.reuse_from), *(reuse_from or [])]

@@ -167,6 +167,20 @@ def test_a_process_may_run_some_seeds_while_the_ledger_keeps_the_whole_sweep(
         CellSelection(backbones=["logg3d"]).check(spec)
 
 
+def test_a_table_finished_on_a_new_machine_may_run_some_of_its_rows_again(tmp_path, tiny_prepared):
+    """--row: the rows a claim needs on the new machine; the others keep their records."""
+    from clpr.sweep.selection import CellSelection
+
+    methods = [{"name": "finetune", "label": "FT"}, {"name": "kdf", "label": "KDF"}]
+    spec = load_sweep(_file(tmp_path, tiny_prepared, methods=methods, seeds=[0, 1]))
+    only = CellSelection(rows=["KDF"], seeds=[1])
+    only.check(spec)
+    cells = build_cells(only.narrowed(spec), tmp_path / "out")
+    assert [(c.method.title(), c.seed) for c in cells] == [("KDF", 1)]
+    with pytest.raises(ClprError, match="--row LwF: not in the sweep \\(t\\)"):
+        CellSelection(rows=["LwF"]).check(spec)
+
+
 def test_a_method_row_may_carry_its_own_config_overrides(tmp_path, tiny_prepared):
     methods = [
         {"name": "incloud", "label": "eval"},
