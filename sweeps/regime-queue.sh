@@ -15,13 +15,16 @@ QUEUES=${QUEUES:-runs/queues}
 PREPARED=${PREPARED:-data/synth-regime-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 TREE=$QUEUES/tree-regime
-# Table II's contrastive rows and the joint bound they are compared with, run again on a
-# machine other than the one its other rows ran on (AMD EPYC with AVX-512): the cells its
-# claims on KDF-C need; the other claims keep their records (`--rerun --row`).
+# Then (THEN=1, once regime-contrastive-step-one-synth's outcome is written and the contrastive
+# rows' step 1 settled) Table II's contrastive rows and the joint bound they are compared with,
+# run again on a machine other than the one its other rows ran on (AMD EPYC with AVX-512): the
+# cells its claims on KDF-C need; the other claims keep their records (`--rerun --row`).
 TABLE2_ROWS=${TABLE2_ROWS:-"--rerun --row CCL --row MICL-C --row KDF-C --row Joint"}
-SWEEPS=("table4-regime-synth" "table5-regime-synth" "kdf-memory-size-regime-synth"
-        "ewc-weight-regime-synth" "table2-regime-synth $TABLE2_ROWS"
-        "kdf-c-batches-regime-synth" "backbones-regime-synth")
+SWEEPS=("table4-regime-synth" "table5-regime-synth" "regime-contrastive-step-one-synth"
+        "kdf-memory-size-regime-synth" "ewc-weight-regime-synth")
+if [ "${THEN:-0}" = 1 ]; then
+  SWEEPS+=("table2-regime-synth $TABLE2_ROWS" "kdf-c-batches-regime-synth" "backbones-regime-synth")
+fi
 
 if [ "${1:-}" = "--status" ]; then
   state=stopped
