@@ -21,7 +21,7 @@ TREE=$QUEUES/tree-regime
 # cells its claims on KDF-C need; the other claims keep their records (`--rerun --row`).
 TABLE2_ROWS=${TABLE2_ROWS:-"--rerun --row CCL --row MICL-C --row KDF-C --row Joint"}
 SWEEPS=("table4-regime-synth" "table5-regime-synth" "regime-contrastive-step-one-synth"
-        "kdf-memory-size-regime-synth" "ewc-weight-regime-synth")
+        "kdf-memory-size-regime-synth" "ewc-weight-regime-synth" "table4-dkd-weight-regime-synth")
 if [ "${THEN:-0}" = 1 ]; then
   SWEEPS+=("table2-regime-synth $TABLE2_ROWS" "kdf-c-batches-regime-synth" "backbones-regime-synth")
 fi
