@@ -502,7 +502,6 @@ def sweep(
 
     spec = load_sweep(sweep_file)
     only = CellSelection(backbones=backbone or None, seeds=seed or None, rows=row or None)
-    only.check(spec)
     folder = out or Path("runs") / "sweeps" / spec.name
     given = [*map(Path, spec.reuse_from), *(reuse_from or [])]
     spec.prepared = str(prepared) if prepared is not None else spec.prepared

@@ -33,7 +33,8 @@ class CellSelection:
 
     def narrowed(self, spec: SweepSpec) -> SweepSpec:
         """A copy of ``spec`` with only the chosen backbones, seeds and rows, whose cells are
-        the chosen ones; no ledger is written from it."""
+        the chosen ones; no ledger is written from it. A name not in the sweep is refused."""
+        self.check(spec)
         chosen = self.backbones
         backbones = [b for b in spec.backbones if chosen is None or b.name in chosen]
         seeds = [s for s in spec.seeds if self.seeds is None or s in self.seeds]
