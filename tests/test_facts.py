@@ -119,3 +119,18 @@ def test_a_strict_line_checks_its_part_of_the_page_up_to_the_next_top_level_head
     problems = render_facts(text, RECORDS, strict=False)[1]
     assert [p.split(":")[0] for p in problems] == ["line 5", "line 9"]
     assert all("has no source" in p for p in problems)
+
+
+def test_a_fact_over_two_rows_counts_only_seeds_whose_records_pair():
+    from test_results import _on
+
+    records = [_on("EPYC", r) for _, r in hand_made()]  # KDF - Fine-tuning: 10, 9, 11
+    _on("Xeon", records[4])  # KDF seed 1 ran on another CPU: its difference is not counted
+    paired = {"t": records}
+    assert evaluate(Fact.parse("t: mR@1[KDF] - mR@1[Fine-tuning]"), paired) == pytest.approx(10.5)
+    assert evaluate(Fact.parse("t: mR@1[KDF]"), paired) == pytest.approx(52.0)  # one row: all
+    for r in records[3:]:
+        r.step_one = {**r.step_one, "sha256": "elsewhere"}  # every KDF seed: another step 1
+    with pytest.raises(ClprError, match=r"no seed whose records pair \(seed 0: KDF and "
+                                        r"Fine-tuning, other step 1\)"):  # fmt: skip
+        evaluate(Fact.parse("t: mR@1[KDF] - mR@1[Fine-tuning]"), paired)

@@ -206,6 +206,10 @@ def test_a_claim_counts_only_seeds_whose_cells_ran_on_one_machine_from_one_step_
     verdict = render(spec([claim]), records).verdicts[0][1]
     assert verdict.seeds == (0,) and verdict.outcome == "holds"
     assert verdict.text() == "holds (1/1 seeds); seed 1 other machine, seed 2 other machine"
+    # the paired table sets seed 0 alone side by side and names the two it leaves out
+    table = render(spec([claim]), records).markdown
+    assert "| Fine-tuning | -10.00 (1/1) / +18.00 (1/1) |" in table
+    assert "(not counted): Fine-tuning (minkloc3d) seed 1: other machine; Fine-tuning" in table
     failing = "mR@1[KDF] >= mR@1[Fine-tuning] + 10.5"  # would fail on seeds 0 and 1, hold on 2
     assert render(spec([failing]), records).verdicts[0][1].outcome == "does not hold"
     # a seed on bf16 is another machine too (precision: auto resolves per CPU)

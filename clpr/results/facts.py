@@ -27,6 +27,10 @@ over the seeds all their rows have, then averaged (or their sample standard devi
 * ``loss[ROW; TERM; step N]``: a loss term's mean over step N's training (``loss_terms``);
 * ``minutes[ROW; step 1 | later | eval]``: training minutes of step 1 or of the later steps,
   evaluation minutes (a shared step 1 counted at what it took).
+
+A fact that names several rows counts a seed only where their records pair, as a claim does
+(``clpr.results.pairing``: one CPU and kernels, one step 1; rows may set other precisions); a fact
+none of whose seeds pair is refused, naming the first seed and why.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from dataclasses import dataclass
 
 from clpr.errors import ClprError
 from clpr.results import cost
+from clpr.results.pairing import pair_problem
 from clpr.results.plateau import trends
 from clpr.results.record import ResultRecord
 from clpr.results.summary import summary_of
@@ -157,6 +162,9 @@ def evaluate(fact: Fact, records: dict[str, list[ResultRecord]]) -> float:
         if row not in by_row:
             raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{row}'")
     seeds = sorted(set.intersection(*(set(by_row[row]) for row in rows)))
+    if fact.seed is not None and fact.seed in seeds:
+        seeds = [fact.seed]
+    seeds = _paired_seeds(fact, seeds, [by_row[row] for row in rows])
     if fact.seed is not None:
         if fact.seed not in seeds:
             raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{rows[0]}', "
@@ -175,6 +183,24 @@ def evaluate(fact: Fact, records: dict[str, list[ResultRecord]]) -> float:
             raise ClprError(f"fact of sweep '{fact.sweep}': sd of {len(values)} seed")
         return statistics.stdev(values)
     return statistics.fmean(values)
+
+
+def _paired_seeds(fact: Fact, seeds: list[int], rows: list[dict[int, ResultRecord]]) -> list[int]:
+    """The seeds whose records of every row pair with the first row's; none: refused."""
+    unpaired = {seed: why for seed in seeds if (why := _unpaired(rows, seed)) is not None}
+    if seeds and len(unpaired) == len(seeds):
+        raise ClprError(f"fact of sweep '{fact.sweep}': no seed whose records pair "
+                        f"(seed {seeds[0]}: {unpaired[seeds[0]]})")  # fmt: skip
+    return [seed for seed in seeds if seed not in unpaired]
+
+
+def _unpaired(rows: list[dict[int, ResultRecord]], seed: int) -> str | None:
+    """'ROW and ROW: why' for the first row whose record at ``seed`` does not pair."""
+    first = rows[0][seed]
+    for row in rows[1:]:
+        if (why := pair_problem(first, row[seed], precision=False)) is not None:
+            return f"{first.cell.row} and {row[seed].cell.row}, {why}"
+    return None
 
 
 def _decimals(written: str) -> int:

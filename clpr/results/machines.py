@@ -18,9 +18,9 @@ from clpr.results.record import ResultRecord
 from clpr.results.summary import summary_of
 
 
-def machine_of(record: ResultRecord) -> str:
+def machine_of(record: ResultRecord, precision: bool = True) -> str:
     """What the record's trained steps ran on, e.g. ``AMD EPYC [avx2 fma], DEFAULT kernels``
-    (``, bf16`` where the backbone computed in bf16)."""
+    (``, bf16`` where the backbone computed in bf16, unless ``precision`` is False)."""
     names = []
     for step in record.steps:
         if not step.get("cpu"):
@@ -29,7 +29,7 @@ def machine_of(record: ResultRecord) -> str:
         name = f"{step['cpu']} [{flags}]" if flags else step["cpu"]
         kernels = step.get("kernels")
         name += f", {kernels} kernels" if kernels else ", kernels unrecorded"
-        if step.get("precision") == "bf16":  # precision: auto resolves per machine
+        if precision and step.get("precision") == "bf16":  # precision: auto resolves per machine
             name += ", bf16"
         if name not in names:
             names.append(name)

@@ -16,9 +16,10 @@ OTHER_MACHINE = "other machine"
 OTHER_STEP_ONE = "other step 1"
 
 
-def pair_problem(a: ResultRecord, b: ResultRecord) -> str | None:
-    """Why ``a`` and ``b`` do not pair (None when they do)."""
-    if machine_of(a) != machine_of(b):
+def pair_problem(a: ResultRecord, b: ResultRecord, precision: bool = True) -> str | None:
+    """Why ``a`` and ``b`` do not pair (None when they do); ``precision=False`` sets cells of
+    two precisions side by side (rows that set them, on one CPU: a measurement of precision)."""
+    if machine_of(a, precision) != machine_of(b, precision):
         return OTHER_MACHINE
     if a.pairing_key == b.pairing_key and a.step_one["sha256"] != b.step_one["sha256"]:
         return OTHER_STEP_ONE

@@ -60,6 +60,20 @@ def check_pairing(records: list[tuple[str, ResultRecord]]) -> None:
         firsts.setdefault(first, (where, r))
 
 
+def _unpaired_with_reference(spec: SweepSpec, records: list[tuple[str, ResultRecord]]) -> dict:
+    """{(row, backbone, seed): why} for each record that does not pair with the reference row's
+    record of its backbone and seed (``pair_problem``; rows that set other precisions on one
+    CPU measure precision, and pair): the paired table leaves it out."""
+    ref = tables.reference_title(spec)
+    refs = {(r.cell.backbone, r.cell.seed): r for _, r in records if r.cell.row == ref}
+    out = {}
+    for _, r in records:
+        other = refs.get((r.cell.backbone, r.cell.seed))
+        if other is not None and (why := pair_problem(r, other, precision=False)) is not None:
+            out[(r.cell.row, r.cell.backbone, r.cell.seed)] = why
+    return out
+
+
 def render(
     spec: SweepSpec, records: list[tuple[str, ResultRecord]], floors: dict | None = None
 ) -> Rendered:
@@ -81,7 +95,8 @@ def render(
         for _, r in records
     }
     rising = frozenset(r.cell.row for _, r in records if levels[id(r)][0] == "no")
-    md, csv_text = tables.methods_table(shown, done, rising)
+    unpaired = _unpaired_with_reference(spec, records)
+    md, csv_text = tables.methods_table(shown, done, rising, unpaired)
     built = {"methods": (md, csv_text)}
     parts = [md]
     if "generalization" in spec.tables:

@@ -32,11 +32,14 @@ def methods_table(
     spec: SweepSpec,
     done: dict[tuple[str, str], list[RunSummary]],
     rising: frozenset[str] = frozenset(),
+    unpaired: dict[tuple[str, str, int], str] | None = None,
 ):
     """``done[(method title, backbone)]``: finished runs (one per seed). Returns (markdown, csv).
     With several seeds a cell is mean ± std, and a second table gives every row's paired
-    difference to the reference row (``spec.reference``, default the last). ``rising``: the
-    titles of rows with a cell whose step had not levelled off, marked †."""
+    difference to the reference row (``spec.reference``, default the last), leaving out the
+    seeds ``unpaired[(title, backbone, seed)]`` says why they do not pair (another machine,
+    another step 1). ``rising``: the titles of rows with a cell whose step had not levelled
+    off, marked †."""
     backbones = [b.name for b in spec.backbones]
     header = ["method"] + backbones + ["overall"]
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -81,7 +84,7 @@ def methods_table(
         note += "† a cell of this row has a step that had not levelled off (learning curves)\n"
     text = "\n".join(md) + "\n" + note
     if len(spec.seeds) > 1:
-        text += "\n" + _paired_table(spec, backbones, per_seed)
+        text += "\n" + _paired_table(spec, backbones, per_seed, unpaired or {})
     buf = io.StringIO()
     writer = csv.writer(buf)
     writer.writerow(
@@ -119,16 +122,20 @@ def reference_title(spec: SweepSpec) -> str:
     return spec.reference
 
 
-def _paired_table(spec: SweepSpec, backbones: list[str], per_seed: dict) -> str:
+def _paired_table(spec: SweepSpec, backbones: list[str], per_seed: dict, unpaired: dict) -> str:
     ref = reference_title(spec)
     header = ["method − " + ref] + backbones
     md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    left_out = []
     for title, by_backbone in per_seed.items():
         if title == ref:
             continue
         text = []
-        for col in range(len(backbones)):
+        for col, backbone in enumerate(backbones):
             row, base = by_backbone[col], per_seed[ref][col]
+            odd = {s: why for (t, b, s), why in unpaired.items() if (t, b) == (title, backbone)}
+            row = {s: v for s, v in row.items() if s not in odd}
+            left_out += [f"{title} ({backbone}) seed {s}: {why}" for s, why in odd.items()]
             d_mr = paired({s: v[0] for s, v in row.items()}, {s: v[0] for s, v in base.items()})
             d_f = paired({s: v[1] for s, v in row.items()}, {s: v[1] for s, v in base.items()})
             text.append(f"{d_mr.text()} / {d_f.text()}")
@@ -137,6 +144,8 @@ def _paired_table(spec: SweepSpec, backbones: list[str], per_seed: dict) -> str:
         "\npaired differences to the reference, seed by seed: Δ mR@1 / Δ F, mean ± std of the "
         "per-seed differences (seeds agreeing on the sign / seeds)\n"
     )
+    if left_out:
+        note += f"not set side by side with {ref} (not counted): {'; '.join(left_out)}\n"
     return "\n".join(md) + "\n" + note
 
 
