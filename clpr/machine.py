@@ -19,6 +19,21 @@ def cpu_model(cpuinfo: str | None = None) -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
+def cpu_id(cpuinfo: str | None = None) -> str | None:
+    """``family F model M stepping S`` of the first CPU (x86 /proc/cpuinfo), None elsewhere: a
+    virtual machine may show only ``AMD EPYC`` as the model name, for two generations alike."""
+    text = _cpuinfo() if cpuinfo is None else cpuinfo
+    fields = {}
+    for line in text.split("\n\n", 1)[0].splitlines():
+        key, _, value = line.partition(":")
+        fields[key.strip().lower()] = value.strip()
+    parts = [(name, fields.get(key)) for name, key in
+             (("family", "cpu family"), ("model", "model"), ("stepping", "stepping"))]  # fmt: skip
+    if any(value is None for _, value in parts):
+        return None
+    return " ".join(f"{name} {value}" for name, value in parts)
+
+
 def cpu_flags(cpuinfo: str | None = None) -> list[str]:
     """The ``KERNEL_FLAGS`` this CPU has, in that order."""
     text = _cpuinfo() if cpuinfo is None else cpuinfo
@@ -51,6 +66,9 @@ def describe(device: str, *, precision: str | None = None) -> dict:
         gpu = torch.cuda.get_device_name(torch.device(device))
     return {
         "cpu": cpu_model(),
+        # not in NUMERICS: the flags and kernels decide the rounding (a second AVX-512 EPYC
+        # repeated a step 1 to the bit, docs/sweeps.md); recorded to tell generations apart
+        "cpu_id": cpu_id(),
         "cpu_flags": cpu_flags(),
         # the vectorised kernels torch dispatches to (ATEN_CPU_CAPABILITY can lower them)
         "kernels": torch.backends.cpu.get_cpu_capability(),
