@@ -488,30 +488,30 @@ def sweep(
     seed: Optional[list[int]] = typer.Option(None, help="run only these seeds (repeatable)"),
     row: Optional[list[str]] = typer.Option(None, help="run only these rows (titles, repeatable)"),
     rerun: bool = typer.Option(False, help="train cells recorded in the ledger again"),
+    rerun_elsewhere: bool = typer.Option(False, help="train again those recorded on another CPU"),
     render_only: bool = typer.Option(False, help="only render the tables of finished cells"),
     print_commands: bool = typer.Option(False, help="print a `clpr train` per cell and exit"),
 ) -> None:
     """Run every cell of a sweep not finished yet (re-run to continue), render the tables.
 
     What the sweep is (its rows, ledger, report, threads) is in its file (docs/sweeps.md); the
-    command line says where and how this run goes. Beside other work on a small machine use
-    --background: two torch processes with 2 threads each on 2 cores were measured to slow a
-    step 80x (OpenMP spin-waiting)."""
+    command line says where and how this run goes. --background beside other work: two
+    2-thread torch processes on 2 cores were measured to slow a step 80x (OpenMP spin-waits)."""
     from clpr.results.spec import load_sweep
     from clpr.sweep.selection import CellSelection
 
     spec = load_sweep(sweep_file)
     only = CellSelection(backbones=backbone or None, seeds=seed or None, rows=row or None)
     folder = out or Path("runs") / "sweeps" / spec.name
-    given = [*map(Path, spec.reuse_from), *(reuse_from or [])]
     spec.prepared = str(prepared) if prepared is not None else spec.prepared
+    given = [*map(Path, spec.reuse_from), *(reuse_from or [])]
     spec.reuse_from = spec.reused_folders(folder, given)
     if print_commands:
         return _print_sweep_commands(only.narrowed(spec), folder, sweep_file)
-    if background:
-        os.nice(19)  # inherited by the worker processes
+    os.nice(19 if background else 0)  # inherited by the worker processes
     how = {"jobs": jobs, "threads": 1 if background else spec.resources.threads, "rerun": rerun,
-           "devices": devices, "executor": executor, "ray_address": ray_address}  # fmt: skip
+           "rerun_elsewhere": rerun_elsewhere, "devices": devices, "executor": executor,
+           "ray_address": ray_address}  # fmt: skip
     _run_sweep_command(spec, folder, only, render_only, how)
 
 

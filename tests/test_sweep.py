@@ -510,6 +510,45 @@ def test_a_sweep_runs_only_the_cells_its_ledger_lacks_and_re_runs_what_does_not_
     assert steps_missing(follower, {"minkloc3d/finetune/seed0"}) == 0
 
 
+def test_rerun_elsewhere_trains_again_only_the_cells_recorded_on_another_machine(
+    tmp_path, tiny_prepared
+):
+    """A table begun on another CPU is finished here from this machine's own step 1s; what this
+    machine recorded stays, so running the command again trains nothing."""
+    from clpr.results.ledger import Ledger
+    from clpr.results.machines import machine_of
+    from clpr.sweep.recorded import SweepLedger
+
+    spec = load_sweep(_file(tmp_path, tiny_prepared, seeds=[0, 1]))
+    out, ledger = tmp_path / "out", Ledger(tmp_path / "results")
+    cells = {c.name: c for c in build_cells(spec, out)}
+    book = SweepLedger(ledger, spec, tiny_prepared)
+    for name in ("minkloc3d/finetune/seed0", "minkloc3d/kdf/seed0"):  # on a CPU now gone
+        ledger.put(_hand_made(book, cells[name], step_one="theirs", cpu="Intel Xeon"))
+    for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1"):  # on this one
+        ledger.put(_hand_made(book, cells[name], step_one="ours"))
+    messages = []
+    run_sweep(spec, out, echo=messages.append, ledger=ledger.root, report=False,
+              rerun_elsewhere=True)  # fmt: skip
+    for name in ("minkloc3d/finetune/seed0", "minkloc3d/kdf/seed0"):
+        assert cells[name].folder.is_dir()  # trained here
+    for name in ("minkloc3d/finetune/seed1", "minkloc3d/kdf/seed1"):
+        assert not cells[name].folder.exists()
+        assert f"[sweep] {name}: recorded in the ledger" in " ".join(messages)
+    here = ledger.get("t", "minkloc3d", "KDF", 0)
+    assert "Xeon" not in machine_of(here) and here.step_one["sha256"] != "theirs-0"
+    assert here.step_one["sha256"] == ledger.get("t", "minkloc3d", "finetune", 0).step_one[
+        "sha256"]  # they pair  # fmt: skip
+    kept = list((ledger.root / "earlier-machines").glob("intel-xeon-*/t/minkloc3d/*/seed0.json"))
+    assert len(kept) == 2  # the records they replaced
+    again = []
+    run_sweep(spec, out, echo=again.append, ledger=ledger.root, report=False,
+              rerun_elsewhere=True)  # fmt: skip
+    assert not any("running" in m for m in again)  # resumed: every cell recorded here now
+    assert sum(": finished earlier, skipped" in m or "recorded in the ledger" in m
+               for m in again) == 4  # fmt: skip
+
+
 def test_a_cell_reused_from_another_sweep_is_recorded_in_this_sweeps_ledger(
     tmp_path, tiny_prepared
 ):

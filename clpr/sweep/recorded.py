@@ -22,6 +22,10 @@
   this sweep's records of its seed (this machine where there are none): a copy carries its
   machine, and a claim pairs cells of one machine only. A run reused from another folder
   (``--reuse-from``) that ran on another machine than those records is refused in one line.
+* ``elsewhere_again`` (``clpr sweep --rerun-elsewhere``): the ledger as this machine's records
+  only. A cell recorded on another machine is not recorded here: it trains again (the ledger
+  keeps the record it replaces, ``Ledger.put``), pairs and is copied only with records of this
+  machine; a cell recorded on this machine stays recorded, so the sweep resumes as any other.
 """
 
 from __future__ import annotations
@@ -47,8 +51,10 @@ def ledger_cell(spec, cell) -> LedgerCell:
 
 
 class SweepLedger:
-    def __init__(self, ledger: Ledger, spec, prepared: Path) -> None:
+    def __init__(self, ledger: Ledger, spec, prepared: Path, elsewhere_again: bool = False):
         self.ledger, self.spec, self.prepared = ledger, spec, prepared
+        self.elsewhere_again = elsewhere_again
+        self._here: dict[str | None, str] = {}  # this machine as machine_of names it, by precision
         self._definitions: dict[str, str] = {}
         self._by_definition: dict[str, list[tuple[Path, ResultRecord]]] | None = None  # read once
         self._paired: dict[tuple, str] | None = None  # this sweep's step-1 hash by pairing key
@@ -66,7 +72,18 @@ class SweepLedger:
 
     def get(self, cell) -> ResultRecord | None:
         c = self.name_of(cell)
-        return self.ledger.get(c.sweep, c.backbone, c.row, c.seed)
+        record = self.ledger.get(c.sweep, c.backbone, c.row, c.seed)
+        return record if record is None or self._counts(record) else None
+
+    def _counts(self, record: ResultRecord) -> bool:
+        """Whether this sweep run sees ``record``: always, or (``elsewhere_again``) when it ran
+        on this machine."""
+        if not self.elsewhere_again:
+            return True
+        precision = next((s.get("precision") for s in record.steps if s.get("cpu")), None)
+        if precision not in self._here:
+            self._here[precision] = machine_here(record)
+        return machine_of(record) == self._here[precision]
 
     def recorded(self, cell) -> ResultRecord | None:
         """The cell's record, if it has this cell's definition."""
@@ -121,7 +138,10 @@ class SweepLedger:
         if self._by_definition is None:
             self._by_definition = {}
             for path, record in self.ledger.records():
-                self._by_definition.setdefault(record.definition_sha256, []).append((path, record))
+                if self._counts(record):
+                    self._by_definition.setdefault(record.definition_sha256, []).append(
+                        (path, record)
+                    )
         return self._by_definition
 
     def path(self, cell) -> Path:

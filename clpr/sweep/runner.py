@@ -265,6 +265,7 @@ def run_sweep(
     *,
     ledger: Path | None = None,
     rerun: bool = False,
+    rerun_elsewhere: bool = False,
     report: bool = True,
     devices: list[str] | None = None,
     executor: str = "local",
@@ -272,7 +273,8 @@ def run_sweep(
     only: CellSelection | None = None,
 ) -> dict[str, str]:
     """``ledger``: the results ledger (``clpr.results.ledger``) that finished cells are recorded
-    in and recorded cells are skipped from (``rerun``: trained again all the same). ``report``:
+    in and recorded cells are skipped from (``rerun``: trained again all the same;
+    ``rerun_elsewhere``: those recorded on another machine, ``SweepLedger``). ``report``:
     also the HTML report with every finished cell's retrieval maps (seconds per cell).
     ``devices``: the GPUs the workers get, one each (``worker_devices``). ``executor``:
     ``local`` (``jobs`` worker processes here) or ``ray`` (tasks of the Ray cluster at
@@ -286,7 +288,7 @@ def run_sweep(
     prepared = _prepared(spec, cells)
     book = None
     if ledger is not None:
-        book = SweepLedger(Ledger(ledger), spec, Path(prepared))
+        book = SweepLedger(Ledger(ledger), spec, Path(prepared), rerun_elsewhere)
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out, "sweep folder"):  # one sweep process per folder
         dump = yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
