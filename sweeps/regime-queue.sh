@@ -6,8 +6,10 @@
 # the cells the ledger (results/) records; a sweep that fails stops the queue (its log says why).
 # Records land in results/ as cells finish; commit them with
 # `clpr results results --docs docs/results.md`. Check `lscpu` first: a table's cells pair only
-# within one machine, and a table begun on another machine is finished here from its own
-# step 1s (TABLE2_ROWS below: its rows run again, the earlier machine's records kept).
+# within one machine. A table begun on another machine is finished here from this machine's own
+# step 1s (`--rerun-elsewhere`: its cells recorded elsewhere train again, the earlier records
+# kept and shown; those recorded here stay, so the queue resumes). Tables II and IV are finished
+# (AMD EPYC, AVX-512 and AVX2-only): they are not in the queue.
 #   sweeps/regime-queue.sh            start the queue (log: runs/queues/regime.log)
 #   sweeps/regime-queue.sh --status   its sweep and last lines
 set -euo pipefail
@@ -15,15 +17,12 @@ QUEUES=${QUEUES:-runs/queues}
 PREPARED=${PREPARED:-data/synth-regime-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 TREE=$QUEUES/tree-regime
-# Then (THEN=1, once regime-contrastive-step-one-synth's outcome is written and the contrastive
-# rows' step 1 settled) Table II's contrastive rows and the joint bound they are compared with,
-# run again on a machine other than the one its other rows ran on (AMD EPYC with AVX-512): the
-# cells its claims on KDF-C need; the other claims keep their records (`--rerun --row`).
-TABLE2_ROWS=${TABLE2_ROWS:-"--rerun --row CCL --row MICL-C --row KDF-C --row Joint"}
-SWEEPS=("table4-regime-synth" "table5-regime-synth" "regime-contrastive-step-one-synth"
+SWEEPS=("regime-contrastive-step-one-synth" "table5-regime-synth --rerun-elsewhere"
         "kdf-memory-size-regime-synth" "ewc-weight-regime-synth" "table4-dkd-weight-regime-synth")
+# Then (THEN=1, once regime-contrastive-step-one-synth's outcome is written): KDF-C with MICL's
+# batches, and every backbone through the protocol.
 if [ "${THEN:-0}" = 1 ]; then
-  SWEEPS+=("table2-regime-synth $TABLE2_ROWS" "kdf-c-batches-regime-synth" "backbones-regime-synth")
+  SWEEPS+=("kdf-c-batches-regime-synth" "backbones-regime-synth")
 fi
 
 if [ "${1:-}" = "--status" ]; then
