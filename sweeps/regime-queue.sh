@@ -17,12 +17,14 @@ QUEUES=${QUEUES:-runs/queues}
 PREPARED=${PREPARED:-data/synth-regime-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 TREE=$QUEUES/tree-regime
-SWEEPS=("regime-contrastive-step-one-synth" "table5-regime-synth --rerun-elsewhere"
+# The two KDF-C tests first: on the AVX-512 machine Table II's contrastive step 1s are in its
+# store of trained steps, so each costs its three new cells.
+SWEEPS=("regime-contrastive-step-one-synth" "kdf-c-batches-regime-synth"
+        "kdf-c-weight-regime-synth" "table5-regime-synth --rerun-elsewhere"
         "kdf-memory-size-regime-synth" "ewc-weight-regime-synth" "table4-dkd-weight-regime-synth")
-# Then (THEN=1, once regime-contrastive-step-one-synth's outcome is written): KDF-C with MICL's
-# batches, and every backbone through the protocol.
+# Then (THEN=1): every backbone through the protocol (hours of CPU each: docs/benchmarks.md).
 if [ "${THEN:-0}" = 1 ]; then
-  SWEEPS+=("kdf-c-batches-regime-synth" "backbones-regime-synth")
+  SWEEPS+=("backbones-regime-synth")
 fi
 
 if [ "${1:-}" = "--status" ]; then
