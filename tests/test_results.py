@@ -280,6 +280,14 @@ def test_a_cell_that_took_its_step_1_is_judged_on_that_step_1_too():
     assert levelling(taker, step_one=firsts["s1-0"]) == ("no", "step 1 +4.0")
     verdict = render(spec(["mR@1[KDF] >= mR@1[Fine-tuning] + 9"]), records).verdicts[0][1]
     assert verdict.outcome == "not levelled" and "KDF seed 0 step 1 +4.0" in verdict.text()
+    # the taker's own curve has step 1's last evaluation only: the trainer's curve judges it
+    taker.produced["learning_curve"]["1"] = [[12, "a", 42.0]]
+    assert levelling(taker) == ("unmeasured", "step 1 unmeasured")
+    assert levelling(taker, step_one=firsts["s1-0"]) == ("no", "step 1 +4.0")
+    # trained in another sweep of the ledger: passed in by weights (``collect`` does)
+    alone = [(w, r) for w, r in records if r.cell.row == "KDF"]
+    assert "| KDF | " in render(spec(), alone).markdown  # its trainer unknown: unmeasured
+    assert "| KDF † | " in render(spec(), alone, step_ones=firsts).markdown  # a rising step 1
 
 
 def test_a_floor_record_round_trips_refuses_bad_files_and_is_not_overwritten(tmp_path):

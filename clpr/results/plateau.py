@@ -88,13 +88,14 @@ def levelling(
     """(state, detail) of a record: ``no`` when a step measurably rose over its last third or
     ended at or below ``floor`` (its data's, {environment: Recall@1}; detail: which steps, by
     how much), ``unmeasured`` when it has no learning curve or a step has too few points, else
-    ``yes``. ``step_one``: the trend of the step 1 it took, when its own curve lacks step 1."""
+    ``yes``. ``step_one``: the trend of the step 1 it took from another cell (its own curve has
+    step 1's last evaluation at most: the curve stays its trainer's)."""
     curve = record.produced.get("learning_curve")
     if not curve:
         return "unmeasured", "no learning curve"
     found = trends(curve)
-    if step_one is not None and all(t.step != 1 for t in found):
-        found = [step_one] + found
+    if step_one is not None and not record.step_one.get("trained_here"):
+        found = [step_one] + [t for t in found if t.step != 1]
     failing = [_failing_text(t, floor) for t in found]
     if any(failing):
         return "no", ", ".join(text for text in failing if text)

@@ -75,7 +75,10 @@ def _unpaired_with_reference(spec: SweepSpec, records: list[tuple[str, ResultRec
 
 
 def render(
-    spec: SweepSpec, records: list[tuple[str, ResultRecord]], floors: dict | None = None
+    spec: SweepSpec,
+    records: list[tuple[str, ResultRecord]],
+    floors: dict | None = None,
+    step_ones: dict | None = None,
 ) -> Rendered:
     """``floors``: the training-free floors recorded for the records' data, by prepared sha256
     (``clpr.results.floor.floors_under``); a step at or below its floor has not levelled off."""
@@ -89,7 +92,8 @@ def render(
     shown = spec.model_copy(update={"seeds": sorted({r.cell.seed for _, r in records})})
     if not shown.seeds:
         shown = spec
-    firsts = step_one_trends(records)  # a cell that took its step 1 is judged on it too
+    # a cell that took its step 1 is judged on it too, wherever in the ledger it was trained
+    firsts = {**(step_ones or {}), **step_one_trends(records)}
     levels = {  # each record's curves read once
         id(r): levelling(r, floor_of(r, floors), firsts.get(r.step_one.get("sha256")))
         for _, r in records

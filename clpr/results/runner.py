@@ -14,6 +14,7 @@ from clpr.results.claims_across import claims_across_sweeps
 from clpr.results.floor import floors_under
 from clpr.results.ledger import SPEC_FILE, Ledger, read_record
 from clpr.results.machines import across_machines, machine_of
+from clpr.results.plateau import step_one_trends
 from clpr.results.record import ResultRecord
 from clpr.results.render import Rendered, render
 from clpr.results.spec import load_sweep
@@ -39,12 +40,15 @@ class SweepResults:
 
 
 def load_sweep_results(
-    folder: Path, relative_to: Path | None = None, records_of_runs=None, floors=None
+    folder: Path, relative_to: Path | None = None, records_of_runs=None, floors=None,
+    step_ones=None,
 ) -> SweepResults:
     """A ledger's sweep folder, or a sweep's own folder of run folders: then
     ``records_of_runs(spec, folder)`` (``clpr.sweep.folder_records``, passed in by the caller:
     results never imports the sweep) gives the records of its finished runs. ``floors``: the
-    ledger's training-free floors (``clpr.results.floor.floors_under``)."""
+    ledger's training-free floors (``clpr.results.floor.floors_under``); ``step_ones``: the
+    ledger's step-1 trends by weights (``step_one_trends``), for cells of a step 1 trained in
+    another sweep."""
     spec = load_sweep(folder / SPEC_FILE)
     records = []
     for path in sorted(folder.rglob("seed*.json")):
@@ -52,7 +56,7 @@ def load_sweep_results(
         records.append((where, read_record(path)))
     if not records and records_of_runs is not None:
         records = records_of_runs(spec, folder)
-    return SweepResults(folder, spec, records, render(spec, records, floors))
+    return SweepResults(folder, spec, records, render(spec, records, floors, step_ones))
 
 
 def collect(sources: list[Path], records_of_runs=None) -> list[SweepResults]:
@@ -65,8 +69,10 @@ def collect(sources: list[Path], records_of_runs=None) -> list[SweepResults]:
             continue
         floors = floors_under(source)
         ledger = Ledger(source)
+        trained = step_one_trends([(str(path), r) for path, r in ledger.records()])
         for folder in ledger.sweeps():
-            out.append(load_sweep_results(folder, source.parent, floors=floors))
+            out.append(load_sweep_results(folder, source.parent, floors=floors,
+                                          step_ones=trained))  # fmt: skip
         now = {r.spec.name: r for r in out}
         for kept in ledger.earlier():  # after the current ones: the page shows them as such
             for folder in kept.sweeps():
