@@ -18,9 +18,10 @@ PREPARED=${PREPARED:-data/synth-regime-prepared}
 CLPR=${CLPR:-.venv/bin/clpr}
 TREE=$QUEUES/tree-regime
 # The two KDF-C tests first: on the AVX-512 machine Table II's contrastive step 1s are in its
-# store of trained steps, so each costs its three new cells.
+# store of trained steps, so each costs its three new cells; then the longer contrastive step 1.
 SWEEPS=("regime-contrastive-step-one-synth" "kdf-c-batches-regime-synth"
-        "kdf-c-weight-regime-synth" "table5-regime-synth --rerun-elsewhere"
+        "kdf-c-weight-regime-synth" "regime-contrastive-step-one-long-synth"
+        "table5-regime-synth --rerun-elsewhere"
         "kdf-memory-size-regime-synth" "ewc-weight-regime-synth" "table4-dkd-weight-regime-synth")
 # Then (THEN=1): every backbone through the protocol (hours of CPU each: docs/benchmarks.md).
 if [ "${THEN:-0}" = 1 ]; then
