@@ -503,8 +503,8 @@ def sweep(
     spec = load_sweep(sweep_file)
     only = CellSelection(backbones=backbone or None, seeds=seed or None, rows=row or None)
     folder = out or Path("runs") / "sweeps" / spec.name
-    spec.prepared = str(prepared) if prepared is not None else spec.prepared
     given = [*map(Path, spec.reuse_from), *(reuse_from or [])]
+    spec.prepared = str(prepared) if prepared is not None else spec.prepared
     spec.reuse_from = spec.reused_folders(folder, given)
     if print_commands:
         return _print_sweep_commands(only.narrowed(spec), folder, sweep_file)

@@ -162,14 +162,12 @@ def evaluate(fact: Fact, records: dict[str, list[ResultRecord]]) -> float:
         if row not in by_row:
             raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{row}'")
     seeds = sorted(set.intersection(*(set(by_row[row]) for row in rows)))
-    if fact.seed is not None and fact.seed in seeds:
-        seeds = [fact.seed]
-    seeds = _paired_seeds(fact, seeds, [by_row[row] for row in rows])
     if fact.seed is not None:
         if fact.seed not in seeds:
             raise ClprError(f"fact of sweep '{fact.sweep}': no record of row '{rows[0]}', "
                             f"seed {fact.seed}")  # fmt: skip
         seeds = [fact.seed]
+    seeds = _paired_seeds(fact, seeds, [by_row[row] for row in rows])
     values = []
     for seed in seeds:
         value = sum(factor * _metric(metric, args, by_row[args[0]][seed], trainers)
